@@ -1,0 +1,192 @@
+"""The ``auv-formation`` command line.
+
+Every subcommand turns bad input into a one-line message on stderr and exit status 2, and writes
+its files atomically (a temporary file renamed into place), so nothing already written is damaged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .atomic import atomic_write_text
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (argparse prints the whole usage by default)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise CliError(f"{self.prog}: error: {message}")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def _write_csv(path: Path, header: Sequence[str], rows) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows([[f"{v:.9g}" for v in row] for row in rows])
+    atomic_write_text(path, buffer.getvalue())
+
+
+# --- maneuver ------------------------------------------------------------------------------
+
+def _cmd_maneuver(args: argparse.Namespace) -> int:
+    from .dynamics.maneuver import MANEUVER_COLUMNS, run_maneuver
+    from .dynamics.vehicles import get_vehicle
+
+    spec = get_vehicle(args.vehicle)
+    result = run_maneuver(
+        spec, args.rpm, args.rudder, args.stern, args.duration, args.dt,
+        current_ned=(args.current_north, args.current_east, 0.0),
+    )
+    if args.csv:
+        _write_csv(Path(args.csv), MANEUVER_COLUMNS, result.table)
+    summary = {
+        "vehicle": spec.name, "rpm": args.rpm, "rudder_deg": args.rudder,
+        "stern_deg": args.stern, "duration": args.duration, "dt": args.dt, **result.metrics,
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>20}: {value if not isinstance(value, float) else f'{value:.4g}'}")
+    return 0
+
+
+# --- autopilot step responses ---------------------------------------------------------------
+
+def _cmd_autopilot(args: argparse.Namespace) -> int:
+    from .dynamics.maneuver import STEP_TESTS, step_response
+    from .dynamics.vehicles import get_vehicle
+
+    spec = get_vehicle(args.vehicle)
+    loops = list(STEP_TESTS) if args.loop == "all" else [args.loop]
+    rows = [step_response(spec, loop, duration=args.duration) for loop in loops]
+    if args.json:
+        print(json.dumps({"vehicle": spec.name, "responses": rows}))
+        return 0
+    print(f"{spec.name} autopilot step responses")
+    print(f"{'loop':<12} {'step':>10} {'rise 10-90% s':>14} {'overshoot %':>12} "
+          f"{'steady error %':>15} {'settle 5% s':>12}")
+    for r in rows:
+        fmt = lambda v: "never" if v is None else f"{v:.2f}"  # noqa: E731
+        print(f"{r['loop']:<12} {r['step']:>6.3g} {r['unit']:<4}{fmt(r['rise_time_s']):>13} "
+              f"{r['overshoot_percent']:>12.1f} {r['steady_error_percent']:>15.2f} "
+              f"{fmt(r['settling_time_5pct_s']):>12}")
+    return 0
+
+
+# --- demo: the main job until the evaluation harness lands ----------------------------------
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .dynamics.maneuver import ManeuverCase, run_maneuvers
+    from .dynamics.vehicles import VEHICLES
+
+    print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
+    print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
+          "integration)\n")
+    cases, labels = [], []
+    for spec in VEHICLES.values():
+        top = spec.propeller.max_rpm
+        for fraction in (1 / 3, 2 / 3, 1.0):
+            cases.append(ManeuverCase(spec, round(top * fraction)))
+            labels.append((spec.name, "straight", round(top * fraction), 0, 0))
+        for rudder in (10, 15):
+            cases.append(ManeuverCase(spec, top, rudder_deg=rudder))
+            labels.append((spec.name, "turn", round(top), rudder, 0))
+        cases.append(ManeuverCase(spec, top, stern_deg=5))
+        labels.append((spec.name, "dive", round(top), 0, 5))
+    results = run_maneuvers(cases, args.duration, args.dt)
+    header = (f"{'vehicle':<16} {'test':<9} {'rpm':>5} {'rudder':>6} {'stern':>5} "
+              f"{'speed m/s':>9} {'yaw deg/s':>9} {'radius m':>8} {'pitch deg':>9} "
+              f"{'dive m/s':>8}")
+    print(header)
+    print("-" * len(header))
+    table = []
+    for (name, test, rpm, rudder, stern), result in zip(labels, results, strict=True):
+        m = result.metrics
+        radius = "-" if m["turning_radius"] is None else f"{m['turning_radius']:.1f}"
+        print(f"{name:<16} {test:<9} {rpm:>5} {rudder:>6} {stern:>5} "
+              f"{m['steady_surge_speed']:>9.3f} {m['steady_yaw_rate']:>9.2f} {radius:>8} "
+              f"{m['steady_pitch']:>9.2f} {m['steady_dive_rate']:>8.3f}")
+        table.append({"vehicle": name, "test": test, "rpm": rpm, "rudder_deg": rudder,
+                      "stern_deg": stern, **m})
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "validation.json", json.dumps(table, indent=2))
+        print(f"\nwrote {out / 'validation.json'}")
+    return 0
+
+
+# --- entry point ----------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="auv-formation", description="AUV formation control environment")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    demo = sub.add_parser("demo", help="validation manoeuvres of the vehicle models")
+    demo.add_argument("--duration", type=_finite_float, default=200.0, help="s (default 200)")
+    demo.add_argument("--dt", type=_finite_float, default=0.05, help="step, s (default 0.05)")
+    demo.add_argument("--out", help="folder for validation.json")
+    demo.set_defaults(func=_cmd_demo)
+
+    man = sub.add_parser("maneuver", help="one open-loop manoeuvre under constant commands")
+    man.add_argument("--vehicle", default="remus100", help="vehicle parameter set")
+    man.add_argument("--rpm", type=_finite_float, default=1525.0, help="shaft speed (rpm)")
+    man.add_argument("--rudder", type=_finite_float, default=0.0, help="rudder angle (deg)")
+    man.add_argument("--stern", type=_finite_float, default=0.0, help="stern-plane angle (deg)")
+    man.add_argument("--duration", type=_finite_float, default=300.0, help="run length (s)")
+    man.add_argument("--dt", type=_finite_float, default=0.02, help="RK4 step (s)")
+    man.add_argument("--current-north", type=_finite_float, default=0.0, help="current (m/s)")
+    man.add_argument("--current-east", type=_finite_float, default=0.0, help="current (m/s)")
+    man.add_argument("--csv", help="write the time series here (angles in deg, rates deg/s)")
+    man.add_argument("--json", action="store_true", help="print one JSON object")
+    man.set_defaults(func=_cmd_maneuver)
+
+    ap = sub.add_parser("autopilot", help="step responses of the 6-DoF autopilots")
+    ap.add_argument("--vehicle", default="remus100")
+    ap.add_argument("--loop", default="all",
+                    choices=["all", "surge_speed", "yaw_rate", "heading", "heave_rate", "depth"])
+    ap.add_argument("--duration", type=_finite_float, default=120.0, help="s (default 120)")
+    ap.add_argument("--json", action="store_true")
+    ap.set_defaults(func=_cmd_autopilot)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .runtime import keep_freed_memory
+
+    keep_freed_memory()
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except CliError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"auv-formation: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

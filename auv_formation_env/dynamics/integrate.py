@@ -1,0 +1,73 @@
+"""The one integrator: classical fourth-order Runge-Kutta over fixed sub-steps.
+
+Every vehicle model is a pure ``derivative(state, command, params) -> state_dot`` over arrays shaped
+``(batch, agents, state_dim)``; the command is held constant over the step (zero-order hold). The
+integrator builds new arrays and never writes into ``state``, ``command`` or ``params``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+Derivative = Callable[[np.ndarray, Any, Any], np.ndarray]
+Projection = Callable[[np.ndarray], np.ndarray]
+
+
+def rk4_step(
+    derivative: Derivative,
+    state: np.ndarray,
+    command: Any,
+    params: Any,
+    dt: float,
+    substeps: int = 1,
+    project: Projection | None = None,
+) -> np.ndarray:
+    """Advance ``state`` by ``dt`` seconds with ``substeps`` RK4 steps of ``dt / substeps``.
+
+    Args:
+        derivative: pure function of (state, command, params).
+        state: array ``(..., state_dim)``; not modified.
+        command: held constant over the whole step.
+        params: model parameters, passed through.
+        dt: step length (s), > 0.
+        substeps: number of equal RK4 sub-steps, >= 1.
+        project: optional map applied after each sub-step to return the state to its manifold
+            (the 6-DoF model renormalises its quaternion there).
+
+    Raises:
+        ValueError: on a non-positive ``dt`` or ``substeps``.
+        FloatingPointError: if the new state holds a NaN or inf; the message names the offending
+            indices of the leading axes, so a blow-up is never silent.
+    """
+    if not dt > 0:
+        raise ValueError(f"dt: got {dt!r}; allowed: a finite number > 0 (seconds)")
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps: got {substeps!r}; allowed: an integer >= 1")
+    h = dt / substeps
+    x = state
+    for _ in range(int(substeps)):
+        k1 = derivative(x, command, params)
+        k2 = derivative(x + (0.5 * h) * k1, command, params)
+        k3 = derivative(x + (0.5 * h) * k2, command, params)
+        k4 = derivative(x + h * k3, command, params)
+        x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        if project is not None:
+            x = project(x)
+    check_finite(x, "state")
+    return x
+
+
+def check_finite(array: np.ndarray, name: str) -> None:
+    """Raise ``FloatingPointError`` naming the leading indices where ``array`` is not finite."""
+    finite = np.isfinite(array)
+    if finite.all():
+        return
+    bad = np.argwhere(~finite.reshape((*finite.shape[:-1], -1)).all(axis=-1)) if array.ndim else []
+    where = [tuple(int(i) for i in row) for row in bad[:5]]
+    raise FloatingPointError(
+        f"{name}: non-finite values at (batch, agent) indices {where}"
+        f"{' and more' if len(bad) > 5 else ''}; the step was not applied"
+    )

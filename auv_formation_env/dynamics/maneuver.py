@@ -1,0 +1,251 @@
+"""Vehicle validation the way naval architects check a hull model: open-loop manoeuvres under
+constant actuator commands, and closed-loop step responses of the autopilots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fossen6dof
+from .autopilot import (
+    SETPOINT,
+    AutopilotGains,
+    autopilot_command,
+    depth_to_heave_rate,
+    heading_to_yaw_rate,
+    heave_rate,
+    steady_rpm,
+)
+from .frames import wrap_angle
+from .integrate import rk4_step
+from .vehicles import TorpedoSpec
+
+#: CSV columns of a manoeuvre; angles in degrees, angular rates in deg/s, the rest SI.
+MANEUVER_COLUMNS = (
+    "t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+    "rudder", "stern", "rpm",
+)
+
+
+@dataclass(frozen=True)
+class ManeuverResult:
+    """Time series (one row per sample, :data:`MANEUVER_COLUMNS`) and the steady-state figures."""
+
+    table: np.ndarray
+    metrics: dict
+
+
+def validate_maneuver(
+    spec: TorpedoSpec, rpm: float, rudder_deg: float, stern_deg: float, duration: float, dt: float
+) -> None:
+    """Raise ``ValueError`` naming the first bad argument, its value and what is allowed."""
+    checks = (("rpm", rpm), ("rudder", rudder_deg), ("stern", stern_deg),
+              ("duration", duration), ("dt", dt))
+    for name, value in checks:
+        if not math.isfinite(value):
+            raise ValueError(f"{name}: got {value!r}; allowed: a finite number")
+    if not 0 <= rpm <= spec.propeller.max_rpm:
+        raise ValueError(f"rpm: got {rpm:g}; allowed: 0 to {spec.propeller.max_rpm:g} for "
+                         f"{spec.name}")
+    for name, value, limit in (("rudder", rudder_deg, spec.rudder.max_angle_deg),
+                               ("stern", stern_deg, spec.stern.max_angle_deg)):
+        if abs(value) > limit:
+            raise ValueError(f"{name}: got {value:g} deg; allowed: -{limit:g} to {limit:g} deg "
+                             f"for {spec.name}")
+    if not duration > 0:
+        raise ValueError(f"duration: got {duration:g} s; allowed: > 0 s")
+    if not 0 < dt <= 1.0:
+        raise ValueError(f"dt: got {dt:g} s; allowed: 0 < dt <= 1 s")
+    if duration / dt > 5_000_000:
+        raise ValueError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
+
+
+@dataclass(frozen=True)
+class ManeuverCase:
+    """One open-loop manoeuvre: a vehicle and its constant commands (angles in degrees)."""
+
+    spec: TorpedoSpec
+    rpm: float
+    rudder_deg: float = 0.0
+    stern_deg: float = 0.0
+
+
+def run_maneuver(
+    spec: TorpedoSpec,
+    rpm: float,
+    rudder_deg: float,
+    stern_deg: float,
+    duration: float,
+    dt: float,
+    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> ManeuverResult:
+    """One vehicle from rest (origin, heading north, actuators at zero) under constant commands."""
+    return run_maneuvers(
+        [ManeuverCase(spec, rpm, rudder_deg, stern_deg)], duration, dt, current_ned
+    )[0]
+
+
+def run_maneuvers(
+    cases: list[ManeuverCase],
+    duration: float,
+    dt: float,
+    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> list[ManeuverResult]:
+    """Several manoeuvres at once, one vehicle each, batched along the agent axis."""
+    for case in cases:
+        validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
+    params = fossen6dof.Fossen6DofParams.from_specs([c.spec for c in cases], current=current_ned)
+    command = np.array(
+        [[[math.radians(c.rudder_deg), math.radians(c.stern_deg), c.rpm] for c in cases]]
+    )
+    steps = round(duration / dt)
+    states = np.empty((steps + 1, len(cases), fossen6dof.STATE.size))
+    x = fossen6dof.initial_state((1, len(cases)))
+    states[0] = x[0]
+    for k in range(steps):
+        x = rk4_step(fossen6dof.derivative, x, command, params, dt, 1, fossen6dof.normalise)
+        states[k + 1] = x[0]
+    results = []
+    for i in range(len(cases)):
+        table = _table(states[:, i], dt)
+        results.append(ManeuverResult(table=table, metrics=steady_metrics(table, states[:, i])))
+    return results
+
+
+def _table(states: np.ndarray, dt: float) -> np.ndarray:
+    s = fossen6dof.STATE
+    euler = np.degrees(fossen6dof.euler_angles(states))
+    t = dt * np.arange(len(states))
+    rates = np.degrees(states[:, s.slice("angular_velocity")])
+    fins = np.degrees(states[:, [s.index("rudder"), s.index("stern")]])
+    return np.column_stack((
+        t, states[:, s.slice("position")], euler, states[:, s.slice("linear_velocity")], rates,
+        fins, states[:, s.index("rpm")],
+    ))
+
+
+def steady_metrics(table: np.ndarray, states: np.ndarray) -> dict:
+    """Steady-state figures over the last 10 % of the run; the turning radius from a least-squares
+    circle fit over the last full turn (None if the heading turned less than 360 deg)."""
+    col = {name: k for k, name in enumerate(MANEUVER_COLUMNS)}
+    tail = slice(int(0.9 * len(table)), None)
+    zdot = heave_rate(states)
+    psi = np.unwrap(np.radians(table[:, col["psi"]]))
+    radius = None
+    turned = np.abs(psi - psi[-1]) <= 2 * np.pi
+    if not turned[0]:
+        start = int(np.argmax(turned))
+        xy = table[start:, [col["x"], col["y"]]]
+        radius = fit_circle_radius(xy)
+    return {
+        "steady_surge_speed": float(np.mean(table[tail, col["u"]])),
+        "steady_yaw_rate": float(np.mean(table[tail, col["r"]])),
+        "turning_radius": radius,
+        "steady_pitch": float(np.mean(table[tail, col["theta"]])),
+        "steady_roll": float(np.mean(table[tail, col["phi"]])),
+        "steady_dive_rate": float(np.mean(zdot[tail])),
+        "final_depth": float(table[-1, col["z"]]),
+    }
+
+
+def fit_circle_radius(xy: np.ndarray) -> float:
+    """Radius of the least-squares (Kasa) circle through points ``(n, 2)``."""
+    x, y = xy[:, 0], xy[:, 1]
+    a = np.column_stack((x, y, np.ones_like(x)))
+    (cx2, cy2, c), *_ = np.linalg.lstsq(a, x * x + y * y, rcond=None)
+    return float(np.sqrt(c + (cx2 / 2) ** 2 + (cy2 / 2) ** 2))
+
+
+# --- closed-loop step responses of the autopilots -------------------------------------------
+
+STEP_TESTS = {
+    # name: (initial speed m/s, set-point description, step size, unit)
+    "surge_speed": (1.5, 0.5, "m/s"),
+    "yaw_rate": (2.0, math.radians(5.0), "rad/s"),
+    "heading": (2.0, math.radians(45.0), "rad"),
+    "heave_rate": (2.0, 0.3, "m/s"),
+    "depth": (2.0, 10.0, "m"),
+}
+
+
+def step_response(
+    spec: TorpedoSpec,
+    loop: str,
+    gains: AutopilotGains | None = None,
+    duration: float = 120.0,
+    dt: float = 0.05,
+) -> dict:
+    """Run one autopilot step test and measure rise time (10-90 %), overshoot and steady error.
+
+    The vehicle starts in steady straight running at the test's initial speed, integrators zero;
+    at t = 0 the set-point of one loop steps while the others hold their initial values.
+    """
+    if loop not in STEP_TESTS:
+        raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
+    gains = gains or AutopilotGains()
+    speed0, step, unit = STEP_TESTS[loop]
+    params = fossen6dof.Fossen6DofParams.from_specs([spec])
+    x = fossen6dof.initial_state((1, 1), surge=speed0, rpm=float(steady_rpm(params, speed0)[0]))
+    integrators = np.zeros((1, 1, 3))
+    s = fossen6dof.STATE
+    steps = round(duration / dt)
+    measured = np.empty(steps + 1)
+
+    def measure(state: np.ndarray) -> float:
+        if loop == "surge_speed":
+            return float(state[0, 0, s.index("u")])
+        if loop == "yaw_rate":
+            return float(state[0, 0, s.index("r")])
+        if loop == "heading":
+            return float(fossen6dof.euler_angles(state)[0, 0, 2])
+        if loop == "heave_rate":
+            return float(heave_rate(state)[0, 0])
+        return float(state[0, 0, s.index("z")])
+
+    measured[0] = measure(x)
+    for k in range(steps):
+        setpoint = SETPOINT.zeros((1, 1))
+        setpoint[..., 0] = speed0 + (step if loop == "surge_speed" else 0.0)
+        if loop == "yaw_rate":
+            setpoint[..., 1] = step
+        elif loop == "heading":
+            heading = fossen6dof.euler_angles(x)[..., 2]
+            setpoint[..., 1] = heading_to_yaw_rate(heading, step, gains)
+        if loop == "heave_rate":
+            setpoint[..., 2] = step
+        else:  # depth test tracks the step; all others hold depth 0
+            target = step if loop == "depth" else 0.0
+            setpoint[..., 2] = depth_to_heave_rate(x[..., s.index("z")], target, gains)
+        command, integrators = autopilot_command(setpoint, x, integrators, params, gains, dt)
+        x = rk4_step(fossen6dof.derivative, x, command, params, dt, 2, fossen6dof.normalise)
+        measured[k + 1] = measure(x)
+    start = measured[0]
+    target = start + step
+    if loop == "heading":
+        measured = start + wrap_angle(measured - start)
+    return {"loop": loop, "unit": unit, "step": step, **_response_figures(measured, start,
+                                                                         target, dt)}
+
+
+def _response_figures(y: np.ndarray, start: float, target: float, dt: float) -> dict:
+    span = target - start
+    frac = (y - start) / span
+    t = dt * np.arange(len(y))
+    rise = None
+    above10, above90 = np.nonzero(frac >= 0.1)[0], np.nonzero(frac >= 0.9)[0]
+    if len(above10) and len(above90):
+        rise = float(t[above90[0]] - t[above10[0]])
+    tail = slice(int(0.9 * len(y)), None)
+    outside = np.nonzero(np.abs(frac - 1.0) > 0.05)[0]
+    settle = None if len(outside) and outside[-1] == len(y) - 1 else float(
+        t[outside[-1] + 1] if len(outside) else 0.0)
+    return {
+        "rise_time_s": rise,
+        "overshoot_percent": float(max(0.0, (frac.max() - 1.0) * 100.0)),
+        "steady_error": float(abs(np.mean(y[tail]) - target)),
+        "steady_error_percent": float(abs(np.mean(frac[tail]) - 1.0) * 100.0),
+        "settling_time_5pct_s": settle,
+    }

@@ -1,0 +1,49 @@
+"""Autopilots of the 6-DoF model: feed-forward exactness and closed-loop step responses."""
+
+import numpy as np
+import pytest
+
+from auv_formation_env.dynamics import fossen6dof as f
+from auv_formation_env.dynamics.autopilot import (
+    AutopilotGains,
+    autopilot_command,
+    steady_rpm,
+)
+from auv_formation_env.dynamics.integrate import rk4_step
+from auv_formation_env.dynamics.maneuver import STEP_TESTS, step_response
+from auv_formation_env.dynamics.vehicles import REMUS100, REMUS600_SCALED
+
+
+@pytest.mark.parametrize("spec", [REMUS100, REMUS600_SCALED], ids=lambda s: s.name)
+def test_feed_forward_rpm_gives_the_requested_speed_open_loop(spec):
+    speeds = np.array([0.8, 1.5, 2.0])
+    params = f.Fossen6DofParams.from_specs([spec] * 3)
+    command = np.stack([np.zeros(3), np.zeros(3), steady_rpm(params, speeds)], axis=-1)[None]
+    state = f.initial_state((1, 3))
+    for _ in range(2400):
+        state = rk4_step(f.derivative, state, command, params, 0.05, 1, f.normalise)
+    np.testing.assert_allclose(state[0, :, f.STATE.index("u")], speeds, rtol=2e-3)
+
+
+@pytest.mark.parametrize("loop", list(STEP_TESTS))
+def test_step_responses_settle_without_large_overshoot(loop):
+    result = step_response(REMUS100, loop)
+    assert result["steady_error_percent"] < 1.0
+    assert result["overshoot_percent"] < 15.0
+    assert result["settling_time_5pct_s"] is not None and result["settling_time_5pct_s"] < 60
+
+
+def test_integrators_do_not_wind_up_while_saturated():
+    params = f.Fossen6DofParams.from_specs([REMUS100])
+    state = f.initial_state((1, 1), surge=2.0, rpm=1200)
+    setpoint = np.array([[[5.0, 1.0, 0.0]]])  # unreachable speed and yaw rate: both saturate
+    integrators = np.zeros((1, 1, 3))
+    command, after = autopilot_command(setpoint, state, integrators, params, AutopilotGains(), 0.1)
+    assert command[0, 0, 2] == pytest.approx(1525.0)
+    assert command[0, 0, 0] == pytest.approx(np.radians(15))
+    assert after[0, 0, 0] == 0.0 and after[0, 0, 1] == 0.0
+
+
+def test_gains_are_validated():
+    with pytest.raises(ValueError, match="speed_kp"):
+        AutopilotGains(speed_kp=-1.0)
