@@ -138,6 +138,79 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- topology -------------------------------------------------------------------------------
+
+def _topology_summary(topo) -> dict:
+    import numpy as np
+
+    eig = topo.eigenvalues
+    if np.all(np.abs(np.imag(eig)) < 1e-9):
+        eigenvalues = [round(float(v), 12) + 0.0 for v in np.real(eig)]
+    else:
+        eigenvalues = [[round(float(v.real), 12), round(float(v.imag), 12)] for v in eig]
+    root = 0 if topo.leader is None else topo.leader
+    rooted = topo.directed or topo.leader is not None
+    cut = topo.cut_off_from(root) if rooted else ([] if topo.is_connected else
+                                                   topo.cut_off_from(root))
+    return {
+        "name": topo.name,
+        "nodes": topo.n,
+        "directed": topo.directed,
+        "leader": topo.leader,
+        "edges": [[i, j, w] for i, j, w in topo.edges],
+        "connected": topo.is_connected if not topo.directed else not cut,
+        "cut_off": cut,
+        "eigenvalues": eigenvalues,
+        "algebraic_connectivity": round(topo.algebraic_connectivity, 12),
+    }
+
+
+def _load_adjacency(path: str):
+    import numpy as np
+
+    from .comms import Topology
+
+    try:
+        a = np.loadtxt(path, delimiter="," if path.endswith(".csv") else None, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"adjacency file {path!r}: {exc}") from None
+    return Topology(a, directed=not np.array_equal(a, a.T), leader=0, name=Path(path).stem)
+
+
+def _cmd_topology(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .comms.generators import circle_layout, from_kind
+
+    if args.adjacency:
+        topo = _load_adjacency(args.adjacency)
+        positions = circle_layout(topo.n)
+    else:
+        topo, positions = from_kind(
+            args.kind, n=args.n, rng=np.random.default_rng(args.seed), k=args.k, p=args.p,
+            comm_range=args.range, area=args.area, clusters=args.clusters,
+            cluster_size=args.cluster_size, member_links=args.member_links,
+        )
+    summary = _topology_summary(topo)
+    if args.plot:
+        from .render_graph import draw_topology
+
+        draw_topology(topo, positions, args.plot)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    kind = "directed" if topo.directed else "undirected"
+    print(f"{summary['name']}: {topo.n} nodes, {len(summary['edges'])} directed links ({kind})")
+    status = "yes" if summary["connected"] else f"no (cut off: {summary['cut_off']})"
+    print(f"{'rooted at leader' if topo.directed else 'connected'}: {status}")
+    print("edges (receiver <- sender: weight):")
+    for i, j, w in summary["edges"]:
+        print(f"  {i} <- {j}: {w:g}")
+    print("Laplacian eigenvalues:", summary["eigenvalues"])
+    print(f"algebraic connectivity: {summary['algebraic_connectivity']:.6g}")
+    return 0
+
+
 # --- entry point ----------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
@@ -170,6 +243,25 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=_finite_float, default=120.0, help="s (default 120)")
     ap.add_argument("--json", action="store_true")
     ap.set_defaults(func=_cmd_autopilot)
+
+    from .comms.generators import KINDS
+
+    topo = sub.add_parser("topology", help="build and inspect a communication graph")
+    topo.add_argument("--kind", choices=KINDS, default="paper")
+    topo.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
+    topo.add_argument("--n", type=int, default=5, help="nodes (line, ring, star, ...)")
+    topo.add_argument("--clusters", type=int, default=4, help="hybrid: clusters m")
+    topo.add_argument("--cluster-size", type=int, default=12,
+                      help="hybrid: vehicles per cluster, its pilot included")
+    topo.add_argument("--member-links", choices=["none", "all", "range"], default="none")
+    topo.add_argument("--k", type=int, default=2, help="knn: neighbours")
+    topo.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
+    topo.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
+    topo.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
+    topo.add_argument("--seed", type=int, default=0)
+    topo.add_argument("--plot", help="write a picture of the graph (PNG)")
+    topo.add_argument("--json", action="store_true")
+    topo.set_defaults(func=_cmd_topology)
     return parser
 
 

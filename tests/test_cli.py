@@ -88,3 +88,65 @@ def test_dynamics_benchmark_prints_figures():
     rows = json.loads(out.stdout)["results"]
     assert {r["model"] for r in rows} == {"double_integrator", "kinematic", "fossen6dof"}
     assert all(r["vehicle_steps_per_second"] > 0 for r in rows)
+
+
+def test_topology_json_has_the_documented_keys(capsys):
+    code, out, _ = run_cli(capsys, "topology", "--kind", "paper", "--json")
+    assert code == 0
+    result = json.loads(out)
+    for key in ("nodes", "edges", "connected", "eigenvalues", "algebraic_connectivity"):
+        assert key in result
+    assert result["nodes"] == 5 and result["connected"] is True
+    assert len(result["edges"]) == 10
+    assert result["algebraic_connectivity"] == pytest.approx(0.8299135, abs=1e-6)
+
+
+def test_topology_hybrid_reaches_every_node_and_draws_a_picture(capsys, tmp_path):
+    picture = tmp_path / "graph.png"
+    code, out, _ = run_cli(capsys, "topology", "--kind", "hybrid", "--clusters", "4",
+                           "--cluster-size", "12", "--plot", str(picture), "--json")
+    assert code == 0
+    result = json.loads(out)
+    assert result["nodes"] == 49 and result["connected"] is True and result["cut_off"] == []
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_topology_reads_an_adjacency_file(capsys, tmp_path):
+    path = tmp_path / "a.csv"
+    path.write_text("0,1,0\n1,0,0\n0,0,0\n")
+    code, out, _ = run_cli(capsys, "topology", "--adjacency", str(path), "--json")
+    assert code == 0
+    assert json.loads(out)["connected"] is False
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--kind", "torus"], "invalid choice"),
+        (["--kind", "ring", "--n", "2"], "n: got 2"),
+        (["--kind", "random", "--p", "1.5"], "p: got 1.5"),
+        (["--kind", "proximity", "--range", "-1"], "comm_range"),
+        (["--kind", "hybrid", "--clusters", "0"], "clusters"),
+        (["--kind", "knn", "--n", "5", "--k", "9"], "k: got 9"),
+    ],
+)
+def test_topology_bad_input_one_line(capsys, args, fragment):
+    code, out, err = run_cli(capsys, "topology", *args)
+    assert code != 0 and out == ""
+    assert err.count("\n") == 1 and fragment in err
+
+
+def test_topology_rejects_a_bad_adjacency_file(capsys, tmp_path):
+    path = tmp_path / "bad.txt"
+    path.write_text("0 -1\n-1 0\n")
+    code, _, err = run_cli(capsys, "topology", "--adjacency", str(path))
+    assert code != 0 and "negative" in err and err.count("\n") == 1
+
+
+def test_channel_benchmark_prints_figures():
+    out = subprocess.run(
+        [sys.executable, "-m", "auv_formation_env.benchmarks.channel", "--links", "10", "100",
+         "--json"], capture_output=True, text=True, check=True,
+    )
+    rows = json.loads(out.stdout)
+    assert [r["links"] for r in rows] == [10, 100]

@@ -1,0 +1,254 @@
+"""Delay and loss models of acoustic links, drawn per directed link and per message.
+
+Each model is a frozen, validated dataclass. Delay models draw from the episode's *delay*
+generator and loss models from its *loss* generator, so changing one never changes the other's
+draws. Every model draws a full ``(batch, links)`` array on every tick, used or not, so the random
+stream does not depend on which vehicles happened to send.
+
+Units: seconds, metres, bits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _finite_nonneg(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
+
+
+def _probability(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a probability in [0, 1]")
+
+
+# --- delays -------------------------------------------------------------------------------
+
+class _IndependentOfDistance:
+    """Delay models that ignore where the vehicles are."""
+
+    needs_positions = False
+    range_limit: float | None = None
+
+
+@dataclass(frozen=True)
+class NoDelay(_IndependentOfDistance):
+    """Every message arrives at the tick it is sent."""
+
+    @property
+    def max_delay(self) -> float:
+        return 0.0
+
+    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
+        return np.zeros(distance.shape)
+
+
+@dataclass(frozen=True)
+class ConstantDelay(_IndependentOfDistance):
+    """Every message takes ``tau`` seconds (the paper's §4.1 uses tau = 0.5 s)."""
+
+    tau: float
+
+    def __post_init__(self) -> None:
+        _finite_nonneg("ConstantDelay", "tau", self.tau)
+
+    @property
+    def max_delay(self) -> float:
+        return float(self.tau)
+
+    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
+        return np.full(distance.shape, float(self.tau))
+
+
+@dataclass(frozen=True)
+class UniformDelay(_IndependentOfDistance):
+    """Bounded time-varying delay: each message draws tau ~ U[tau_min, tau_max] (the paper's
+    assumption 0 < tau_ij(t) <= tau_0 of §3.1)."""
+
+    tau_min: float
+    tau_max: float
+
+    def __post_init__(self) -> None:
+        _finite_nonneg("UniformDelay", "tau_min", self.tau_min)
+        _finite_nonneg("UniformDelay", "tau_max", self.tau_max)
+        if self.tau_min > self.tau_max:
+            raise ValueError(f"UniformDelay.tau_min: got {self.tau_min} > tau_max "
+                             f"{self.tau_max}; allowed: tau_min <= tau_max")
+
+    @property
+    def max_delay(self) -> float:
+        return float(self.tau_max)
+
+    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
+        return rng.uniform(self.tau_min, self.tau_max, size=distance.shape)
+
+
+@dataclass(frozen=True)
+class PerLinkDelay(_IndependentOfDistance):
+    """A constant delay per directed link, drawn once per episode from U[tau_min, tau_max]."""
+
+    tau_min: float
+    tau_max: float
+
+    def __post_init__(self) -> None:
+        _finite_nonneg("PerLinkDelay", "tau_min", self.tau_min)
+        _finite_nonneg("PerLinkDelay", "tau_max", self.tau_max)
+        if self.tau_min > self.tau_max:
+            raise ValueError(f"PerLinkDelay.tau_min: got {self.tau_min} > tau_max "
+                             f"{self.tau_max}; allowed: tau_min <= tau_max")
+
+    @property
+    def max_delay(self) -> float:
+        return float(self.tau_max)
+
+    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+        return rng.uniform(self.tau_min, self.tau_max, size=shape)
+
+    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(episode, distance.shape).copy()
+
+
+@dataclass(frozen=True)
+class AcousticDelay:
+    """Propagation plus transmission plus processing: d = r / c + bits / rate + processing.
+
+    Attributes:
+        sound_speed: speed of sound in sea water (m/s); 1,500 m/s is the usual round figure
+            (it varies from about 1,450 to 1,550 m/s with temperature, salinity and depth).
+        message_bits: message size (bits); 256 bits hold six float32 state values, a time stamp and
+            an id.
+        bit_rate: modem bit rate (bit/s); 5,400 bit/s is the WHOI Micro-Modem's PSK rate
+            (Freitag et al., OCEANS 2005; its FH-FSK mode is 80 bit/s).
+        processing: fixed encode, decode and scheduling time (s).
+        max_range: acoustic range (m); messages to vehicles farther than this are lost. It also
+            bounds the delay, and so the channel's memory.
+    """
+
+    sound_speed: float = 1500.0
+    message_bits: float = 256.0
+    bit_rate: float = 5400.0
+    processing: float = 0.05
+    max_range: float = 3000.0
+
+    def __post_init__(self) -> None:
+        for name in ("sound_speed", "bit_rate", "max_range"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"AcousticDelay.{name}: got {value!r}; allowed: a finite "
+                                 "number > 0")
+        _finite_nonneg("AcousticDelay", "message_bits", self.message_bits)
+        _finite_nonneg("AcousticDelay", "processing", self.processing)
+
+    @property
+    def fixed_delay(self) -> float:
+        return self.message_bits / self.bit_rate + self.processing
+
+    @property
+    def max_delay(self) -> float:
+        return self.max_range / self.sound_speed + self.fixed_delay
+
+    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
+        return distance / self.sound_speed + self.fixed_delay
+
+    needs_positions = True
+
+    @property
+    def range_limit(self) -> float:
+        return float(self.max_range)
+
+
+DelayModel = NoDelay | ConstantDelay | UniformDelay | PerLinkDelay | AcousticDelay
+
+
+# --- losses -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class NoLoss:
+    """Every message is delivered."""
+
+    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, state, shape) -> tuple[np.ndarray, None]:
+        return np.zeros(shape, dtype=bool), None
+
+
+@dataclass(frozen=True)
+class BernoulliLoss:
+    """Each message is dropped independently with probability ``p``."""
+
+    p: float
+
+    def __post_init__(self) -> None:
+        _probability("BernoulliLoss", "p", self.p)
+
+    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
+        return None
+
+    def draw(self, rng: np.random.Generator, state, shape) -> tuple[np.ndarray, None]:
+        return rng.random(shape) < self.p, None
+
+
+@dataclass(frozen=True)
+class GilbertElliottLoss:
+    """Bursty loss: a two-state Markov chain per directed link (Gilbert 1960, Elliott 1963).
+
+    The chain steps once per tick; a message sent in the good state is lost with probability
+    ``loss_good``, in the bad state with ``loss_bad``. The initial state is drawn from the chain's
+    stationary distribution. Mean burst length is 1 / p_bad_to_good ticks.
+
+    Attributes:
+        p_good_to_bad: transition probability per tick from good to bad.
+        p_bad_to_good: transition probability per tick from bad to good.
+        loss_good: drop probability in the good state.
+        loss_bad: drop probability in the bad state.
+    """
+
+    p_good_to_bad: float
+    p_bad_to_good: float
+    loss_good: float = 0.0
+    loss_bad: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
+            _probability("GilbertElliottLoss", name, getattr(self, name))
+        if self.p_good_to_bad + self.p_bad_to_good == 0:
+            raise ValueError("GilbertElliottLoss: p_good_to_bad + p_bad_to_good is 0; allowed: "
+                             "a chain that can move (their sum > 0)")
+
+    @property
+    def stationary_bad(self) -> float:
+        return self.p_good_to_bad / (self.p_good_to_bad + self.p_bad_to_good)
+
+    @property
+    def mean_loss(self) -> float:
+        bad = self.stationary_bad
+        return bad * self.loss_bad + (1 - bad) * self.loss_good
+
+    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+        return rng.random(shape) < self.stationary_bad
+
+    def draw(self, rng: np.random.Generator, state: np.ndarray, shape):
+        switch, drop_u = rng.random((2, *shape))
+        bad = np.where(state, switch >= self.p_bad_to_good, switch < self.p_good_to_bad)
+        drop = drop_u < np.where(bad, self.loss_bad, self.loss_good)
+        return drop, bad
+
+
+LossModel = NoLoss | BernoulliLoss | GilbertElliottLoss

@@ -1,0 +1,244 @@
+"""Seeded generators of communication graphs, from the paper's 5-node graph to clustered fleets.
+
+Every random generator takes an explicit ``numpy.random.Generator``; none touches global state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .topology import Topology
+
+#: The paper's §4 adjacency (1 leader, node 0, and 4 followers), undirected, as printed.
+PAPER_ADJACENCY = np.array([
+    [0, 1, 1, 0, 0],
+    [1, 0, 0, 1, 1],
+    [1, 0, 0, 0, 1],
+    [0, 1, 0, 0, 0],
+    [0, 1, 1, 0, 0],
+], dtype=float)
+
+
+def _check_n(n: int, minimum: int, kind: str) -> None:
+    if not (isinstance(n, (int, np.integer)) and n >= minimum):
+        raise ValueError(f"n: got {n!r}; allowed: an integer >= {minimum} for a {kind} graph")
+
+
+def paper() -> Topology:
+    """The 5-node undirected graph of the paper's §4 (degrees 2, 3, 2, 1, 2)."""
+    return Topology(PAPER_ADJACENCY, directed=False, leader=0, name="paper")
+
+
+def line(n: int) -> Topology:
+    _check_n(n, 2, "line")
+    a = np.zeros((n, n))
+    k = np.arange(n - 1)
+    a[k, k + 1] = a[k + 1, k] = 1.0
+    return Topology(a, leader=0, name=f"line-{n}")
+
+
+def ring(n: int) -> Topology:
+    _check_n(n, 3, "ring")
+    a = np.zeros((n, n))
+    k = np.arange(n)
+    a[k, (k + 1) % n] = a[(k + 1) % n, k] = 1.0
+    return Topology(a, leader=0, name=f"ring-{n}")
+
+
+def star(n: int, center: int = 0) -> Topology:
+    _check_n(n, 2, "star")
+    if not 0 <= center < n:
+        raise ValueError(f"center: got {center}; allowed: 0..{n - 1}")
+    a = np.zeros((n, n))
+    a[center, :] = a[:, center] = 1.0
+    a[center, center] = 0.0
+    return Topology(a, leader=center, name=f"star-{n}")
+
+
+def complete(n: int) -> Topology:
+    _check_n(n, 2, "complete")
+    return Topology(np.ones((n, n)) - np.eye(n), leader=0, name=f"complete-{n}")
+
+
+def pairwise_distances(positions: np.ndarray) -> np.ndarray:
+    """``(..., n, n)`` Euclidean distances between the rows of ``positions`` ``(..., n, d)``."""
+    diff = positions[..., :, None, :] - positions[..., None, :, :]
+    return np.sqrt(np.sum(diff * diff, axis=-1))
+
+
+def knn(positions: np.ndarray, k: int, directed: bool = False) -> Topology:
+    """k-nearest neighbours: i receives from its k nearest vehicles (symmetrised unless directed).
+
+    Ties are broken by index, so the result is deterministic.
+    """
+    positions = np.asarray(positions, dtype=float)
+    n = positions.shape[0]
+    _check_n(n, 2, "k-nearest-neighbour")
+    if not (isinstance(k, (int, np.integer)) and 1 <= k <= n - 1):
+        raise ValueError(f"k: got {k!r}; allowed: an integer in 1..{n - 1}")
+    d = pairwise_distances(positions)
+    np.fill_diagonal(d, np.inf)
+    nearest = np.argsort(d, axis=1, kind="stable")[:, :k]
+    a = np.zeros((n, n))
+    a[np.repeat(np.arange(n), k), nearest.ravel()] = 1.0
+    if not directed:
+        a = np.maximum(a, a.T)
+    return Topology(a, directed=directed, leader=0, name=f"knn-{k}")
+
+
+def proximity(positions: np.ndarray, comm_range: float) -> Topology:
+    """Range-limited links: i and j hear each other when closer than ``comm_range`` (m)."""
+    if not (np.isfinite(comm_range) and comm_range > 0):
+        raise ValueError(f"comm_range: got {comm_range!r}; allowed: a finite range > 0 m")
+    positions = np.asarray(positions, dtype=float)
+    a = (pairwise_distances(positions) <= comm_range).astype(float)
+    np.fill_diagonal(a, 0.0)
+    return Topology(a, leader=0, name=f"proximity-{comm_range:g}m")
+
+
+def random_connected(
+    n: int, p: float, rng: np.random.Generator, repair: bool = False, max_tries: int = 1000
+) -> Topology:
+    """Erdős–Rényi G(n, p), redrawn until connected, or (``repair=True``) drawn once and repaired
+    by linking each further component to a random node of the first, with one random edge."""
+    _check_n(n, 2, "random")
+    if not (0 < p <= 1):
+        raise ValueError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
+    for _ in range(1 if repair else max_tries):
+        upper = np.triu(rng.random((n, n)) < p, k=1)
+        a = (upper | upper.T).astype(float)
+        topo = Topology(a, leader=0)
+        if topo.is_connected:
+            return Topology(a, leader=0, name=f"random-{n}-p{p:g}")
+    if not repair:
+        raise ValueError(f"p: {p:g} gave no connected graph on {n} nodes in {max_tries} draws; "
+                         "allowed: a larger p, or repair=True")
+    labels = _components(a)
+    for label in range(1, labels.max() + 1):
+        i = rng.choice(np.nonzero(labels == 0)[0])
+        j = rng.choice(np.nonzero(labels == label)[0])
+        a[i, j] = a[j, i] = 1.0
+    return Topology(a, leader=0, name=f"random-{n}-p{p:g}-repaired")
+
+
+def _components(a: np.ndarray) -> np.ndarray:
+    """Component label of each node of an undirected graph, 0 for node 0's component."""
+    labels = -np.ones(len(a), dtype=int)
+    label = 0
+    for start in range(len(a)):
+        if labels[start] >= 0:
+            continue
+        reached = Topology(a).reachable_from(start)
+        labels[reached & (labels < 0)] = label
+        label += 1
+    return labels
+
+
+def hybrid(
+    clusters: int,
+    cluster_size: int,
+    member_links: str = "none",
+    positions: np.ndarray | None = None,
+    comm_range: float | None = None,
+    pilot_links: bool = False,
+) -> Topology:
+    """The paper's hybrid clustered topology (§2.3), directed.
+
+    Node 0 is the virtual leader l0. Cluster ``c`` (0-based) holds ``cluster_size`` vehicles, its
+    pilot ``l_{c+1}`` first: nodes ``1 + c * cluster_size`` (pilot) to ``(c + 1) * cluster_size``.
+    Links: l0 -> every pilot (one-way: the virtual leader listens to nobody); pilot <-> each member
+    of its cluster; optionally members among themselves: ``member_links="all"``, or ``"range"``
+    (within ``comm_range`` metres at ``positions``); optionally ``pilot_links`` between pilots
+    (a ring), the inter-group exchange the paper also mentions. The leader reaches every node.
+    """
+    if not (isinstance(clusters, (int, np.integer)) and clusters >= 1):
+        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
+    if not (isinstance(cluster_size, (int, np.integer)) and cluster_size >= 1):
+        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
+                         "(the pilot counts)")
+    if member_links not in ("none", "all", "range"):
+        raise ValueError(f"member_links: got {member_links!r}; allowed: none, all, range")
+    n = 1 + clusters * cluster_size
+    a = np.zeros((n, n))
+    pilots = 1 + cluster_size * np.arange(clusters)
+    a[pilots, 0] = 1.0  # pilots receive from l0
+    for pilot in pilots:
+        members = np.arange(pilot + 1, pilot + cluster_size)
+        a[members, pilot] = a[pilot, members] = 1.0
+        if member_links == "all":
+            block = np.ix_(members, members)
+            a[block] = 1.0 - np.eye(len(members))
+        elif member_links == "range":
+            if positions is None or comm_range is None:
+                raise ValueError("member_links='range' needs positions and comm_range")
+            pos = np.asarray(positions, dtype=float)
+            if pos.shape[0] != n:
+                raise ValueError(f"positions: got {pos.shape[0]} rows; allowed: {n}")
+            close = pairwise_distances(pos[members]) <= comm_range
+            np.fill_diagonal(close, False)
+            a[np.ix_(members, members)] = close
+    if pilot_links and clusters > 1:
+        for c in range(clusters):
+            nxt = pilots[(c + 1) % clusters]
+            a[pilots[c], nxt] = a[nxt, pilots[c]] = 1.0
+    return Topology(a, directed=True, leader=0, name=f"hybrid-{clusters}x{cluster_size}")
+
+
+def clustered_positions(
+    clusters: int, cluster_size: int, area: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Plan positions for a hybrid fleet: l0 at the centre of an ``area`` square, cluster centres on
+    a circle of radius area / 3, each cluster's vehicles uniform within area / 10 of its centre."""
+    if clusters < 1 or cluster_size < 1:
+        return np.zeros((1, 2))
+    centre = np.full(2, area / 2)
+    angle = 2 * np.pi * np.arange(clusters) / clusters
+    centres = centre + area / 3 * np.stack((np.cos(angle), np.sin(angle)), axis=-1)
+    spread = rng.uniform(-area / 10, area / 10, size=(clusters, cluster_size, 2))
+    return np.concatenate((centre[None], (centres[:, None] + spread).reshape(-1, 2)))
+
+
+def circle_layout(n: int, radius: float = 1.0) -> np.ndarray:
+    """Node positions evenly on a circle, for drawing graphs without positions."""
+    angle = 2 * np.pi * np.arange(n) / max(n, 1)
+    return radius * np.stack((np.cos(angle), np.sin(angle)), axis=-1)
+
+
+KINDS = ("paper", "line", "ring", "star", "complete", "knn", "random", "proximity", "hybrid")
+
+
+def from_kind(
+    kind: str,
+    n: int = 5,
+    rng: np.random.Generator | None = None,
+    k: int = 2,
+    p: float = 0.3,
+    comm_range: float = 400.0,
+    area: float = 1000.0,
+    clusters: int = 4,
+    cluster_size: int = 12,
+    member_links: str = "none",
+) -> tuple[Topology, np.ndarray]:
+    """Build a graph by name; returns it and the node positions used (or a circle layout).
+
+    Random kinds draw positions uniformly in an ``area`` x ``area`` square (m) from ``rng``.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind: got {kind!r}; allowed: {', '.join(KINDS)}")
+    rng = rng if rng is not None else np.random.default_rng(0)
+    if kind == "paper":
+        return paper(), circle_layout(5)
+    if kind == "hybrid":
+        positions = clustered_positions(clusters, cluster_size, area, rng)
+        topo = hybrid(clusters, cluster_size, member_links=member_links,
+                      positions=positions, comm_range=comm_range)
+        return topo, positions
+    if kind in ("knn", "proximity"):
+        _check_n(n, 2, kind)
+        positions = rng.uniform(0, area, size=(n, 2))
+        topo = knn(positions, k) if kind == "knn" else proximity(positions, comm_range)
+        return topo, positions
+    builders = {"line": line, "ring": ring, "star": star, "complete": complete}
+    if kind == "random":
+        return random_connected(n, p, rng), circle_layout(n)
+    return builders[kind](n), circle_layout(n)
