@@ -21,6 +21,14 @@ def _finite_nonneg(owner: str, name: str, value: float) -> None:
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
 
 
+def _delay_bounds(owner: str, tau_min: float, tau_max: float) -> None:
+    _finite_nonneg(owner, "tau_min", tau_min)
+    _finite_nonneg(owner, "tau_max", tau_max)
+    if tau_min > tau_max:
+        raise ValueError(f"{owner}.tau_min: got {tau_min} > tau_max {tau_max}; allowed: "
+                         "tau_min <= tau_max")
+
+
 def _probability(owner: str, name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a probability in [0, 1]")
@@ -79,11 +87,7 @@ class UniformDelay(_IndependentOfDistance):
     tau_max: float
 
     def __post_init__(self) -> None:
-        _finite_nonneg("UniformDelay", "tau_min", self.tau_min)
-        _finite_nonneg("UniformDelay", "tau_max", self.tau_max)
-        if self.tau_min > self.tau_max:
-            raise ValueError(f"UniformDelay.tau_min: got {self.tau_min} > tau_max "
-                             f"{self.tau_max}; allowed: tau_min <= tau_max")
+        _delay_bounds("UniformDelay", self.tau_min, self.tau_max)
 
     @property
     def max_delay(self) -> float:
@@ -104,11 +108,7 @@ class PerLinkDelay(_IndependentOfDistance):
     tau_max: float
 
     def __post_init__(self) -> None:
-        _finite_nonneg("PerLinkDelay", "tau_min", self.tau_min)
-        _finite_nonneg("PerLinkDelay", "tau_max", self.tau_max)
-        if self.tau_min > self.tau_max:
-            raise ValueError(f"PerLinkDelay.tau_min: got {self.tau_min} > tau_max "
-                             f"{self.tau_max}; allowed: tau_min <= tau_max")
+        _delay_bounds("PerLinkDelay", self.tau_min, self.tau_max)
 
     @property
     def max_delay(self) -> float:
