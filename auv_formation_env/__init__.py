@@ -1,8 +1,24 @@
 """auv-formation-env: formation control of AUV groups over slow, lossy, delayed acoustic links.
 
-Layers (each imports only those beneath it): ``dynamics`` (vehicle models and the integrator),
-then communication, task, environment and evaluation as they land. Importing the package imports
-neither matplotlib nor any plotting code.
+``auv_formation_env.parallel_env(scenario="paper-homogeneous", **overrides)`` is the PettingZoo
+ParallelEnv; ``auv_formation_env.env(...)`` its AEC form. Layers (each imports only those
+beneath it): ``dynamics`` (vehicle models, integrator), ``comms`` (graphs, delays, channel),
+``task`` (scenarios, formations, observations, rewards), ``world`` (the batched core) and ``env``.
+Importing the package imports neither matplotlib nor pettingzoo until they are used.
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["PRESETS", "Scenario", "env", "get_scenario", "parallel_env"]
+
+
+def __getattr__(name: str):
+    import importlib
+
+    if name in ("parallel_env", "env"):
+        return getattr(importlib.import_module(f"{__name__}.environment"), name)
+    if name in ("Scenario", "get_scenario", "PRESETS"):
+        from .task import scenario as _scenario
+
+        return getattr(_scenario, name)
+    raise AttributeError(f"module 'auv_formation_env' has no attribute {name!r}")

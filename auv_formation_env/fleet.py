@@ -1,0 +1,211 @@
+"""Fleets: the action adapter and the vehicle dynamics of the followers, one class per model.
+
+A fleet turns normalised actions ``(batch, followers, 3)`` in [-1, 1] into vehicle commands at the
+scenario's action level, integrates its model over one control step, and reports what the rest of
+the environment needs: each vehicle's broadcast position and NED velocity, and its full state.
+Actions outside [-1, 1] are clipped; a NaN or infinite action is an error naming the agent.
+
+Action scaling (documented in the README):
+
+- ``acceleration``: ``a = action * max_acceleration`` (m/s^2, NED axes). The double integrator
+  takes it as is; the kinematic model takes it as the hand-point acceleration of Eq. 13-14
+  (evaluated in every RK4 stage); the 6-DoF vehicle realises it through its autopilots, tracking
+  the velocity ``v + a * lead_time`` (speed, heading and heave-rate set-points).
+- ``velocity``: surge speed ``(action_0 + 1) / 2 * max_speed`` (m/s), yaw rate
+  ``action_1 * max_yaw_rate`` and heave rate ``action_2 * max_heave_rate``; the double integrator,
+  which has no heading, takes ``action * max_speed`` as an NED velocity set-point tracked with a
+  1 s time constant.
+- ``actuator`` (6-DoF only): rudder ``action_0 * rudder_max``, stern plane
+  ``action_1 * stern_max``, shaft speed ``(action_2 + 1) / 2 * rpm_max``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from .dynamics import double_integrator, fossen6dof, kinematic
+from .dynamics.autopilot import (
+    AutopilotGains,
+    autopilot_command,
+    heading_to_yaw_rate,
+    steady_rpm,
+)
+from .dynamics.frames import quaternion_to_rotation
+from .dynamics.integrate import rk4_step
+from .dynamics.vehicles import get_vehicle
+from .task.scenario import Scenario
+
+#: 6-DoF acceleration level: the autopilots track v + a * LEAD_TIME (s).
+LEAD_TIME = 1.0
+#: Double integrator at the velocity level: time constant of the velocity tracking (s).
+VELOCITY_TIME_CONSTANT = 1.0
+
+
+def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
+    """Raise ``ValueError`` naming the agent with a NaN or infinite action; clip to [-1, 1]."""
+    actions = np.asarray(actions, dtype=float)
+    finite = np.isfinite(actions).all(axis=-1)
+    if not finite.all():
+        world, agent = (int(v) for v in np.argwhere(~finite)[0][-2:])
+        name = agent_names[agent] if agent_names else f"agent {agent}"
+        raise ValueError(f"action of {name} (world {world}): got "
+                         f"{actions[..., agent, :].reshape(-1, 3)[world].tolist()}; allowed: "
+                         "finite numbers (out-of-range values are clipped to [-1, 1])")
+    return np.clip(actions, -1.0, 1.0)
+
+
+class Fleet(ABC):
+    """Common interface; see the module docstring."""
+
+    state_dim: int
+
+    def __init__(self, scenario: Scenario, batch: int):
+        self.scenario = scenario
+        self.batch = batch
+        self.n = scenario.n_followers
+
+    @abstractmethod
+    def initial_state(self, positions: np.ndarray, heading: float, speed: float) -> np.ndarray:
+        """States ``(batch, followers, state_dim)`` at ``positions``, on ``heading``, at speed."""
+
+    @abstractmethod
+    def step(self, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Apply clipped actions for one control step; returns the new state array."""
+
+    @abstractmethod
+    def position_velocity(self, state: np.ndarray) -> np.ndarray:
+        """``(batch, followers, 6)``: the point the formation is about and its NED velocity."""
+
+
+class DoubleIntegratorFleet(Fleet):
+    state_dim = double_integrator.STATE.size
+
+    def initial_state(self, positions, heading, speed):
+        state = np.zeros((self.batch, self.n, 6))
+        state[..., 0:3] = positions
+        state[..., 3] = speed * np.cos(heading)
+        state[..., 4] = speed * np.sin(heading)
+        return state
+
+    def step(self, state, actions):
+        s = self.scenario
+        if s.action_level == "acceleration":
+            accel = actions * s.max_acceleration
+        else:
+            accel = (actions * s.max_speed - state[..., 3:6]) / VELOCITY_TIME_CONSTANT
+        return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps)
+
+    def position_velocity(self, state):
+        return state
+
+
+class KinematicFleet(Fleet):
+    state_dim = kinematic.STATE.size
+
+    def __init__(self, scenario, batch):
+        super().__init__(scenario, batch)
+        self.params = kinematic.KinematicParams(
+            scenario.per_follower("lambda_v"), scenario.per_follower("lambda_r"),
+            scenario.per_follower("lambda_z"), scenario.per_follower("hand_distance"),
+        )
+
+    def initial_state(self, positions, heading, speed):
+        """Positions are hand points; the centre of gravity sits d behind them."""
+        s = kinematic.STATE
+        state = s.zeros((self.batch, self.n))
+        d = self.params.hand_distance
+        state[..., s.index("x")] = positions[..., 0] - d * np.cos(heading)
+        state[..., s.index("y")] = positions[..., 1] - d * np.sin(heading)
+        state[..., s.index("z")] = positions[..., 2]
+        state[..., s.index("psi")] = heading
+        state[..., s.index("v")] = speed
+        return state
+
+    def step(self, state, actions):
+        s = self.scenario
+        if s.action_level == "acceleration":
+            return rk4_step(kinematic.hand_point_derivative, state, actions * s.max_acceleration,
+                            self.params, s.dt, s.substeps)
+        command = np.stack((
+            (actions[..., 0] + 1) / 2 * s.max_speed,
+            actions[..., 1] * np.radians(s.max_yaw_rate_deg),
+            actions[..., 2] * s.max_heave_rate,
+        ), axis=-1)
+        return rk4_step(kinematic.derivative, state, command, self.params, s.dt, s.substeps)
+
+    def position_velocity(self, state):
+        return kinematic.hand_point(state, self.params)
+
+
+class Fossen6DofFleet(Fleet):
+    """6-DoF vehicles; the autopilot integrators are part of the fleet's state (after the 16
+    vehicle entries), so a whole world is one array."""
+
+    state_dim = fossen6dof.STATE.size + 3
+
+    def __init__(self, scenario, batch):
+        super().__init__(scenario, batch)
+        names = [scenario.vehicles[k % len(scenario.vehicles)] for k in range(self.n)]
+        self.params = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(v) for v in names])
+        self.gains = AutopilotGains()
+        self._vehicle = slice(0, fossen6dof.STATE.size)
+        self._integrators = slice(fossen6dof.STATE.size, self.state_dim)
+
+    def initial_state(self, positions, heading, speed):
+        vehicle = fossen6dof.initial_state(
+            (self.batch, self.n), position=positions,
+            euler=np.array([0.0, 0.0, heading]), surge=speed,
+            rpm=steady_rpm(self.params, np.full(self.n, speed)),
+        )
+        return np.concatenate((vehicle, np.zeros((self.batch, self.n, 3))), axis=-1)
+
+    def step(self, state, actions):
+        s = self.scenario
+        vehicle = fossen6dof.component_major(state[..., self._vehicle])
+        integrators = state[..., self._integrators]
+        if s.action_level == "actuator":
+            p = self.params
+            command = np.stack((actions[..., 0] * p.rudder_max, actions[..., 1] * p.stern_max,
+                                (actions[..., 2] + 1) / 2 * p.rpm_max), axis=-1)
+        else:
+            setpoint = self._setpoint(vehicle, actions)
+            command, integrators = autopilot_command(setpoint, vehicle, integrators,
+                                                     self.params, self.gains, s.dt)
+        vehicle = rk4_step(fossen6dof.derivative, vehicle, command, self.params, s.dt,
+                           s.substeps, fossen6dof.normalise)
+        return np.concatenate((vehicle, integrators), axis=-1)
+
+    def _setpoint(self, vehicle, actions):
+        s = self.scenario
+        if s.action_level == "velocity":
+            return np.stack(((actions[..., 0] + 1) / 2 * s.max_speed,
+                             actions[..., 1] * np.radians(s.max_yaw_rate_deg),
+                             actions[..., 2] * s.max_heave_rate), axis=-1)
+        velocity = self.position_velocity(vehicle)[..., 3:6]
+        target = velocity + actions * s.max_acceleration * LEAD_TIME
+        heading = fossen6dof.euler_angles(vehicle)[..., 2]
+        desired_heading = np.arctan2(target[..., 1], target[..., 0])
+        speed = np.minimum(np.hypot(target[..., 0], target[..., 1]), s.max_speed)
+        yaw_rate = heading_to_yaw_rate(heading, desired_heading, self.gains)
+        heave = np.clip(target[..., 2], -s.max_heave_rate, s.max_heave_rate)
+        return np.stack((speed, yaw_rate, heave), axis=-1)
+
+    def position_velocity(self, state):
+        vehicle = state[..., self._vehicle]
+        s = fossen6dof.STATE
+        rot = quaternion_to_rotation(vehicle[..., s.slice("quaternion")])
+        velocity = np.einsum("...ij,...j->...i", rot, vehicle[..., s.slice("linear_velocity")])
+        return np.concatenate((vehicle[..., s.slice("position")], velocity), axis=-1)
+
+
+FLEETS = {
+    "double_integrator": DoubleIntegratorFleet,
+    "kinematic": KinematicFleet,
+    "fossen6dof": Fossen6DofFleet,
+}
+
+
+def make_fleet(scenario: Scenario, batch: int) -> Fleet:
+    return FLEETS[scenario.model](scenario, batch)

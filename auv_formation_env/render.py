@@ -1,0 +1,119 @@
+"""Rendering: a top view of an episode (trajectories, leader, formation slots, links coloured by
+message age) and a helper that writes an episode to GIF or MP4. matplotlib is imported only here,
+and only when called.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+_figures: dict = {}
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            matplotlib.use("Agg")
+        except Exception:  # pragma: no cover - a GUI backend already in use
+            pass
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_top_view(ax, env) -> None:
+    """Draw the current state of ``env`` (an AUVFormationEnv) onto ``ax``."""
+    world = env.world
+    history = env.history
+    leader = np.array([h["leader"][0:2] for h in history])
+    followers = np.array([h["followers"][:, 0:2] for h in history])
+    ax.plot(leader[:, 1], leader[:, 0], color="tab:red", lw=1.5, label="leader")
+    for i in range(followers.shape[1]):
+        ax.plot(followers[:, i, 1], followers[:, i, 0], lw=0.8, color="tab:blue", alpha=0.6)
+    now = history[-1]
+    slots = now["leader"][None, 0:3] + now["offsets"]
+    ax.scatter(slots[:, 1], slots[:, 0], marker="x", color="0.3", s=30, label="slots")
+    ax.scatter(now["followers"][:, 1], now["followers"][:, 0], color="tab:blue", s=25,
+               label="followers")
+    ax.scatter([now["leader"][1]], [now["leader"][0]], marker="^", color="tab:red", s=60)
+    view = world.channel.view()
+    nodes = np.concatenate((now["leader"][None, 0:3], now["followers"][:, 0:3]))
+    ages = view.age[0]
+    finite = np.isfinite(ages)
+    top = max(float(ages[finite].max()) if finite.any() else 1.0, 1e-6)
+    cmap = _plt().get_cmap("viridis")
+    for link in range(world.links.size):
+        i, j = world.links.receivers[link], world.links.senders[link]
+        if i < j and world.topology.adjacency[j, i] > 0:
+            continue  # draw undirected pairs once
+        color = cmap(min(ages[link] / top, 1.0)) if finite[link] else (0.8, 0.8, 0.8, 1.0)
+        ax.plot(nodes[[i, j], 1], nodes[[i, j], 0], color=color, lw=0.8, alpha=0.8)
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_title(f"{env.scenario.name}  t = {world.time:.1f} s  (links: age, max {top:.2f} s)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="upper left", fontsize=7)
+
+
+def render_frame(env, mode: str):
+    plt = _plt()
+    key = id(env)
+    if key not in _figures:
+        _figures[key] = plt.subplots(figsize=(6, 6), dpi=80)
+    fig, ax = _figures[key]
+    ax.clear()
+    draw_top_view(ax, env)
+    fig.canvas.draw()
+    frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    if mode == "human":
+        plt.pause(0.001)
+        return None
+    return frame
+
+
+def close_windows() -> None:
+    plt = _plt()
+    for fig, _ in _figures.values():
+        plt.close(fig)
+    _figures.clear()
+
+
+def write_episode(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> None:
+    """Write RGB frames to a GIF (Pillow) or MP4 (needs ffmpeg) file."""
+    from .atomic import atomic_write_bytes
+
+    path = Path(path)
+    if not frames:
+        raise ValueError("frames: got none; allowed: at least one RGB frame")
+    if path.suffix.lower() == ".gif":
+        import io
+
+        from PIL import Image
+
+        images = [Image.fromarray(f) for f in frames]
+        buffer = io.BytesIO()
+        images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(1000 / fps), loop=0)
+        atomic_write_bytes(path, buffer.getvalue())
+        return
+    if path.suffix.lower() == ".mp4":
+        plt = _plt()
+        from matplotlib.animation import FFMpegWriter
+
+        if not FFMpegWriter.isAvailable():
+            raise ValueError("path: MP4 needs ffmpeg on PATH; allowed: a .gif path instead")
+        fig, ax = plt.subplots()
+        ax.axis("off")
+        image = ax.imshow(frames[0])
+        writer = FFMpegWriter(fps=fps)
+        with writer.saving(fig, str(path), dpi=80):
+            for frame in frames:
+                image.set_data(frame)
+                writer.grab_frame()
+        plt.close(fig)
+        return
+    raise ValueError(f"path: got {path.suffix!r}; allowed: .gif or .mp4")

@@ -1,0 +1,90 @@
+"""Rewards, true formation metrics and termination, from the true state (never the observation).
+
+Pure functions: they compute, return named terms, and keep nothing between calls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scenario import RewardWeights
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """True per-agent quantities of one step, ``(batch, agents)`` unless stated."""
+
+    formation_error: np.ndarray  # m, distance to the slot: leader + offset
+    neighbour_error: np.ndarray  # m, mean relative-offset error to true graph neighbours
+    velocity_error: np.ndarray  # m/s, |v_i - f|
+    min_separation: np.ndarray  # m, to the nearest other vehicle (leader included)
+    distance_to_leader: np.ndarray  # m
+
+
+def step_metrics(
+    follower_pv: np.ndarray,
+    leader_pv: np.ndarray,
+    offsets: np.ndarray,
+    receivers: np.ndarray,
+    senders: np.ndarray,
+    weights: np.ndarray,
+) -> StepMetrics:
+    """Metrics from true positions and velocities.
+
+    Args:
+        follower_pv: ``(batch, agents, 6)``; leader_pv: ``(batch, 6)``.
+        offsets: ``(batch, agents, 3)`` NED formation offsets.
+        receivers, senders: ``(links,)`` node indices (leader 0, follower i is node i + 1).
+        weights: ``(batch, links)`` current link weights; neighbours are links with weight > 0.
+    """
+    batch, agents = follower_pv.shape[:2]
+    pos = np.concatenate((leader_pv[:, None, 0:3], follower_pv[..., 0:3]), axis=1)
+    node_offsets = np.concatenate((np.zeros((batch, 1, 3)), offsets), axis=1)
+    slot = leader_pv[:, None, 0:3] + offsets
+    formation_error = np.linalg.norm(follower_pv[..., 0:3] - slot, axis=-1)
+    velocity_error = np.linalg.norm(follower_pv[..., 3:6] - leader_pv[:, None, 3:6], axis=-1)
+
+    rel = (pos[:, receivers] - pos[:, senders]) - (node_offsets[:, receivers]
+                                                   - node_offsets[:, senders])
+    link_error = np.linalg.norm(rel, axis=-1) * (weights > 0)
+    incidence = np.zeros((len(receivers), agents + 1))
+    incidence[np.arange(len(receivers)), receivers] = 1.0
+    count = (weights > 0) @ incidence  # (batch, nodes)
+    neighbour_error = ((link_error @ incidence) / np.maximum(count, 1))[:, 1:]
+
+    diff = pos[:, :, None, :] - pos[:, None, :, :]
+    dist = np.sqrt(np.sum(diff * diff, axis=-1))
+    idx = np.arange(agents + 1)
+    dist[:, idx, idx] = np.inf
+    min_separation = dist.min(axis=2)[:, 1:]
+    return StepMetrics(
+        formation_error=formation_error,
+        neighbour_error=neighbour_error,
+        velocity_error=velocity_error,
+        min_separation=min_separation,
+        distance_to_leader=dist[:, 1:, 0],
+    )
+
+
+def reward_terms(
+    metrics: StepMetrics,
+    actions: np.ndarray,
+    weights: RewardWeights,
+    collision_distance: float,
+    near_miss_distance: float,
+    success_threshold: float,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Total reward ``(batch, agents)`` and each weighted term by name (they sum to the total)."""
+    terms = {
+        "formation_leader": -weights.formation_leader * metrics.formation_error,
+        "formation_neighbours": -weights.formation_neighbours * metrics.neighbour_error,
+        "velocity_consensus": -weights.velocity_consensus * metrics.velocity_error,
+        "control_effort": -weights.control_effort * np.sum(actions * actions, axis=-1),
+        "near_miss": -weights.near_miss * (metrics.min_separation < near_miss_distance),
+        "collision": -weights.collision * (metrics.min_separation < collision_distance),
+        "success": weights.success * (metrics.formation_error < success_threshold),
+    }
+    total = sum(terms.values())
+    return total, terms

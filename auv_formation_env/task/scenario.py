@@ -1,0 +1,567 @@
+"""Scenarios: frozen, validated configuration of one formation-control task, with named presets.
+
+A scenario says which vehicles fly, how they talk, what formation they hold along which path, how
+actions are scaled and what is rewarded. Construction validates every field and raises
+``ValueError`` naming the field, the value and what is allowed; :func:`scenario_from_dict` rejects
+unknown keys and lists the allowed ones. Presets can be saved to and loaded from TOML.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import atomic_write_text
+from ..comms import (
+    AcousticDelay,
+    BernoulliLoss,
+    ConstantDelay,
+    GilbertElliottLoss,
+    NoDelay,
+    NoLoss,
+    PerLinkDelay,
+    UniformDelay,
+)
+from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..dynamics.vehicles import VEHICLES
+from .formation import SHAPES, formation_offsets
+from .reference import ReferencePath
+
+MODELS = ("double_integrator", "kinematic", "fossen6dof")
+ACTION_LEVELS = ("acceleration", "velocity", "actuator")
+DELAY_KINDS = ("none", "constant", "uniform", "per_link", "acoustic")
+LOSS_KINDS = ("none", "bernoulli", "gilbert_elliott")
+
+
+def _choice(owner: str, name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: {', '.join(allowed)}")
+
+
+def _positive(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number > 0")
+
+
+def _nonneg(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
+
+
+@dataclass(frozen=True)
+class DelaySpec:
+    """Delay model: kind none | constant (tau) | uniform (tau_min..tau_max per message) |
+    per_link (tau_min..tau_max per link and episode) | acoustic (distance / sound_speed +
+    message_bits / bit_rate + processing, lost beyond max_range). Seconds, metres, bits."""
+
+    kind: str = "none"
+    tau: float = 0.5
+    tau_min: float = 0.0
+    tau_max: float = 1.0
+    sound_speed: float = 1500.0
+    message_bits: float = 256.0
+    bit_rate: float = 5400.0
+    processing: float = 0.05
+    max_range: float = 3000.0
+
+    def __post_init__(self) -> None:
+        _choice("delay", "kind", self.kind, DELAY_KINDS)
+        self.build()  # the models validate their own numbers
+
+    def build(self):
+        if self.kind == "none":
+            return NoDelay()
+        if self.kind == "constant":
+            return ConstantDelay(self.tau)
+        if self.kind == "uniform":
+            return UniformDelay(self.tau_min, self.tau_max)
+        if self.kind == "per_link":
+            return PerLinkDelay(self.tau_min, self.tau_max)
+        return AcousticDelay(self.sound_speed, self.message_bits, self.bit_rate, self.processing,
+                             self.max_range)
+
+
+@dataclass(frozen=True)
+class LossSpec:
+    """Loss model: kind none | bernoulli (p) | gilbert_elliott (p_good_to_bad, p_bad_to_good,
+    loss_good, loss_bad)."""
+
+    kind: str = "none"
+    p: float = 0.0
+    p_good_to_bad: float = 0.05
+    p_bad_to_good: float = 0.3
+    loss_good: float = 0.0
+    loss_bad: float = 1.0
+
+    def __post_init__(self) -> None:
+        _choice("loss", "kind", self.kind, LOSS_KINDS)
+        self.build()
+
+    def build(self):
+        if self.kind == "none":
+            return NoLoss()
+        if self.kind == "bernoulli":
+            return BernoulliLoss(self.p)
+        return GilbertElliottLoss(self.p_good_to_bad, self.p_bad_to_good, self.loss_good,
+                                  self.loss_bad)
+
+
+@dataclass(frozen=True)
+class TopologySpec:
+    """Communication graph over the leader (node 0) and the followers (nodes 1..N).
+
+    Attributes:
+        kind: paper, line, ring, star, complete, knn, random, proximity or hybrid.
+        k: neighbours for knn. p: edge probability for random.
+        comm_range: range (m) for proximity, knn placement and hybrid member links.
+        clusters, cluster_size: hybrid layout (cluster_size counts the pilot);
+            clusters * cluster_size must equal the number of followers.
+        member_links: hybrid member links none | all | range.
+    """
+
+    kind: str = "paper"
+    k: int = 2
+    p: float = 0.5
+    comm_range: float = 400.0
+    clusters: int = 4
+    cluster_size: int = 12
+    member_links: str = "none"
+
+    def __post_init__(self) -> None:
+        _choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
+        _choice("topology", "member_links", self.member_links, ("none", "all", "range"))
+        _positive("topology", "comm_range", self.comm_range)
+
+
+@dataclass(frozen=True)
+class FormationSpec:
+    """Formation shape (see :func:`formation_offsets`), spacing and depth spacing (m), or explicit
+    ``offsets``: one (ahead, starboard, down) triple per follower in the leader's frame (m), which
+    then replace the shape."""
+
+    shape: str = "line_abreast"
+    spacing: float = 5.0
+    depth_spacing: float = 0.0
+    offsets: tuple[tuple[float, float, float], ...] = ()
+
+    def leader_frame_offsets(self, n: int) -> np.ndarray:
+        if self.offsets:
+            return np.asarray(self.offsets, dtype=float)
+        return formation_offsets(self.shape, n, self.spacing, self.depth_spacing)
+
+    def __post_init__(self) -> None:
+        _choice("formation", "shape", self.shape, SHAPES)
+        _positive("formation", "spacing", self.spacing)
+        if not math.isfinite(self.depth_spacing):
+            raise ValueError(f"formation.depth_spacing: got {self.depth_spacing!r}; allowed: "
+                             "a finite number (m)")
+        if self.offsets:
+            arr = np.asarray(self.offsets, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+                raise ValueError(f"formation.offsets: got {self.offsets!r}; allowed: finite "
+                                 "(ahead, starboard, down) triples, one per follower")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the named reward terms; each weighted term is reported in ``infos``.
+
+    Attributes:
+        formation_leader: per metre of distance to the agent's slot (leader + offset).
+        formation_neighbours: per metre of mean relative-offset error to true graph neighbours.
+        velocity_consensus: per m/s of velocity error against the reference f(t).
+        control_effort: per squared normalised action.
+        near_miss: per step while another vehicle is closer than near_miss_distance.
+        collision: once, on a collision (closer than collision_distance).
+        success: per step while the formation error is below success_threshold.
+    """
+
+    formation_leader: float = 1.0
+    formation_neighbours: float = 0.5
+    velocity_consensus: float = 0.1
+    control_effort: float = 0.01
+    near_miss: float = 1.0
+    collision: float = 100.0
+    success: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _nonneg("rewards", f.name, getattr(self, f.name))
+
+
+@dataclass(frozen=True)
+class Randomisation:
+    """Conditions drawn per episode from the episode's generator (for training and evaluation
+    under random delays and topologies). Empty tuples leave the scenario's own setting.
+
+    Attributes:
+        delay_kinds: delay model kinds to draw from (uniformly).
+        tau_range: (low, high) of tau (constant) or tau_max (uniform, per_link), uniform (s).
+        loss_range: (low, high) of the Bernoulli drop probability.
+        topology_kinds: graph kinds to draw from (uniformly).
+    """
+
+    delay_kinds: tuple[str, ...] = ()
+    tau_range: tuple[float, float] = (0.0, 1.0)
+    loss_range: tuple[float, float] = (0.0, 0.0)
+    topology_kinds: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for kind in self.delay_kinds:
+            _choice("randomisation", "delay_kinds", kind, ("none", "constant", "uniform",
+                                                           "per_link"))
+        for kind in self.topology_kinds:
+            _choice("randomisation", "topology_kinds", kind, TOPOLOGY_KINDS)
+        for name, bounds, top in (("tau_range", self.tau_range, math.inf),
+                                  ("loss_range", self.loss_range, 1.0)):
+            lo, hi = bounds
+            if not (0 <= lo <= hi <= top and math.isfinite(hi)):
+                raise ValueError(f"randomisation.{name}: got {bounds}; allowed: 0 <= low <= "
+                                 f"high{' <= 1' if top == 1.0 else ''}")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.delay_kinds or self.topology_kinds or self.loss_range[1] > 0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One formation-control task. Every field is validated at construction.
+
+    Attributes:
+        name, description: labels.
+        n_followers: number of follower vehicles (the agents); the leader is node 0.
+        model: vehicle model of the followers: double_integrator, kinematic or fossen6dof.
+        action_level: acceleration (the paper's Eq. 15 input), velocity (set-points) or actuator
+            (fossen6dof only: rudder, stern plane, rpm).
+        dt: control step (s); also the channel's tick.
+        substeps: RK4 sub-steps per control step.
+        duration: episode length (s); truncation at duration / dt steps.
+        vehicles: fossen6dof parameter sets, cycled over the followers.
+        lambda_v, lambda_r, lambda_z, hand_distance: kinematic time constants (s) and hand-point
+            distance (m); one value for all or one per follower. The paper gives none.
+        leader_spread, follower_spread: initial positions uniform in (-spread, spread) per axis
+            (m), the paper's (-4, 4) and (-8, 8); 6-DoF fleets spread around their slots instead.
+        initial_layout: "uniform" (positions uniform in the spreads, the paper's §4) or
+            "around_slots" (each follower within follower_spread of its formation slot).
+        initial_depth: added to every initial z (m).
+        initial_speed: initial speed along the initial heading (m/s); the paper's 5 m/s.
+        max_acceleration: acceleration-level action scale (m/s^2 per unit action).
+        max_speed, max_yaw_rate_deg, max_heave_rate: velocity-level scales.
+        neighbour_slots: K, the neighbour slots in each observation; >= the largest in-degree.
+        collision_distance, near_miss_distance: separations (m).
+        terminate_on_collision: end the episode on a collision (else it is only penalised and
+            counted); the paper's vehicles are points, so its presets only count.
+        region_radius: episode terminates when a follower is farther than this from the leader (m).
+        success_threshold: formation error (m) counted as success.
+        period: communication period (s); None sends every step. phase: none or tdma.
+        topology, delay, loss, formation, reference, rewards, randomisation: sections.
+    """
+
+    name: str = "custom"
+    description: str = ""
+    n_followers: int = 4
+    model: str = "kinematic"
+    action_level: str = "acceleration"
+    dt: float = 0.1
+    substeps: int = 2
+    duration: float = 60.0
+    vehicles: tuple[str, ...] = ("remus100",)
+    lambda_v: tuple[float, ...] = (1.0,)
+    lambda_r: tuple[float, ...] = (0.5,)
+    lambda_z: tuple[float, ...] = (1.0,)
+    hand_distance: tuple[float, ...] = (0.5,)
+    leader_spread: float = 4.0
+    follower_spread: float = 8.0
+    initial_layout: str = "uniform"
+    initial_depth: float = 0.0
+    initial_speed: float = 5.0
+    max_acceleration: float = 2.0
+    max_speed: float = 8.0
+    max_yaw_rate_deg: float = 30.0
+    max_heave_rate: float = 1.0
+    neighbour_slots: int = 4
+    collision_distance: float = 0.5
+    near_miss_distance: float = 1.5
+    terminate_on_collision: bool = True
+    region_radius: float = 500.0
+    success_threshold: float = 1.0
+    period: float | None = None
+    phase: str = "none"
+    topology: TopologySpec = field(default_factory=TopologySpec)
+    delay: DelaySpec = field(default_factory=DelaySpec)
+    loss: LossSpec = field(default_factory=LossSpec)
+    formation: FormationSpec = field(default_factory=FormationSpec)
+    reference: ReferencePath = field(default_factory=ReferencePath)
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+    randomisation: Randomisation = field(default_factory=Randomisation)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.n_followers, int) and 1 <= self.n_followers <= 10_000):
+            raise ValueError(f"n_followers: got {self.n_followers!r}; allowed: an integer in "
+                             "1..10000")
+        _choice("scenario", "model", self.model, MODELS)
+        _choice("scenario", "action_level", self.action_level, ACTION_LEVELS)
+        if self.action_level == "actuator" and self.model != "fossen6dof":
+            raise ValueError(f"action_level: got 'actuator' with model {self.model!r}; allowed: "
+                             "actuator only with fossen6dof")
+        for name in ("dt", "duration", "max_acceleration", "max_speed", "max_yaw_rate_deg",
+                     "max_heave_rate", "collision_distance", "near_miss_distance",
+                     "region_radius", "success_threshold"):
+            _positive("scenario", name, getattr(self, name))
+        for name in ("leader_spread", "follower_spread", "initial_speed"):
+            _nonneg("scenario", name, getattr(self, name))
+        if not math.isfinite(self.initial_depth):
+            raise ValueError(f"initial_depth: got {self.initial_depth!r}; allowed: finite (m)")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
+            raise ValueError(f"substeps: got {self.substeps!r}; allowed: an integer in 1..100")
+        if self.duration / self.dt > 1e7:
+            raise ValueError(f"duration: {self.duration} s at dt {self.dt} s is over 1e7 steps")
+        if not (isinstance(self.neighbour_slots, int) and self.neighbour_slots >= 1):
+            raise ValueError(f"neighbour_slots: got {self.neighbour_slots!r}; allowed: an "
+                             "integer >= 1")
+        for name in ("lambda_v", "lambda_r", "lambda_z", "hand_distance"):
+            values = getattr(self, name)
+            if len(values) not in (1, self.n_followers) or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values
+            ):
+                raise ValueError(f"{name}: got {values!r}; allowed: one value > 0 or one per "
+                                 f"follower ({self.n_followers})")
+        unknown = [v for v in self.vehicles if v not in VEHICLES]
+        if not self.vehicles or unknown:
+            raise ValueError(f"vehicles: got {self.vehicles!r}; allowed: names from "
+                             f"{', '.join(sorted(VEHICLES))}")
+        _choice("scenario", "phase", self.phase, ("none", "tdma"))
+        _choice("scenario", "initial_layout", self.initial_layout, ("uniform", "around_slots"))
+        if not isinstance(self.terminate_on_collision, bool):
+            raise ValueError(f"terminate_on_collision: got {self.terminate_on_collision!r}; "
+                             "allowed: true or false")
+        if self.period is not None:
+            _positive("scenario", "period", self.period)
+        if self.topology.kind == "hybrid" and (
+            self.topology.clusters * self.topology.cluster_size != self.n_followers
+        ):
+            raise ValueError(
+                f"topology.clusters * topology.cluster_size: got {self.topology.clusters} * "
+                f"{self.topology.cluster_size}; allowed: equal to n_followers "
+                f"({self.n_followers})")
+        if self.formation.offsets and len(self.formation.offsets) != self.n_followers:
+            raise ValueError(f"formation.offsets: got {len(self.formation.offsets)} slots; "
+                             f"allowed: one per follower ({self.n_followers})")
+        if self.topology.kind == "paper" and self.n_followers != 4:
+            raise ValueError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
+                             f"{self.n_followers}; allowed: 4")
+
+    @property
+    def n_nodes(self) -> int:
+        return self.n_followers + 1
+
+    @property
+    def max_steps(self) -> int:
+        return round(self.duration / self.dt)
+
+    def per_follower(self, name: str) -> np.ndarray:
+        values = np.asarray(getattr(self, name), dtype=float)
+        return np.broadcast_to(values, (self.n_followers,)).copy()
+
+    def with_overrides(self, **overrides: Any) -> Scenario:
+        """A copy with fields replaced; sections accept dicts (``delay={"kind": "constant"}``)."""
+        return scenario_from_dict(_merge(scenario_to_dict(self), overrides))
+
+
+# --- dict and TOML round trips --------------------------------------------------------------
+
+_SECTIONS = {
+    "topology": TopologySpec,
+    "delay": DelaySpec,
+    "loss": LossSpec,
+    "formation": FormationSpec,
+    "reference": ReferencePath,
+    "rewards": RewardWeights,
+    "randomisation": Randomisation,
+}
+
+
+def _merge(base: dict, overrides: dict) -> dict:
+    out = dict(base)
+    for key, value in overrides.items():
+        if key in _SECTIONS and isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = {**out[key], **value}
+        else:
+            out[key] = value
+    return out
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: got {data!r}; allowed: a table of keys")
+    allowed = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ValueError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(unknown)}; allowed: {', '.join(allowed)}")
+    kwargs = {}
+    for key, value in data.items():
+        if key in _SECTIONS and cls is Scenario:
+            value = _build(_SECTIONS[key], value, key)
+        elif isinstance(value, list):
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: dict) -> Scenario:
+    """Build a :class:`Scenario` from plain data; unknown keys are an error listing allowed ones."""
+    return _build(Scenario, data, "scenario")
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    return dataclasses.asdict(scenario)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def save_toml(scenario: Scenario, path: str | Path) -> None:
+    """Write the scenario as TOML (atomically); ``None`` values are left out."""
+    data = scenario_to_dict(scenario)
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items()
+             if k not in _SECTIONS and v is not None]
+    for section in _SECTIONS:
+        lines.append(f"\n[{section}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items() if v is not None]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def load_toml(path: str | Path) -> Scenario:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    with open(path, "rb") as handle:
+        try:
+            data = tomllib.load(handle)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data)
+
+
+# --- presets --------------------------------------------------------------------------------
+
+PAPER_HOMOGENEOUS = Scenario(
+    name="paper-homogeneous",
+    description="Chen et al. (2022) §4.1: 1 virtual leader + 4 followers, printed graph, "
+                "tau = 0.5 s, line abreast, Eq. 11 kinematics at the acceleration level",
+    n_followers=4,
+    model="kinematic",
+    action_level="acceleration",
+    dt=0.05,
+    substeps=1,
+    duration=60.0,
+    topology=TopologySpec(kind="paper"),
+    delay=DelaySpec(kind="constant", tau=0.5),
+    formation=FormationSpec(shape="line_abreast", spacing=5.0),
+    reference=ReferencePath(kind="straight", speed=5.0, heading_deg=0.0),
+    terminate_on_collision=False,
+    collision_distance=0.2,
+    near_miss_distance=1.0,
+)
+
+PRESETS: dict[str, Scenario] = {
+    "paper-homogeneous": PAPER_HOMOGENEOUS,
+    "paper-heterogeneous": replace(
+        PAPER_HOMOGENEOUS,
+        name="paper-heterogeneous",
+        description="Chen et al. (2022) §4.2: a heterogeneous group (per-follower time "
+                    "constants and hand-point distances), tau = 0.5 s",
+        lambda_v=(0.5, 1.0, 1.5, 2.0),
+        lambda_r=(0.3, 0.5, 0.7, 0.9),
+        lambda_z=(0.6, 0.8, 1.0, 1.2),
+        hand_distance=(0.4, 0.5, 0.6, 0.7),
+    ),
+    "paper-double-integrator": replace(
+        PAPER_HOMOGENEOUS,
+        name="paper-double-integrator",
+        description="The paper's graph and delay on the double integrator of Eq. 15, where "
+                    "its theory is exact",
+        model="double_integrator",
+    ),
+    "paper-random-delay": replace(
+        PAPER_HOMOGENEOUS,
+        name="paper-random-delay",
+        description="The paper's scenario with the delay model and its bound drawn per episode "
+                    "(constant, uniform or per-link; tau or tau_max ~ U(0, 1.5) s) and "
+                    "Bernoulli loss p ~ U(0, 0.2)",
+        randomisation=Randomisation(delay_kinds=("constant", "uniform", "per_link"),
+                                    tau_range=(0.0, 1.5), loss_range=(0.0, 0.2)),
+    ),
+    "random-topology": replace(
+        PAPER_HOMOGENEOUS,
+        name="random-topology",
+        description="Four followers, graph drawn per episode (ring, line, star, complete, "
+                    "random), delay model and bound drawn per episode",
+        topology=TopologySpec(kind="ring"),
+        randomisation=Randomisation(delay_kinds=("constant", "uniform"), tau_range=(0.0, 1.5),
+                                    topology_kinds=("ring", "line", "star", "complete",
+                                                    "random")),
+    ),
+    "remus-hybrid": Scenario(
+        name="remus-hybrid",
+        description="48 REMUS 100 vehicles in 4 clusters of 12 under the hybrid topology of §2.3, "
+                    "acoustic delays, 10 % loss, TDMA sends every 2 s, grid formation",
+        n_followers=48,
+        model="fossen6dof",
+        action_level="acceleration",
+        dt=0.1,
+        substeps=1,
+        duration=300.0,
+        vehicles=("remus100",),
+        initial_depth=20.0,
+        initial_speed=1.5,
+        follower_spread=3.0,
+        initial_layout="around_slots",
+        max_acceleration=0.3,
+        max_speed=2.5,
+        max_yaw_rate_deg=8.0,
+        max_heave_rate=0.5,
+        neighbour_slots=12,
+        collision_distance=1.0,
+        near_miss_distance=3.0,
+        region_radius=2000.0,
+        success_threshold=3.0,
+        period=2.0,
+        phase="tdma",
+        topology=TopologySpec(kind="hybrid", clusters=4, cluster_size=12),
+        delay=DelaySpec(kind="acoustic"),
+        loss=LossSpec(kind="bernoulli", p=0.1),
+        formation=FormationSpec(shape="grid", spacing=15.0),
+        reference=ReferencePath(kind="straight", speed=1.5),
+    ),
+}
+
+
+def get_scenario(name: str | Scenario, **overrides: Any) -> Scenario:
+    """A preset by name (or a Scenario as is), with overrides applied."""
+    if isinstance(name, Scenario):
+        base = name
+    else:
+        try:
+            base = PRESETS[name]
+        except KeyError:
+            raise ValueError(f"scenario: got {name!r}; allowed: {', '.join(PRESETS)}") from None
+    return base.with_overrides(**overrides) if overrides else base

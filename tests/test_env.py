@@ -1,0 +1,259 @@
+"""The ParallelEnv and its AEC form: PettingZoo conformance, determinism, stale-state
+observations against the true history, and bad input."""
+
+import hashlib
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+
+import auv_formation_env as afe
+from auv_formation_env.environment import AUVFormationEnv
+from auv_formation_env.task.scenario import PRESETS, get_scenario, load_toml, save_toml
+
+SHORT = {"duration": 3.0}
+COMBINATIONS = [
+    ("double_integrator", "acceleration"), ("double_integrator", "velocity"),
+    ("kinematic", "acceleration"), ("kinematic", "velocity"),
+    ("fossen6dof", "acceleration"), ("fossen6dof", "velocity"), ("fossen6dof", "actuator"),
+]
+
+
+def small(model, level, **extra):
+    return dict(model=model, action_level=level, initial_speed=1.5 if model == "fossen6dof"
+                else 5.0, initial_depth=10.0, **SHORT, **extra)
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_parallel_api_for_every_preset(preset):
+    cycles = 20 if preset == "remus-hybrid" else 60
+    parallel_api_test(afe.parallel_env(preset, duration=4.0), num_cycles=cycles)
+
+
+@pytest.mark.parametrize("model, level", COMBINATIONS)
+def test_parallel_and_aec_api_for_every_model_and_action_level(model, level):
+    parallel_api_test(afe.parallel_env("paper-homogeneous", **small(model, level)),
+                      num_cycles=40)
+    with pytest.warns(UserWarning):  # PettingZoo warns about unbounded observation spaces
+        api_test(afe.env("paper-homogeneous", **small(model, level)), num_cycles=20)
+
+
+def test_aec_api_for_presets():
+    for preset in ("paper-homogeneous", "random-topology"):
+        with pytest.warns(UserWarning):
+            api_test(afe.env(preset, duration=4.0), num_cycles=30)
+
+
+def test_pettingzoo_seed_test():
+    parallel_seed_test(lambda: afe.parallel_env("paper-random-delay", duration=4.0))
+
+
+def rollout(preset, seed, steps=None, **overrides):
+    """Whole episode with seeded random actions; returns everything that came out."""
+    env = afe.parallel_env(preset, **overrides)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed + 1000)
+    out = [obs]
+    while env.agents and (steps is None or len(out) <= steps):
+        actions = {a: rng.uniform(-1, 1, 3) for a in env.agents}
+        out.append(env.step(actions))
+    return out
+
+
+def digest(episode) -> str:
+    h = hashlib.sha256()
+    for item in episode:
+        for part in item if isinstance(item, tuple) else (item,):
+            for key in sorted(part):
+                value = part[key]
+                if isinstance(value, dict):
+                    h.update(json.dumps(value, sort_keys=True).encode())
+                else:
+                    h.update(np.asarray(value, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("preset", ["paper-random-delay", "random-topology"])
+def test_whole_episode_is_deterministic_and_seed_dependent(preset):
+    a = digest(rollout(preset, 7, duration=6.0))
+    b = digest(rollout(preset, 7, duration=6.0))
+    c = digest(rollout(preset, 8, duration=6.0))
+    assert a == b and a != c
+
+
+def test_whole_episode_is_the_same_in_another_process():
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_env import rollout, digest; "
+            "print(digest(rollout('paper-random-delay', 3, duration=6.0)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == digest(rollout("paper-random-delay", 3, duration=6.0))
+
+
+def test_consecutive_observations_do_not_share_memory():
+    env = afe.parallel_env("paper-homogeneous")
+    first, _ = env.reset(seed=0)
+    second = env.step({a: np.zeros(3) for a in env.agents})[0]
+    for agent in env.possible_agents:
+        assert not np.shares_memory(first[agent], second[agent])
+    assert not np.shares_memory(second["follower_0"], second["follower_1"])
+
+
+def neighbour_truth(env, history_index):
+    frame = env.history[history_index]
+    return np.concatenate((frame["leader"][None], frame["followers"]), axis=0)
+
+
+@pytest.mark.parametrize("model", ["double_integrator", "kinematic", "fossen6dof"])
+def test_zero_delay_neighbour_fields_equal_the_true_current_states(model):
+    env = afe.parallel_env("paper-homogeneous", **small(model, "acceleration"),
+                           delay={"kind": "none"})
+    obs, _ = env.reset(seed=1)
+    for _ in range(10):
+        obs = env.step({a: 0.3 * np.ones(3) for a in env.agents})[0]
+    truth = neighbour_truth(env, -1)
+    links = env.world.links
+    for i, agent in enumerate(env.possible_agents):
+        f = env.layout.decode(obs[agent])
+        for k, link in enumerate(env.world.slot_links[i]):
+            if link < 0:
+                continue
+            sender = links.senders[link]
+            assert f["valid"][k] == 1 and f["age"][k] == 0
+            np.testing.assert_allclose(f["relative_position"][k],
+                                       truth[sender, 0:3] - truth[i + 1, 0:3], atol=1e-9)
+            np.testing.assert_allclose(f["velocity"][k], truth[sender, 3:6], atol=1e-9)
+
+
+@pytest.mark.parametrize("delay", [0.5, 0.23])
+def test_constant_delay_neighbour_fields_are_the_true_states_d_seconds_ago(delay):
+    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": delay})
+    obs, _ = env.reset(seed=2)
+    lag = int(np.ceil(delay / env.scenario.dt - 1e-9))
+    rng = np.random.default_rng(0)
+    for step in range(1, 40):
+        obs = env.step({a: rng.uniform(-1, 1, 3) for a in env.agents})[0]
+        now, then = neighbour_truth(env, step), (neighbour_truth(env, step - lag)
+                                                 if step >= lag else None)
+        for i, agent in enumerate(env.possible_agents):
+            f = env.layout.decode(obs[agent])
+            for k, link in enumerate(env.world.slot_links[i]):
+                if link < 0:
+                    continue
+                if then is None:
+                    assert f["valid"][k] == 0
+                    continue
+                sender = env.world.links.senders[link]
+                assert f["age"][k] == pytest.approx(lag * env.scenario.dt)
+                np.testing.assert_allclose(f["relative_position"][k],
+                                           then[sender, 0:3] - now[i + 1, 0:3], atol=1e-9)
+                np.testing.assert_allclose(f["velocity"][k], then[sender, 3:6], atol=1e-9)
+                np.testing.assert_allclose(f["own_velocity_at_send"][k], then[i + 1, 3:6],
+                                           atol=1e-9)
+
+
+def test_state_is_the_global_true_state():
+    env = afe.parallel_env("paper-homogeneous")
+    env.reset(seed=0)
+    env.step({a: np.zeros(3) for a in env.agents})
+    state = env.state()
+    assert state.shape == env.state_space.shape
+    frame = env.history[-1]
+    np.testing.assert_allclose(state[1:7], frame["leader"])
+    np.testing.assert_allclose(state[10:16], frame["followers"][0])
+
+
+def test_infos_carry_reward_terms_that_sum_to_the_reward():
+    env = afe.parallel_env("paper-homogeneous")
+    env.reset(seed=0)
+    _, rewards, _, _, infos = env.step({a: np.full(3, 0.5) for a in env.agents})
+    for agent, info in infos.items():
+        terms = sum(v for k, v in info.items() if k.startswith("reward_"))
+        assert terms == pytest.approx(rewards[agent])
+        assert info["formation_error"] >= 0 and info["min_separation"] > 0
+
+
+def test_truncation_at_the_horizon_and_not_termination():
+    env = afe.parallel_env("paper-homogeneous", duration=1.0)
+    env.reset(seed=0)
+    steps, result = 0, None
+    while env.agents:
+        result = env.step({a: np.zeros(3) for a in env.agents})
+        steps += 1
+    assert steps == 20
+    assert all(result[3].values()) and not any(result[2].values())
+
+
+def test_nan_action_names_the_agent_and_out_of_range_is_clipped():
+    env = afe.parallel_env("paper-homogeneous")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="follower_2"):
+        env.step({a: (np.array([np.nan, 0, 0]) if a == "follower_2" else np.zeros(3))
+                  for a in env.agents})
+    big = afe.parallel_env("paper-homogeneous")
+    unit = afe.parallel_env("paper-homogeneous")
+    big.reset(seed=4)
+    unit.reset(seed=4)
+    ob = big.step({a: np.array([7.0, -9.0, 0.5]) for a in big.agents})[0]
+    ou = unit.step({a: np.array([1.0, -1.0, 0.5]) for a in unit.agents})[0]
+    for agent in ob:
+        np.testing.assert_array_equal(ob[agent], ou[agent])
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"scenario": "paper-nope"}, "allowed: paper-homogeneous"),
+        ({"speling": 3}, "unknown key speling; allowed: name"),
+        ({"delay": {"kind": "constant", "tua": 1}}, "unknown key tua"),
+        ({"neighbour_slots": 2}, "neighbour_slots: got 2; allowed: at least the largest"),
+        ({"formation": {"offsets": [[1, 0, 0]] * 3}}, "formation.offsets: got 3 slots"),
+        ({"delay": {"kind": "constant", "tau": -1}}, "tau"),
+        ({"model": "submarine"}, "model"),
+        ({"action_level": "actuator"}, "actuator only with fossen6dof"),
+    ],
+)
+def test_bad_configuration_raises_with_allowed_values(kwargs, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        env = afe.parallel_env(**kwargs)
+        env.reset(seed=0)
+
+
+def test_scenario_round_trips_through_toml(tmp_path):
+    for name, scenario in PRESETS.items():
+        path = tmp_path / f"{name}.toml"
+        save_toml(scenario, path)
+        assert load_toml(path) == scenario
+    path.write_text("n_followers = 4\nwarp_drive = true\n")
+    with pytest.raises(ValueError, match="unknown key warp_drive"):
+        load_toml(path)
+
+
+def test_overrides_replace_fields_and_sections():
+    s = get_scenario("paper-homogeneous", dt=0.1, delay={"tau": 0.3})
+    assert s.dt == 0.1 and s.delay.kind == "constant" and s.delay.tau == 0.3
+
+
+def test_rgb_array_render_and_gif(tmp_path):
+    from auv_formation_env.render import write_episode
+
+    env = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array")
+    env.reset(seed=0)
+    frames = [env.render()]
+    for _ in range(3):
+        env.step({a: np.zeros(3) for a in env.agents})
+        frames.append(env.render())
+    assert frames[0].ndim == 3 and frames[0].shape[2] == 3 and frames[0].dtype == np.uint8
+    write_episode(frames, tmp_path / "episode.gif")
+    assert (tmp_path / "episode.gif").read_bytes()[:3] == b"GIF"
+    env.close()
+
+
+def test_importing_the_environment_does_not_import_matplotlib():
+    code = ("import sys, auv_formation_env as a; e = a.parallel_env(); e.reset(seed=0); "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "False"
