@@ -211,6 +211,39 @@ def _cmd_topology(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- bench ----------------------------------------------------------------------------------
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import os
+    import platform
+
+    from .benchmarks.env import run_all
+
+    result = run_all(quick=args.quick)
+    result["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
+                         "processor": platform.processor() or platform.machine(),
+                         "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print("ParallelEnv env-steps/s (ring graph, constant 0.5 s delay):")
+    for row in result["parallel_env"]:
+        print(f"  {row['model']:<18} N = {row['followers']:>3}: {row['env_steps_per_s']:>9,.0f}")
+    print("VecEnv agent-steps/s:")
+    if isinstance(result["vec_env"], str):
+        print(f"  {result['vec_env']}")
+    else:
+        for row in result["vec_env"]:
+            print(f"  {row['model']:<18} {row['slots']} slots: "
+                  f"{row['agent_steps_per_s']:>11,.0f}")
+    print("ParallelEnv under the hybrid topology (kinematic):")
+    for row in result["hybrid"]:
+        print(f"  {row['followers']:>5} followers, {row['links']:>5} links: "
+              f"{row['env_steps_per_s']:>8,.1f} env-steps/s, "
+              f"{row['us_per_agent_plus_link']:.2f} us per (agent + link)")
+    return 0
+
+
 # --- entry point ----------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
@@ -262,6 +295,11 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--plot", help="write a picture of the graph (PNG)")
     topo.add_argument("--json", action="store_true")
     topo.set_defaults(func=_cmd_topology)
+
+    bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
+    bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")
+    bench.add_argument("--json", action="store_true")
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

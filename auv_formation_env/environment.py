@@ -102,7 +102,7 @@ class AUVFormationEnv(ParallelEnv):
         return self.world.global_state()[0].copy()
 
     def _frame(self) -> dict:
-        pv = self.world.fleet.position_velocity(self.world.state)[0]
+        pv = self.world.follower_pv[0]
         return {"time": self.world.time, "leader": self.world.leader_pv[0].copy(),
                 "followers": pv.copy(), "offsets": self.world.offsets[0].copy()}
 

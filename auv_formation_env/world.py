@@ -111,6 +111,7 @@ class BatchedWorld:
             followers = slots + init_rng.uniform(-scenario.follower_spread,
                                                  scenario.follower_spread, size=(b, n, 3))
         self.state = self.fleet.initial_state(followers, heading, scenario.initial_speed)
+        self.follower_pv = self.fleet.position_velocity(self.state)
 
         first = np.concatenate((self.leader_start[:1], followers[0]), axis=0)
         self.topology = build_topology(scenario.topology, scenario.n_nodes, first,
@@ -164,11 +165,12 @@ class BatchedWorld:
             raise ValueError(f"actions: got shape {actions.shape}; allowed: {expected}")
         actions = check_actions(actions, agent_names)
         self.state = self.fleet.step(self.state, actions)  # 1-2: action adapter and dynamics
+        self.follower_pv = self.fleet.position_velocity(self.state)  # once per step
         self.step_count += 1
         self._leader()
         view = self.channel.step(self._payload(), self._node_positions())  # 3: channel
         observation = self._observe(view)  # 4: task
-        metrics = step_metrics(self.fleet.position_velocity(self.state), self.leader_pv,
+        metrics = step_metrics(self.follower_pv, self.leader_pv,
                                self.offsets, self.links.receivers, self.links.senders,
                                self.weights)
         s = self.scenario
@@ -197,26 +199,23 @@ class BatchedWorld:
         self.node_offsets = np.concatenate((np.zeros((self.batch, 1, 3)), self.offsets), axis=1)
 
     def _payload(self) -> np.ndarray:
-        pv = np.concatenate((self.leader_pv[:, None, :], self.fleet.position_velocity(self.state)),
-                            axis=1)
+        pv = np.concatenate((self.leader_pv[:, None, :], self.follower_pv), axis=1)
         reference = np.broadcast_to(self.leader_pv[:, None, 3:6], (*pv.shape[:2], 3))
         return np.concatenate((pv, reference), axis=-1)
 
     def _node_positions(self) -> np.ndarray:
-        return np.concatenate((self.leader_pv[:, None, 0:3],
-                               self.fleet.position_velocity(self.state)[..., 0:3]), axis=1)
+        return np.concatenate((self.leader_pv[:, None, 0:3], self.follower_pv[..., 0:3]), axis=1)
 
     def _observe(self, view) -> np.ndarray:
         return build_observation(
-            self.layout, self.fleet.position_velocity(self.state), self.offsets,
+            self.layout, self.follower_pv, self.offsets,
             self.leader_pv[:, 3:6], self.reference_acceleration, self.slot_links,
             self.slot_is_leader, self.node_offsets, self.links.senders, view, self.weights)
 
     def global_state(self) -> np.ndarray:
         """True state for centralised critics ``(batch, 10 + 9 N)``: time, leader position and
         velocity, f'(t), then per follower its position, velocity and NED offset."""
-        follower = np.concatenate((self.fleet.position_velocity(self.state), self.offsets),
-                                  axis=-1)
+        follower = np.concatenate((self.follower_pv, self.offsets), axis=-1)
         return np.concatenate((np.full((self.batch, 1), self.time), self.leader_pv,
                                self.reference_acceleration,
                                follower.reshape(self.batch, -1)), axis=1)

@@ -150,3 +150,13 @@ def test_channel_benchmark_prints_figures():
     )
     rows = json.loads(out.stdout)
     assert [r["links"] for r in rows] == [10, 100]
+
+
+def test_bench_quick_prints_figures(capsys):
+    code, out, _ = run_cli(capsys, "bench", "--quick", "--json")
+    assert code == 0
+    result = json.loads(out)
+    assert {r["model"] for r in result["parallel_env"]} == {"double_integrator", "kinematic",
+                                                           "fossen6dof"}
+    assert all(r["env_steps_per_s"] > 0 for r in result["parallel_env"])
+    assert result["hybrid"][0]["links"] > 0

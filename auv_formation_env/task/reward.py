@@ -54,18 +54,45 @@ def step_metrics(
     count = (weights > 0) @ incidence  # (batch, nodes)
     neighbour_error = ((link_error @ incidence) / np.maximum(count, 1))[:, 1:]
 
-    diff = pos[:, :, None, :] - pos[:, None, :, :]
-    dist = np.sqrt(np.sum(diff * diff, axis=-1))
-    idx = np.arange(agents + 1)
-    dist[:, idx, idx] = np.inf
-    min_separation = dist.min(axis=2)[:, 1:]
     return StepMetrics(
         formation_error=formation_error,
         neighbour_error=neighbour_error,
         velocity_error=velocity_error,
-        min_separation=min_separation,
-        distance_to_leader=dist[:, 1:, 0],
+        min_separation=nearest_distance(pos)[:, 1:],
+        distance_to_leader=np.linalg.norm(follower_pv[..., 0:3] - leader_pv[:, None, 0:3],
+                                          axis=-1),
     )
+
+
+#: Above this many vehicles per world, nearest neighbours come from a k-d tree (O(n log n))
+#: instead of all pairwise distances (O(n^2)).
+PAIRWISE_LIMIT = 64
+
+
+def nearest_distance(positions: np.ndarray) -> np.ndarray:
+    """Distance from each vehicle to the nearest other vehicle of its world, ``(batch, n)``.
+
+    Small worlds use all pairwise distances. Large ones use one k-d tree over every world at
+    once, the worlds shifted apart along x by more than their extent, so no Python loop runs over
+    worlds and the cost grows as n log n.
+    """
+    batch, n = positions.shape[:2]
+    if n < 2:
+        return np.full((batch, n), np.inf)
+    if n <= PAIRWISE_LIMIT:
+        diff = positions[:, :, None, :] - positions[:, None, :, :]
+        dist = np.sqrt(np.sum(diff * diff, axis=-1))
+        idx = np.arange(n)
+        dist[:, idx, idx] = np.inf
+        return dist.min(axis=2)
+    from scipy.spatial import cKDTree
+
+    centred = positions - positions.mean(axis=1, keepdims=True)
+    extent = float(np.abs(centred).max()) + 1.0
+    shifted = centred.copy()
+    shifted[..., 0] += (4.0 * extent) * np.arange(batch)[:, None]
+    distance, _ = cKDTree(shifted.reshape(-1, 3)).query(shifted.reshape(-1, 3), k=2)
+    return distance[:, 1].reshape(batch, n)
 
 
 def reward_terms(

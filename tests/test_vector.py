@@ -1,0 +1,83 @@
+"""The SB3 VecEnv over the batched core: SB3's VecEnv semantics and a reproducible PPO run."""
+
+import numpy as np
+import pytest
+
+sb3 = pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+from auv_formation_env.vector import make_vec_env  # noqa: E402
+
+
+def test_reset_returns_observations_only_and_fills_reset_infos():
+    venv = make_vec_env("paper-homogeneous", n_envs=3, seed=0)
+    obs = venv.reset()
+    assert isinstance(obs, np.ndarray) and obs.shape == (12, venv.observation_space.shape[0])
+    assert obs.dtype == np.float32 and len(venv.reset_infos) == 12
+
+
+def test_seed_is_applied_once_at_the_next_reset():
+    venv = make_vec_env("paper-homogeneous", n_envs=2)
+    venv.seed(5)
+    first = venv.reset()
+    second = venv.reset()
+    venv.seed(5)
+    again = venv.reset()
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(first, second)
+
+
+def test_auto_reset_with_terminal_observation_and_truncation_flag():
+    venv = make_vec_env("paper-homogeneous", n_envs=2, seed=1, duration=1.0)
+    venv.reset()
+    actions = np.zeros((venv.num_envs, 3))
+    for step in range(1, 21):
+        obs, rewards, dones, infos = venv.step(actions)
+        if step < 20:
+            assert not dones.any()
+    assert dones.all()
+    for info in infos:
+        assert info["TimeLimit.truncated"] is True
+        assert info["terminal_observation"].shape == venv.observation_space.shape
+    assert venv.world.step_count == 0  # auto-reset happened
+    assert not np.array_equal(obs[0], infos[0]["terminal_observation"])
+
+
+def test_termination_is_not_reported_as_truncation():
+    # Followers start up to ~14 m from the leader; with a 13 m region some worlds end at once.
+    venv = make_vec_env("paper-homogeneous", n_envs=8, seed=3, region_radius=13.0)
+    venv.reset()
+    _, _, dones, infos = venv.step(np.zeros((venv.num_envs, 3)))
+    assert dones.all()
+    flags = np.array([info["TimeLimit.truncated"] for info in infos]).reshape(8, 4)
+    terminated_worlds = ~flags[:, 0]
+    assert terminated_worlds.any() and not terminated_worlds.all()
+    assert np.all(flags == flags[:, :1])  # a world's agents agree
+
+
+def test_get_attr_set_attr_env_method_env_is_wrapped():
+    venv = make_vec_env("paper-homogeneous", n_envs=2, seed=0)
+    assert venv.get_attr("n_agents") == [4] * 8
+    assert venv.get_attr("n_agents", indices=[0, 3]) == [4, 4]
+    venv.set_attr("custom_flag", 7)
+    assert venv.get_attr("custom_flag", indices=1) == [7]
+    assert venv.env_method("seed", 3, indices=[0]) == [[3 + k for k in range(8)]]
+    assert venv.env_is_wrapped(VecMonitor) == [False] * 8
+    assert venv.render_mode is None
+
+
+def test_wrappers_and_ppo_train_reproducibly():
+    def train():
+        torch.set_num_threads(1)
+        venv = VecNormalize(VecMonitor(make_vec_env("paper-random-delay", n_envs=2, seed=0,
+                                                    duration=3.0)))
+        model = PPO("MlpPolicy", venv, n_steps=128, batch_size=128, n_epochs=2, seed=0,
+                    device="cpu", verbose=0)
+        model.learn(total_timesteps=3072)
+        return np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
+
+    first, second = train(), train()
+    np.testing.assert_array_equal(first, second)
