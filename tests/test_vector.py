@@ -35,7 +35,7 @@ def test_auto_reset_with_terminal_observation_and_truncation_flag():
     venv.reset()
     actions = np.zeros((venv.num_envs, 3))
     for step in range(1, 21):
-        obs, rewards, dones, infos = venv.step(actions)
+        obs, _, dones, infos = venv.step(actions)
         if step < 20:
             assert not dones.any()
     assert dones.all()
