@@ -1,7 +1,8 @@
 """The PettingZoo ParallelEnv: the batch-of-one view of :class:`BatchedWorld`.
 
 Agents are the followers, ``follower_0`` ... ``follower_{N-1}`` (graph nodes 1..N; node 0 is the
-scripted virtual leader). Dicts are made here, at the API boundary, and nowhere else.
+scripted virtual leader), plus ``leader`` (node 0) when the scenario's ``leader`` is "agent".
+Dicts are made here, at the API boundary, and nowhere else.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ class AUVFormationEnv(ParallelEnv):
     Args:
         scenario: a preset name or a :class:`Scenario`.
         render_mode: None, "rgb_array" or "human".
+        render_view: "top" (links coloured by message age) or "3d" (trajectories with depth).
         **overrides: scenario fields to replace (sections as dicts).
 
     Observations follow :class:`~auv_formation_env.task.observation.ObservationLayout`
@@ -40,15 +42,19 @@ class AUVFormationEnv(ParallelEnv):
     }
 
     def __init__(self, scenario: str | Scenario = "paper-homogeneous",
-                 render_mode: str | None = None, **overrides: Any):
+                 render_mode: str | None = None, render_view: str = "top", **overrides: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: got {render_mode!r}; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
+        if render_view not in ("top", "3d"):
+            raise ValueError(f"render_view: got {render_view!r}; allowed: top, 3d")
         self.render_mode = render_mode
+        self.render_view = render_view
         self.scenario = get_scenario(scenario, **overrides)
         self.world = BatchedWorld(self.scenario, batch=1)
         self.layout = self.world.layout
-        self.possible_agents = [f"follower_{i}" for i in range(self.scenario.n_followers)]
+        followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
+        self.possible_agents = (["leader"] if self.world.lead_agent else []) + followers
         self.agents: list[str] = []
         bound = np.inf
         self._observation_space = spaces.Box(-bound, bound, (self.layout.size,), np.float64)
@@ -102,9 +108,11 @@ class AUVFormationEnv(ParallelEnv):
         return self.world.global_state()[0].copy()
 
     def _frame(self) -> dict:
-        pv = self.world.follower_pv[0]
-        return {"time": self.world.time, "leader": self.world.leader_pv[0].copy(),
-                "followers": pv.copy(), "offsets": self.world.offsets[0].copy()}
+        world = self.world
+        return {"time": world.time, "leader": world.node_pv[0, 0].copy(),
+                "followers": world.node_pv[0, 1:].copy(),
+                "offsets": world.node_offsets[0, 1:].copy(),
+                "reference": world.reference_pv[0].copy()}
 
     @property
     def history(self) -> list[dict]:

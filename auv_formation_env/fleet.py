@@ -64,7 +64,12 @@ class Fleet(ABC):
     def __init__(self, scenario: Scenario, batch: int):
         self.scenario = scenario
         self.batch = batch
-        self.n = scenario.n_followers
+        self.n = scenario.n_followers + int(scenario.leader == "agent")
+
+    def per_vehicle(self, name: str) -> np.ndarray:
+        """A per-follower scenario value for every vehicle; a leader agent takes follower 0's."""
+        values = self.scenario.per_follower(name)
+        return np.concatenate((values[:1], values)) if len(values) < self.n else values
 
     @abstractmethod
     def initial_state(self, positions: np.ndarray, heading: float, speed: float) -> np.ndarray:
@@ -107,8 +112,8 @@ class KinematicFleet(Fleet):
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
         self.params = kinematic.KinematicParams(
-            scenario.per_follower("lambda_v"), scenario.per_follower("lambda_r"),
-            scenario.per_follower("lambda_z"), scenario.per_follower("hand_distance"),
+            self.per_vehicle("lambda_v"), self.per_vehicle("lambda_r"),
+            self.per_vehicle("lambda_z"), self.per_vehicle("hand_distance"),
         )
 
     def initial_state(self, positions, heading, speed):

@@ -35,7 +35,7 @@ def draw_top_view(ax, env) -> None:
     for i in range(followers.shape[1]):
         ax.plot(followers[:, i, 1], followers[:, i, 0], lw=0.8, color="tab:blue", alpha=0.6)
     now = history[-1]
-    slots = now["leader"][None, 0:3] + now["offsets"]
+    slots = now["reference"][None, 0:3] + now["offsets"]
     ax.scatter(slots[:, 1], slots[:, 0], marker="x", color="0.3", s=30, label="slots")
     ax.scatter(now["followers"][:, 1], now["followers"][:, 0], color="tab:blue", s=25,
                label="followers")
@@ -59,14 +59,40 @@ def draw_top_view(ax, env) -> None:
     ax.legend(loc="upper left", fontsize=7)
 
 
+def draw_3d_view(ax, env) -> None:
+    """Trajectories in 3-D (north, east, depth; depth axis pointing down), like the paper's
+    Fig. 5B."""
+    history = env.history
+    leader = np.array([h["leader"][0:3] for h in history])
+    followers = np.array([h["followers"][:, 0:3] for h in history])
+    ax.plot(leader[:, 0], leader[:, 1], leader[:, 2], color="tab:red", lw=1.5, label="leader")
+    for i in range(followers.shape[1]):
+        ax.plot(followers[:, i, 0], followers[:, i, 1], followers[:, i, 2], lw=0.8,
+                color="tab:blue", alpha=0.7)
+    now = history[-1]
+    ax.scatter(*now["followers"][:, 0:3].T, color="tab:blue", s=20, label="followers")
+    ax.scatter(*now["leader"][0:3], marker="^", color="tab:red", s=50)
+    ax.set_xlabel("north (m)")
+    ax.set_ylabel("east (m)")
+    ax.set_zlabel("depth (m)")
+    ax.invert_zaxis()
+    ax.set_title(f"{env.scenario.name}  t = {env.world.time:.1f} s")
+    ax.legend(loc="upper left", fontsize=7)
+
+
 def render_frame(env, mode: str):
     plt = _plt()
-    key = id(env)
+    view = getattr(env, "render_view", "top")
+    key = (id(env), view)
     if key not in _figures:
-        _figures[key] = plt.subplots(figsize=(6, 6), dpi=80)
+        if view == "3d":
+            fig = plt.figure(figsize=(6, 6), dpi=80)
+            _figures[key] = (fig, fig.add_subplot(projection="3d"))
+        else:
+            _figures[key] = plt.subplots(figsize=(6, 6), dpi=80)
     fig, ax = _figures[key]
     ax.clear()
-    draw_top_view(ax, env)
+    (draw_3d_view if view == "3d" else draw_top_view)(ax, env)
     fig.canvas.draw()
     frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     if mode == "human":

@@ -38,7 +38,7 @@ class AUVFormationVecEnv(VecEnv):
         self.scenario = get_scenario(scenario, **overrides)
         self.world = BatchedWorld(self.scenario, batch=n_envs)
         self.n_worlds = n_envs
-        self.n_agents = self.scenario.n_followers
+        self.n_agents = self.world.n_agents
         size = self.world.layout.size
         observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
         action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)

@@ -16,7 +16,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .comms import Channel, ChannelConfig, Topology
+from .comms import (
+    Channel,
+    ChannelConfig,
+    ProximityLinks,
+    RandomSwitching,
+    StaticLinks,
+    SwitchingLinks,
+    Topology,
+)
 from .comms.generators import from_kind, knn, proximity
 from .fleet import check_actions, make_fleet
 from .task.formation import offsets_in_ned
@@ -80,6 +88,10 @@ class BatchedWorld:
         self.base_scenario = scenario
         self.scenario = scenario
         self.batch = batch
+        self.lead_agent = scenario.leader == "agent"
+        self.n_agents = scenario.n_followers + int(self.lead_agent)
+        # Agent a is graph node a + 1 (followers) or a (when the leader is agent 0).
+        self.agent_nodes = np.arange(self.n_agents) + (0 if self.lead_agent else 1)
         self.fleet = make_fleet(scenario, batch)
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.offsets_leader_frame = scenario.formation.leader_frame_offsets(scenario.n_followers)
@@ -110,46 +122,64 @@ class BatchedWorld:
                 self.offsets_leader_frame, np.full(b, heading))
             followers = slots + init_rng.uniform(-scenario.follower_spread,
                                                  scenario.follower_spread, size=(b, n, 3))
-        self.state = self.fleet.initial_state(followers, heading, scenario.initial_speed)
-        self.follower_pv = self.fleet.position_velocity(self.state)
+        vehicles = (np.concatenate((self.leader_start[:, None], followers), axis=1)
+                    if self.lead_agent else followers)
+        self.state = self.fleet.initial_state(vehicles, heading, scenario.initial_speed)
+        self.agent_pv = self.fleet.position_velocity(self.state)
 
         first = np.concatenate((self.leader_start[:1], followers[0]), axis=0)
-        self.topology = build_topology(scenario.topology, scenario.n_nodes, first,
-                                       np.random.default_rng(topology_seed))
-        self.links = self.topology.links()
+        topology_rng = np.random.default_rng(topology_seed)
+        self.topology = build_topology(scenario.topology, scenario.n_nodes, first, topology_rng)
+        self.link_process = self._link_process(scenario.topology, first, topology_rng)
+        self.link_process.reset(topology_rng, b, scenario.max_steps, scenario.dt)
+        self.links = self.link_process.links
         self._slots()
         self.channel = Channel(
             ChannelConfig(dt=scenario.dt, delay=scenario.delay.build(),
                           loss=scenario.loss.build(), period=scenario.period,
                           phase=scenario.phase),
             self.links, b, PAYLOAD_DIM)
-        self.weights = np.broadcast_to(self.links.weights, (b, self.links.size))
         self.step_count = 0
         self._leader()
+        active, self.weights = self.link_process.active(0, self._node_positions())
         view = self.channel.reset(np.random.default_rng(delay_seed),
                                   np.random.default_rng(loss_seed), self._payload(),
-                                  self._node_positions())
+                                  self._node_positions(), active)
         return self._observe(view)
+
+    def _link_process(self, spec: TopologySpec, positions: np.ndarray,
+                      rng: np.random.Generator):
+        """Static graph, random switching among a pool, or proximity links from positions."""
+        if spec.kind == "proximity":
+            return ProximityLinks(self.scenario.n_nodes, spec.comm_range)
+        if spec.switching == "random":
+            kinds = spec.switching_pool or (spec.kind,)
+            pool = tuple(build_topology(replace(spec, kind=kind), self.scenario.n_nodes,
+                                        positions, rng) for kind in kinds)
+            return SwitchingLinks(RandomSwitching(pool=pool, mean_dwell=spec.mean_dwell))
+        return StaticLinks(self.topology)
 
     def _slots(self) -> None:
         """Slot -> link map: follower i's slots hold its in-links in increasing sender order."""
-        n, k = self.scenario.n_followers, self.scenario.neighbour_slots
+        n, k = self.scenario.n_nodes, self.scenario.neighbour_slots
         receivers, senders = self.links.receivers, self.links.senders
-        in_degree = np.bincount(receivers, minlength=n + 1)[1:]
+        in_degree = np.bincount(receivers, minlength=n)[self.agent_nodes]
         if in_degree.max(initial=0) > k:
-            worst = int(np.argmax(in_degree))
+            worst = int(self.agent_nodes[np.argmax(in_degree)])
             raise ValueError(
                 f"neighbour_slots: got {k}; allowed: at least the largest in-degree, "
-                f"{int(in_degree.max())} (follower {worst} in graph {self.topology.name!r})")
+                f"{int(in_degree.max())} (node {worst} in graph {self.topology.name!r})")
+        agent_of_node = -np.ones(n, dtype=np.int64)
+        agent_of_node[self.agent_nodes] = np.arange(self.n_agents)
         order = np.lexsort((senders, receivers))
-        slot_links = -np.ones((n, k), dtype=np.int64)
-        rank = np.zeros(n + 1, dtype=np.int64)
+        slot_links = -np.ones((self.n_agents, k), dtype=np.int64)
+        rank = np.zeros(n, dtype=np.int64)
         for link in order:  # built once per episode, not per step
-            node = receivers[link]
-            if node == 0:
+            agent = agent_of_node[receivers[link]]
+            if agent < 0:
                 continue
-            slot_links[node - 1, rank[node]] = link
-            rank[node] += 1
+            slot_links[agent, rank[agent]] = link
+            rank[agent] += 1
         self.slot_links = slot_links
         self.slot_is_leader = np.where(slot_links >= 0, senders[np.maximum(slot_links, 0)] == 0,
                                        False).astype(float)
@@ -159,20 +189,22 @@ class BatchedWorld:
     def step(self, actions: np.ndarray, agent_names: list[str] | None = None) -> StepResult:
         if self.state is None:
             raise RuntimeError("step() called before reset()")
-        expected = (self.batch, self.scenario.n_followers, 3)
+        expected = (self.batch, self.n_agents, 3)
         actions = np.asarray(actions, dtype=float)
         if actions.shape != expected:
             raise ValueError(f"actions: got shape {actions.shape}; allowed: {expected}")
         actions = check_actions(actions, agent_names)
         self.state = self.fleet.step(self.state, actions)  # 1-2: action adapter and dynamics
-        self.follower_pv = self.fleet.position_velocity(self.state)  # once per step
+        self.agent_pv = self.fleet.position_velocity(self.state)  # once per step
         self.step_count += 1
         self._leader()
-        view = self.channel.step(self._payload(), self._node_positions())  # 3: channel
+        positions = self._node_positions()
+        active, self.weights = self.link_process.active(self.step_count, positions)
+        view = self.channel.step(self._payload(), positions, active)  # 3: channel
         observation = self._observe(view)  # 4: task
-        metrics = step_metrics(self.follower_pv, self.leader_pv,
-                               self.offsets, self.links.receivers, self.links.senders,
-                               self.weights)
+        metrics = step_metrics(self.agent_pv, self.reference_pv, self.offsets, self.node_pv,
+                               self.node_offsets, self.agent_nodes, self.links.receivers,
+                               self.links.senders, self.weights)
         s = self.scenario
         reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
                                      s.near_miss_distance, s.success_threshold)
@@ -190,36 +222,41 @@ class BatchedWorld:
         return self.step_count * self.scenario.dt
 
     def _leader(self) -> None:
+        """The reference point at the current time, the formation offsets, and every graph node's
+        position and velocity (node 0 is the reference point itself unless the leader is an
+        agent, when it is that agent's vehicle)."""
         displacement, velocity, acceleration = self.scenario.reference.evaluate(self.time,
                                                                                 self.batch)
-        self.leader_pv = np.concatenate((self.leader_start + displacement, velocity), axis=1)
+        self.reference_pv = np.concatenate((self.leader_start + displacement, velocity), axis=1)
         self.reference_acceleration = np.array(acceleration)
         heading = np.full(self.batch, self.scenario.reference.heading(self.time))
-        self.offsets = offsets_in_ned(self.offsets_leader_frame, heading)
-        self.node_offsets = np.concatenate((np.zeros((self.batch, 1, 3)), self.offsets), axis=1)
+        followers = offsets_in_ned(self.offsets_leader_frame, heading)
+        self.node_offsets = np.concatenate((np.zeros((self.batch, 1, 3)), followers), axis=1)
+        self.offsets = self.node_offsets[:, self.agent_nodes]
+        self.node_pv = (self.agent_pv if self.lead_agent else
+                        np.concatenate((self.reference_pv[:, None, :], self.agent_pv), axis=1))
 
     def _payload(self) -> np.ndarray:
-        pv = np.concatenate((self.leader_pv[:, None, :], self.follower_pv), axis=1)
-        reference = np.broadcast_to(self.leader_pv[:, None, 3:6], (*pv.shape[:2], 3))
-        return np.concatenate((pv, reference), axis=-1)
+        reference = np.broadcast_to(self.reference_pv[:, None, 3:6], (*self.node_pv.shape[:2], 3))
+        return np.concatenate((self.node_pv, reference), axis=-1)
 
     def _node_positions(self) -> np.ndarray:
-        return np.concatenate((self.leader_pv[:, None, 0:3], self.follower_pv[..., 0:3]), axis=1)
+        return self.node_pv[..., 0:3]
 
     def _observe(self, view) -> np.ndarray:
         return build_observation(
-            self.layout, self.follower_pv, self.offsets,
-            self.leader_pv[:, 3:6], self.reference_acceleration, self.slot_links,
+            self.layout, self.agent_pv, self.offsets,
+            self.reference_pv[:, 3:6], self.reference_acceleration, self.slot_links,
             self.slot_is_leader, self.node_offsets, self.links.senders, view, self.weights)
 
     def global_state(self) -> np.ndarray:
-        """True state for centralised critics ``(batch, 10 + 9 N)``: time, leader position and
-        velocity, f'(t), then per follower its position, velocity and NED offset."""
-        follower = np.concatenate((self.follower_pv, self.offsets), axis=-1)
-        return np.concatenate((np.full((self.batch, 1), self.time), self.leader_pv,
+        """True state for centralised critics ``(batch, 10 + 9 agents)``: time, the reference
+        point's position and velocity, f'(t), then per agent its position, velocity and offset."""
+        agents = np.concatenate((self.agent_pv, self.offsets), axis=-1)
+        return np.concatenate((np.full((self.batch, 1), self.time), self.reference_pv,
                                self.reference_acceleration,
-                               follower.reshape(self.batch, -1)), axis=1)
+                               agents.reshape(self.batch, -1)), axis=1)
 
     @property
     def state_size(self) -> int:
-        return 10 + 9 * self.scenario.n_followers
+        return 10 + 9 * self.n_agents

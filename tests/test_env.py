@@ -249,6 +249,12 @@ def test_rgb_array_render_and_gif(tmp_path):
     write_episode(frames, tmp_path / "episode.gif")
     assert (tmp_path / "episode.gif").read_bytes()[:3] == b"GIF"
     env.close()
+    env3d = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array", render_view="3d")
+    env3d.reset(seed=0)
+    env3d.step({a: np.zeros(3) for a in env3d.agents})
+    frame = env3d.render()
+    assert frame.shape[2] == 3 and frame.std() > 0
+    env3d.close()
 
 
 def test_importing_the_environment_does_not_import_matplotlib():
@@ -269,3 +275,48 @@ def test_nearest_distance_tree_matches_pairwise(rng):
     dist = np.sqrt((diff**2).sum(-1))
     dist[:, np.arange(150), np.arange(150)] = np.inf
     np.testing.assert_allclose(tree, dist.min(axis=2), rtol=1e-9, atol=1e-9)
+
+
+def test_proximity_links_follow_the_vehicles():
+    env = afe.parallel_env("paper-homogeneous", delay={"kind": "none"},
+                           topology={"kind": "proximity", "comm_range": 12.0})
+    env.reset(seed=0)
+    for _ in range(5):
+        obs = env.step({a: np.zeros(3) for a in env.agents})[0]
+    truth = neighbour_truth(env, -1)
+    links = env.world.links
+    for i, agent in enumerate(env.possible_agents):
+        f = env.layout.decode(obs[agent])
+        for k, link in enumerate(env.world.slot_links[i]):
+            distance = np.linalg.norm(truth[links.senders[link], 0:3] - truth[i + 1, 0:3])
+            assert (f["weight"][k] > 0) == (distance <= 12.0)
+
+
+def test_random_switching_changes_the_weights_the_agents_see():
+    env = afe.parallel_env("switching-topology", duration=60.0)
+    env.reset(seed=3)
+    seen = set()
+    while env.agents:
+        obs = env.step({a: np.zeros(3) for a in env.agents})[0]
+        seen.add(tuple(env.layout.decode(obs["follower_0"])["weight"]))
+    assert len(seen) >= 2
+
+
+@pytest.mark.parametrize("model", ["kinematic", "fossen6dof"])
+def test_leader_as_an_agent(model):
+    kwargs = small(model, "acceleration", leader="agent", delay={"kind": "none"})
+    parallel_api_test(afe.parallel_env("paper-homogeneous", **kwargs), num_cycles=30)
+    env = afe.parallel_env("paper-homogeneous", **kwargs)
+    obs, _ = env.reset(seed=0)
+    assert env.possible_agents[0] == "leader" and len(env.possible_agents) == 5
+    obs, _, _, _, infos = env.step({a: np.zeros(3) for a in env.agents})
+    frame = env.history[-1]
+    assert infos["leader"]["formation_error"] == pytest.approx(
+        np.linalg.norm(frame["leader"][0:3] - frame["reference"][0:3]))
+    # The leader hears followers 1 and 2 in the paper's undirected graph, with zero delay.
+    f = env.layout.decode(obs["leader"])
+    truth = neighbour_truth(env, -1)
+    for k, sender in enumerate((1, 2)):
+        np.testing.assert_allclose(f["relative_position"][k], truth[sender, 0:3] - truth[0, 0:3],
+                                   atol=1e-9)
+    assert env.state().shape == (10 + 9 * 5,)

@@ -264,6 +264,9 @@ class Channel:
 
     def _distance(self, positions: np.ndarray | None) -> np.ndarray:
         shape = (self.batch, self.links.size)
+        delay = self.config.delay
+        if not delay.needs_positions and delay.range_limit is None:
+            return np.zeros(shape)  # this delay model ignores where the vehicles are
         if positions is None:
             if self.config.delay.needs_positions:
                 raise ValueError(f"positions: {type(self.config.delay).__name__} needs vehicle "

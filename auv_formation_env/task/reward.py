@@ -20,13 +20,16 @@ class StepMetrics:
     neighbour_error: np.ndarray  # m, mean relative-offset error to true graph neighbours
     velocity_error: np.ndarray  # m/s, |v_i - f|
     min_separation: np.ndarray  # m, to the nearest other vehicle (leader included)
-    distance_to_leader: np.ndarray  # m
+    distance_to_leader: np.ndarray  # m, to the reference point (the virtual leader)
 
 
 def step_metrics(
-    follower_pv: np.ndarray,
-    leader_pv: np.ndarray,
+    agent_pv: np.ndarray,
+    reference_pv: np.ndarray,
     offsets: np.ndarray,
+    node_pv: np.ndarray,
+    node_offsets: np.ndarray,
+    agent_nodes: np.ndarray,
     receivers: np.ndarray,
     senders: np.ndarray,
     weights: np.ndarray,
@@ -34,32 +37,32 @@ def step_metrics(
     """Metrics from true positions and velocities.
 
     Args:
-        follower_pv: ``(batch, agents, 6)``; leader_pv: ``(batch, 6)``.
-        offsets: ``(batch, agents, 3)`` NED formation offsets.
-        receivers, senders: ``(links,)`` node indices (leader 0, follower i is node i + 1).
+        agent_pv: ``(batch, agents, 6)``; reference_pv: ``(batch, 6)``, the reference point.
+        offsets: ``(batch, agents, 3)`` NED formation offsets of the agents.
+        node_pv, node_offsets: ``(batch, nodes, 6)`` and ``(batch, nodes, 3)`` of every graph node.
+        agent_nodes: ``(agents,)`` graph node of each agent.
+        receivers, senders: ``(links,)`` node indices.
         weights: ``(batch, links)`` current link weights; neighbours are links with weight > 0.
     """
-    batch, agents = follower_pv.shape[:2]
-    pos = np.concatenate((leader_pv[:, None, 0:3], follower_pv[..., 0:3]), axis=1)
-    node_offsets = np.concatenate((np.zeros((batch, 1, 3)), offsets), axis=1)
-    slot = leader_pv[:, None, 0:3] + offsets
-    formation_error = np.linalg.norm(follower_pv[..., 0:3] - slot, axis=-1)
-    velocity_error = np.linalg.norm(follower_pv[..., 3:6] - leader_pv[:, None, 3:6], axis=-1)
+    nodes = node_pv.shape[1]
+    pos = node_pv[..., 0:3]
+    slot = reference_pv[:, None, 0:3] + offsets
+    formation_error = np.linalg.norm(agent_pv[..., 0:3] - slot, axis=-1)
+    velocity_error = np.linalg.norm(agent_pv[..., 3:6] - reference_pv[:, None, 3:6], axis=-1)
 
     rel = (pos[:, receivers] - pos[:, senders]) - (node_offsets[:, receivers]
                                                    - node_offsets[:, senders])
     link_error = np.linalg.norm(rel, axis=-1) * (weights > 0)
-    incidence = np.zeros((len(receivers), agents + 1))
+    incidence = np.zeros((len(receivers), nodes))
     incidence[np.arange(len(receivers)), receivers] = 1.0
     count = (weights > 0) @ incidence  # (batch, nodes)
-    neighbour_error = ((link_error @ incidence) / np.maximum(count, 1))[:, 1:]
-
+    neighbour_error = ((link_error @ incidence) / np.maximum(count, 1))[:, agent_nodes]
     return StepMetrics(
         formation_error=formation_error,
         neighbour_error=neighbour_error,
         velocity_error=velocity_error,
-        min_separation=nearest_distance(pos)[:, 1:],
-        distance_to_leader=np.linalg.norm(follower_pv[..., 0:3] - leader_pv[:, None, 0:3],
+        min_separation=nearest_distance(pos)[:, agent_nodes],
+        distance_to_leader=np.linalg.norm(agent_pv[..., 0:3] - reference_pv[:, None, 0:3],
                                           axis=-1),
     )
 

@@ -123,6 +123,12 @@ class TopologySpec:
         clusters, cluster_size: hybrid layout (cluster_size counts the pilot);
             clusters * cluster_size must equal the number of followers.
         member_links: hybrid member links none | all | range.
+        switching: "none", or "random": during the episode the graph switches among
+            ``switching_pool`` (graph kinds; empty means the kinds of this spec only) after
+            exponential dwell times of mean ``mean_dwell`` seconds, each world on its own schedule.
+        proximity graphs are always recomputed from positions every step (links exist while two
+        vehicles are within comm_range); every other node is then a candidate neighbour, so
+        neighbour_slots must be at least n_followers.
     """
 
     kind: str = "paper"
@@ -132,11 +138,21 @@ class TopologySpec:
     clusters: int = 4
     cluster_size: int = 12
     member_links: str = "none"
+    switching: str = "none"
+    switching_pool: tuple[str, ...] = ()
+    mean_dwell: float = 10.0
 
     def __post_init__(self) -> None:
         _choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
         _choice("topology", "member_links", self.member_links, ("none", "all", "range"))
+        _choice("topology", "switching", self.switching, ("none", "random"))
+        for kind in self.switching_pool:
+            _choice("topology", "switching_pool", kind, TOPOLOGY_KINDS)
+        if self.switching == "random" and self.kind == "proximity":
+            raise ValueError("topology.switching: got 'random' with kind 'proximity'; allowed: "
+                             "'none' (proximity links already change with the positions)")
         _positive("topology", "comm_range", self.comm_range)
+        _positive("topology", "mean_dwell", self.mean_dwell)
 
 
 @dataclass(frozen=True)
@@ -260,6 +276,9 @@ class Scenario:
             counted); the paper's vehicles are points, so its presets only count.
         region_radius: episode terminates when a follower is farther than this from the leader (m).
         success_threshold: formation error (m) counted as success.
+        leader: "virtual" (node 0 is a scripted leader that follows the reference path exactly)
+            or "agent" (node 0 is a vehicle of the followers' model, controlled as agent
+            ``leader`` and rewarded for tracking the reference point).
         period: communication period (s); None sends every step. phase: none or tdma.
         topology, delay, loss, formation, reference, rewards, randomisation: sections.
     """
@@ -294,6 +313,7 @@ class Scenario:
     success_threshold: float = 1.0
     period: float | None = None
     phase: str = "none"
+    leader: str = "virtual"
     topology: TopologySpec = field(default_factory=TopologySpec)
     delay: DelaySpec = field(default_factory=DelaySpec)
     loss: LossSpec = field(default_factory=LossSpec)
@@ -339,6 +359,7 @@ class Scenario:
                              f"{', '.join(sorted(VEHICLES))}")
         _choice("scenario", "phase", self.phase, ("none", "tdma"))
         _choice("scenario", "initial_layout", self.initial_layout, ("uniform", "around_slots"))
+        _choice("scenario", "leader", self.leader, ("virtual", "agent"))
         if not isinstance(self.terminate_on_collision, bool):
             raise ValueError(f"terminate_on_collision: got {self.terminate_on_collision!r}; "
                              "allowed: true or false")
@@ -519,6 +540,15 @@ PRESETS: dict[str, Scenario] = {
         randomisation=Randomisation(delay_kinds=("constant", "uniform"), tau_range=(0.0, 1.5),
                                     topology_kinds=("ring", "line", "star", "complete",
                                                     "random")),
+    ),
+    "switching-topology": replace(
+        PAPER_HOMOGENEOUS,
+        name="switching-topology",
+        description="Four followers whose graph switches every 10 s on average among ring, "
+                    "line, star and complete, constant tau = 0.5 s",
+        topology=TopologySpec(kind="ring", switching="random",
+                              switching_pool=("ring", "line", "star", "complete"),
+                              mean_dwell=10.0),
     ),
     "remus-hybrid": Scenario(
         name="remus-hybrid",
