@@ -1,0 +1,79 @@
+"""The policy protocol every baseline shares, mirroring SB3's ``predict``.
+
+A policy maps observations to actions and keeps whatever memory it needs itself. It holds no
+reference to the environment: a baseline is built from the observation layout (``slots``) and the
+documented action scaling (``max_acceleration``), so it sees exactly what a learned policy sees.
+``predict`` accepts one observation ``(obs_size,)``, a batch ``(n, obs_size)`` or a PettingZoo dict
+of them, and returns actions of the same structure with ``state`` passed through.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from auv_formation_env.task.observation import ObservationLayout
+
+
+class Policy(ABC):
+    """Base class: subclasses implement :meth:`act` on a batch of decoded observations."""
+
+    name = "policy"
+
+    def __init__(self, slots: int, max_acceleration: float = 2.0):
+        if not (np.isfinite(max_acceleration) and max_acceleration > 0):
+            raise ValueError(f"max_acceleration: got {max_acceleration!r}; allowed: > 0 (m/s^2)")
+        self.layout = ObservationLayout(slots)
+        self.max_acceleration = float(max_acceleration)
+
+    @abstractmethod
+    def act(self, fields: dict[str, np.ndarray]) -> np.ndarray:
+        """Actions ``(n, 3)`` in [-1, 1] from decoded observation fields of ``n`` agents."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, Any]:
+        if isinstance(observation, dict):
+            names = list(observation)
+            actions = self.predict(np.stack([observation[a] for a in names]))[0]
+            return {a: actions[k] for k, a in enumerate(names)}, state
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs.reshape(-1, obs.shape[-1])
+        actions = self.act(self.layout.decode(batch))
+        actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        if single:
+            return actions[0], state
+        return actions.reshape(*obs.shape[:-1], 3), state
+
+    def acceleration_to_action(self, acceleration: np.ndarray) -> np.ndarray:
+        """The environment's acceleration-level scaling, inverted (then clipped by predict)."""
+        return acceleration / self.max_acceleration
+
+
+class ZeroPolicy(Policy):
+    """Always the zero action (hold velocity at the acceleration level)."""
+
+    name = "zero"
+
+    def act(self, fields):
+        return np.zeros((fields["own_velocity"].shape[0], 3))
+
+
+class RandomPolicy(Policy):
+    """Uniform random actions from its own seeded generator."""
+
+    name = "random"
+
+    def __init__(self, slots: int, max_acceleration: float = 2.0, seed: int = 0):
+        super().__init__(slots, max_acceleration)
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, fields):
+        return self.rng.uniform(-1.0, 1.0, size=(fields["own_velocity"].shape[0], 3))

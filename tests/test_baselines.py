@@ -1,0 +1,137 @@
+"""The baselines: the paper's law against closed-form solutions, observation-only operation,
+and formation keeping through the environment's API."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import auv_formation_env as afe
+from auv_formation_env.comms.generators import paper
+from baselines import POLICIES, make_policy
+
+
+def run_episode(env, policy, seed=0):
+    obs, _ = env.reset(seed=seed)
+    errors = []
+    while env.agents:
+        actions, _ = policy.predict(obs)
+        obs, _, _, _, infos = env.step(actions)
+        errors.append([infos[a]["formation_error"] for a in env.possible_agents])
+    return np.array(errors)
+
+
+def grounded_laplacian():
+    lap = paper().laplacian
+    return lap[1:, 1:], paper().degree[1:]
+
+
+def test_zero_delay_double_integrator_matches_the_matrix_exponential():
+    """Eq. 16 with tau = 0 on Eq. 15, sampled with zero-order hold: x_{k+1} = (Phi + Gamma K) x_k,
+    Phi and Gamma from the matrix exponential of the augmented open loop."""
+    env = afe.parallel_env("paper-double-integrator", delay={"kind": "none"},
+                           max_acceleration=1e6, duration=20.0)
+    policy = make_policy("paper-consensus", env.scenario.neighbour_slots, 1e6)
+    obs, _ = env.reset(seed=4)
+    dt = env.scenario.dt
+    m, _ = grounded_laplacian()
+    n = len(m)
+    a_ol = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
+    b_ol = np.vstack((np.zeros((n, n)), np.eye(n)))
+    aug = expm(np.block([[a_ol, b_ol], [np.zeros((n, 3 * n))]]) * dt)
+    phi, gamma_mat = aug[:2 * n, :2 * n], aug[:2 * n, 2 * n:]
+    frame = env.history[0]
+    ref = frame["reference"]
+    error0 = frame["followers"][:, 0:3] - ref[None, 0:3] - frame["offsets"]
+    rate0 = frame["followers"][:, 3:6] - ref[None, 3:6]
+    closed = {}
+    for axis, gain in enumerate((2.0, 2.0, 1.0)):
+        k = np.hstack((-m, -gain * (np.eye(n) + m)))
+        closed[axis] = (phi + gamma_mat @ k, np.concatenate((error0[:, axis], rate0[:, axis])))
+    worst = 0.0
+    for step in range(1, 401):
+        actions, _ = policy.predict(obs)
+        obs = env.step(actions)[0]
+        frame = env.history[step]
+        error = frame["followers"][:, 0:3] - frame["reference"][None, 0:3] - frame["offsets"]
+        for axis, (matrix, z0) in closed.items():
+            expected = np.linalg.matrix_power(matrix, step) @ z0
+            worst = max(worst, np.max(np.abs(error[:, axis] - expected[:n])))
+    assert worst < 1e-6, worst
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.1])
+def test_eq16_as_printed_keeps_a_steady_offset_proportional_to_the_delay(tau):
+    """Eq. 16 compares x_i(t) with x_j(t - tau): moving at f, the steady state solves
+    M e = -d f tau (M the followers' grounded Laplacian, d their in-degrees), so the formation is
+    offset along the path by -M^-1 d f tau. This is the paper's §4.1 observation that the
+    followers "cannot keep a horizontal line with the leader"."""
+    env = afe.parallel_env("paper-double-integrator", delay={"kind": "constant", "tau": tau},
+                           max_acceleration=1e6, duration=60.0)
+    policy = make_policy("paper-consensus", env.scenario.neighbour_slots, 1e6)
+    run_episode(env, policy)
+    frame = env.history[-1]
+    error = frame["followers"][:, 0:3] - frame["reference"][None, 0:3] - frame["offsets"]
+    m, d = grounded_laplacian()
+    expected_north = -np.linalg.solve(m, d) * 5.0 * tau  # f = 5 m/s north
+    np.testing.assert_allclose(error[:, 0], expected_north, atol=1e-3)
+    np.testing.assert_allclose(error[:, 1:], 0.0, atol=1e-3)
+
+
+@pytest.mark.parametrize("name, tau, limit_s, tolerance", [
+    ("paper-consensus", 0.0, 30.0, 0.1),
+    ("paper-consensus:symmetric", 0.2, 45.0, 0.1),
+    ("predictor", 0.5, 30.0, 0.1),
+])
+def test_paper_homogeneous_formation_forms_within_a_stated_time(name, tau, limit_s, tolerance):
+    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": tau})
+    policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
+    errors = run_episode(env, policy, seed=1)
+    after = int(limit_s / env.scenario.dt)
+    assert errors[after:].max() < tolerance
+
+
+def test_policies_read_only_their_observations(tmp_path):
+    env = afe.parallel_env("paper-random-delay")
+    obs, _ = env.reset(seed=5)
+    records = []
+    policies = {name: make_policy(name, env.scenario.neighbour_slots) for name in POLICIES}
+    actions = {name: [] for name in POLICIES}
+    for _ in range(30):
+        batch = np.stack([obs[a] for a in env.agents])
+        records.append(batch)
+        for name, policy in policies.items():
+            actions[name].append(policy.predict(batch)[0])
+        obs = env.step(make_policy("paper-consensus", env.scenario.neighbour_slots)
+                       .predict(obs)[0])[0]
+    np.save(tmp_path / "obs.npy", np.array(records))
+    code = (
+        "import sys, json, numpy as np; from baselines import make_policy, POLICIES; "
+        f"obs = np.load({str(tmp_path / 'obs.npy')!r}); out = {{}}\n"
+        "for name in POLICIES:\n"
+        "    p = make_policy(name, 4); out[name] = [p.predict(o)[0].tolist() for o in obs]\n"
+        "out['loaded'] = [m for m in ('pettingzoo', 'auv_formation_env.world', "
+        "'auv_formation_env.environment') if m in sys.modules]\n"
+        "print(json.dumps(out))"
+    )
+    result = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                       text=True, check=True).stdout)
+    assert result.pop("loaded") == []
+    for name in POLICIES:
+        np.testing.assert_array_equal(np.array(result[name], dtype=np.float32),
+                                      np.array(actions[name]))
+
+
+def test_predict_shapes_and_registry_errors():
+    policy = make_policy("paper-consensus", 4)
+    obs = np.zeros(policy.layout.size)
+    assert policy.predict(obs)[0].shape == (3,)
+    assert policy.predict(np.zeros((2, 5, policy.layout.size)))[0].shape == (2, 5, 3)
+    assert policy.predict({"a": obs, "b": obs})[0].keys() == {"a", "b"}
+    with pytest.raises(ValueError, match="allowed: paper-consensus"):
+        make_policy("mpc", 4)
+    with pytest.raises(ValueError, match="gamma"):
+        make_policy("paper-consensus", 4, gamma=0.0)
