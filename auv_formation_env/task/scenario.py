@@ -64,11 +64,12 @@ class DelaySpec:
     tau: float = 0.5
     tau_min: float = 0.0
     tau_max: float = 1.0
-    sound_speed: float = 1500.0
-    message_bits: float = 256.0
-    bit_rate: float = 5400.0
-    processing: float = 0.05
-    max_range: float = 3000.0
+    # Acoustic defaults (and their sources) live in one place, AcousticDelay.
+    sound_speed: float = AcousticDelay.sound_speed
+    message_bits: float = AcousticDelay.message_bits
+    bit_rate: float = AcousticDelay.bit_rate
+    processing: float = AcousticDelay.processing
+    max_range: float = AcousticDelay.max_range
 
     def __post_init__(self) -> None:
         _choice("delay", "kind", self.kind, DELAY_KINDS)
