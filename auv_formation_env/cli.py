@@ -211,6 +211,44 @@ def _cmd_topology(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- margin ---------------------------------------------------------------------------------
+
+def _cmd_margin(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import numpy as np
+
+    from .analysis import margins
+    from .comms.generators import from_kind
+
+    if args.adjacency:
+        topo = _load_adjacency(args.adjacency)
+    else:
+        topo, _ = from_kind(args.topology, n=args.n, rng=np.random.default_rng(args.seed),
+                            clusters=args.clusters, cluster_size=args.cluster_size)
+    report = margins(topo.adjacency, gamma=args.gamma, form=args.form,
+                     simulate=not args.no_simulate)
+    data = dataclasses.asdict(report)
+    if args.json:
+        print(json.dumps(data))
+        return 0
+    print(f"{topo.name or 'graph'}: form {report.form}, gamma {report.gamma:g}")
+    print("eigenvalue  Theorem 1 bound (s)" + ("  exact factor margin (s)"
+                                              if report.form == "symmetric" else ""))
+    for row in report.per_eigenvalue:
+        bound = row.get("theorem1_bound")
+        text = f"{row['eigenvalue']:>10.4f}  {bound:>19.5f}" if bound else \
+            f"{row['eigenvalue']:>10.4f}  {'(lambda = 0)':>19}"
+        if "exact_margin" in row:
+            text += f"  {row['exact_margin']:>23.5f}"
+        print(text)
+    print(f"Theorem 1 bound (min over nonzero eigenvalues): {report.theorem1_bound:.5f} s")
+    print(f"exact delay margin (every factor, lambda = 0 included): {report.exact_margin:.5f} s")
+    if report.simulated_margin is not None:
+        print(f"simulated margin (bisection, double integrator): {report.simulated_margin:.5f} s")
+    return 0
+
+
 # --- bench ----------------------------------------------------------------------------------
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -295,6 +333,19 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--plot", help="write a picture of the graph (PNG)")
     topo.add_argument("--json", action="store_true")
     topo.set_defaults(func=_cmd_topology)
+
+    margin = sub.add_parser("margin", help="delay margins of the paper's law on a graph")
+    margin.add_argument("--topology", choices=KINDS, default="paper")
+    margin.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
+    margin.add_argument("--n", type=int, default=5)
+    margin.add_argument("--clusters", type=int, default=2)
+    margin.add_argument("--cluster-size", type=int, default=3)
+    margin.add_argument("--seed", type=int, default=0)
+    margin.add_argument("--gamma", type=_finite_float, default=2.0)
+    margin.add_argument("--form", choices=["eq16", "symmetric"], default="eq16")
+    margin.add_argument("--no-simulate", action="store_true", help="skip the bisection")
+    margin.add_argument("--json", action="store_true")
+    margin.set_defaults(func=_cmd_margin)
 
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")
