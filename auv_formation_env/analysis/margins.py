@@ -14,8 +14,8 @@ The root s = 0 with eigenvector 1 (a common shift of every position error) is th
 and is excluded. The **Theorem 1 bound** is Eq. 18 per nonzero eigenvalue. The **exact margin**
 is the smallest tau > 0 at which a root of the full characteristic equation reaches the imaginary
 axis at some omega > 0: for the symmetric form from each factor in closed form (the lambda = 0
-factor crosses at omega = gamma, tau = pi / (2 gamma)); for either form by a frequency sweep. At each
-omega, det(P + z Q) = 0 with z = e^{-j omega tau} is a generalised eigenvalue problem; where an
+factor crosses at omega = gamma, tau = pi / (2 gamma)); for either form by a frequency sweep. At
+each omega, det(P + z Q) = 0 with z = e^{-j omega tau} is a generalised eigenvalue problem; where an
 eigenvalue z has |z| = 1 the loop has a root j omega at tau = -arg(z) / omega (mod 2 pi / omega).
 Sign changes of |z| - 1 along a fine omega grid are refined with Brent's method. The **simulated
 margin** bisects on tau with a direct simulation of the delay equation (:func:`simulate_growth`).
@@ -23,6 +23,7 @@ margin** bisects on tau with a direct simulation of the delay equation (:func:`s
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -103,7 +104,7 @@ def exact_margin_sweep(
 
     best = math.inf
     previous = residuals(omegas[0])
-    for w0, w1 in zip(omegas[:-1], omegas[1:], strict=True):
+    for w0, w1 in itertools.pairwise(omegas):
         current = residuals(w1)
         k = min(len(previous), len(current))
         for idx in np.nonzero(np.sign(previous[:k]) != np.sign(current[:k]))[0]:
@@ -168,7 +169,7 @@ def simulate_growth(adjacency: np.ndarray, gamma: float, form: str, tau: float,
     lap = np.diag(d) - a
     # A few hundred periods of the slowest mode and at least ~50 of the delay itself.
     duration = duration or max(80.0, 60.0 * tau)
-    steps_per_tau = max(int(math.ceil(tau / (step or 0.004))), 1)
+    steps_per_tau = max(math.ceil(tau / (step or 0.004)), 1)
     h = tau / steps_per_tau if tau > 0 else (step or 0.004)
     lag = steps_per_tau if tau > 0 else 0
     total = int(duration / h)
