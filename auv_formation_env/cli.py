@@ -249,6 +249,43 @@ def _cmd_margin(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- simulate -------------------------------------------------------------------------------
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from baselines import make_policy
+
+    from .environment import AUVFormationEnv
+    from .simulation import episode_metrics, run_episode, write_outputs
+    from .task.scenario import get_scenario
+
+    if args.delay is not None and args.delay < 0:
+        raise CliError(f"auv-formation simulate: error: --delay: got {args.delay:g}; allowed: "
+                       ">= 0 s")
+    overrides = {}
+    if args.delay is not None:
+        overrides["delay"] = {"kind": "constant", "tau": args.delay}
+        overrides["randomisation"] = {"delay_kinds": [], "loss_range": [0.0, 0.0]}
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    scenario = get_scenario(args.scenario, **overrides)
+    policy = make_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration)
+    env = AUVFormationEnv(scenario)
+    episode = run_episode(env, policy, args.seed)
+    metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,
+               "delay": args.delay, **episode_metrics(episode, scenario.dt,
+                                                      scenario.success_threshold)}
+    if args.out:
+        written = write_outputs(episode, metrics, Path(args.out),
+                                f"{scenario.name}, {args.policy}")
+        metrics["files"] = [str(p) for p in written]
+    if args.json:
+        print(json.dumps(metrics))
+    else:
+        for key, value in metrics.items():
+            print(f"{key:>22}: {value}")
+    return 0
+
+
 # --- bench ----------------------------------------------------------------------------------
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -346,6 +383,16 @@ def build_parser() -> argparse.ArgumentParser:
     margin.add_argument("--no-simulate", action="store_true", help="skip the bisection")
     margin.add_argument("--json", action="store_true")
     margin.set_defaults(func=_cmd_margin)
+
+    sim = sub.add_parser("simulate", help="one episode of a policy: CSV, metrics, figures")
+    sim.add_argument("--scenario", default="paper-homogeneous")
+    sim.add_argument("--policy", default="paper-consensus")
+    sim.add_argument("--delay", type=_finite_float, help="constant delay tau (s)")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--duration", type=_finite_float, help="episode length (s)")
+    sim.add_argument("--out", help="folder for trajectories.csv, metrics.json and figures")
+    sim.add_argument("--json", action="store_true")
+    sim.set_defaults(func=_cmd_simulate)
 
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")

@@ -135,3 +135,26 @@ def test_predict_shapes_and_registry_errors():
         make_policy("mpc", 4)
     with pytest.raises(ValueError, match="gamma"):
         make_policy("paper-consensus", 4, gamma=0.0)
+
+
+def test_simulate_command_writes_files_and_metrics(tmp_path, capsys):
+    from auv_formation_env.cli import main
+
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", "paper-homogeneous", "--policy", "predictor",
+                 "--delay", "0.5", "--duration", "40", "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    for key in ("final_formation_error", "max_formation_error", "settling_time", "converged",
+                "control_energy", "min_separation", "threshold_m"):
+        assert key in result
+    assert result["converged"] is True and result["settling_time"] < 30
+    for name in ("trajectories.csv", "metrics.json", "top_view.png", "view_3d.png",
+                 "states.png", "formation_error.png"):
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "metrics.json").read_text())["policy"] == "predictor"
+    for bad, fragment in ((["--policy", "mpc"], "allowed: paper-consensus"),
+                          (["--scenario", "nope"], "allowed: paper-homogeneous"),
+                          (["--delay", "-1"], ">= 0")):
+        assert main(["simulate", *bad]) == 2
+        err = capsys.readouterr().err
+        assert fragment in err and err.count("\n") == 1
