@@ -286,6 +286,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- reproduce-paper ------------------------------------------------------------------------
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    out = Path(args.out)
+    reproduce(out, seed=args.seed)
+    print((out / "reproduction.md").read_text())
+    print(f"figures and metrics in {out}/run*/")
+    return 0
+
+
 # --- bench ----------------------------------------------------------------------------------
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -393,6 +405,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", help="folder for trajectories.csv, metrics.json and figures")
     sim.add_argument("--json", action="store_true")
     sim.set_defaults(func=_cmd_simulate)
+
+    rep = sub.add_parser("reproduce-paper", help="the paper's §4 runs, with contrasts")
+    rep.add_argument("--out", default="paper-reproduction", help="output folder")
+    rep.add_argument("--seed", type=int, default=0)
+    rep.set_defaults(func=_cmd_reproduce)
 
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")

@@ -95,7 +95,8 @@ def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:
 
 
 def write_trajectories(episode: Episode, path: Path) -> None:
-    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z."""
+    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z.
+    """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["t", "vehicle", "x", "y", "z", "vx", "vy", "vz", "slot_x", "slot_y",

@@ -158,3 +158,13 @@ def test_simulate_command_writes_files_and_metrics(tmp_path, capsys):
         assert main(["simulate", *bad]) == 2
         err = capsys.readouterr().err
         assert fragment in err and err.count("\n") == 1
+
+
+def test_reproduce_writes_a_table_and_figures(tmp_path):
+    from auv_formation_env.reproduce import RUNS, reproduce
+
+    rows = reproduce(tmp_path, runs=RUNS[:2], duration=10.0)
+    table = (tmp_path / "reproduction.md").read_text()
+    assert RUNS[0][0] in table and "Exact delay margins" in table
+    assert (tmp_path / "run1" / "states.png").exists()
+    assert rows[1]["final_formation_error"] < rows[0]["final_formation_error"]  # tau 0 vs 0.5

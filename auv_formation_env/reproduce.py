@@ -1,0 +1,87 @@
+"""``auv-formation reproduce-paper``: the paper's §4.1 and §4.2 runs as stated, plus contrasts.
+
+Every run is one seeded episode through the environment's API with a baseline policy; the figures
+of each run go to its own folder, and a Markdown table of the metrics to ``reproduction.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from baselines import make_policy
+
+from .analysis import margins
+from .atomic import atomic_write_text
+from .comms.generators import paper
+from .environment import AUVFormationEnv
+from .simulation import episode_metrics, run_episode, write_outputs
+from .task.scenario import get_scenario
+
+#: (label, preset, policy, tau) of each run; the first of each section is the paper's own setting.
+RUNS = (
+    ("§4.1 as stated: Eq. 16, tau = 0.5 s", "paper-homogeneous", "paper-consensus", 0.5),
+    ("§4.1, tau = 0", "paper-homogeneous", "paper-consensus", 0.0),
+    ("§4.1, tau = 0.1 s (inside the exact margin 0.139 s)", "paper-homogeneous",
+     "paper-consensus", 0.1),
+    ("§4.1, tau = 0.2 s", "paper-homogeneous", "paper-consensus", 0.2),
+    ("§4.1, symmetric form, tau = 0.5 s", "paper-homogeneous", "paper-consensus:symmetric", 0.5),
+    ("§4.1, predictor, tau = 0.5 s", "paper-homogeneous", "predictor", 0.5),
+    ("§4.1 on the double integrator, tau = 0.5 s", "paper-double-integrator", "paper-consensus",
+     0.5),
+    ("§4.2 heterogeneous group, Eq. 16, tau = 0.5 s", "paper-heterogeneous", "paper-consensus",
+     0.5),
+    ("§4.2 heterogeneous group, Eq. 16, tau = 0.1 s", "paper-heterogeneous", "paper-consensus",
+     0.1),
+)
+
+
+def reproduce(out: Path, seed: int = 0, runs=RUNS, duration: float | None = None) -> list[dict]:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    extra = {} if duration is None else {"duration": duration}
+    for k, (label, preset, policy_name, tau) in enumerate(runs):
+        scenario = get_scenario(preset, delay={"kind": "constant", "tau": tau}, **extra)
+        policy = make_policy(policy_name, scenario.neighbour_slots, scenario.max_acceleration)
+        episode = run_episode(AUVFormationEnv(scenario), policy, seed)
+        metrics = episode_metrics(episode, scenario.dt, scenario.success_threshold)
+        # "formed": the first time the mean formation error drops below the threshold.
+        below = (episode.formation_error.mean(axis=1) < scenario.success_threshold).nonzero()[0]
+        metrics["first_below_threshold"] = (float(episode.time[1:][below[0]]) if len(below)
+                                            else None)
+        write_outputs(episode, metrics, out / f"run{k}", label)
+        rows.append({"run": k, "label": label, "preset": preset, "policy": policy_name,
+                     "tau": tau, **metrics})
+    report = margins(paper().adjacency, gamma=2.0, form="eq16", simulate=False)
+    sym = margins(paper().adjacency, gamma=2.0, form="symmetric", simulate=False)
+    atomic_write_text(out / "reproduction.json", json.dumps(rows, indent=2) + "\n")
+    atomic_write_text(out / "reproduction.md", markdown(rows, report.exact_margin,
+                                                        sym.exact_margin))
+    return rows
+
+
+def _fmt(value, digits=2) -> str:
+    if value is None:
+        return "never"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return f"{value:.{digits}f}"
+
+
+def markdown(rows: list[dict], margin_eq16: float, margin_symmetric: float) -> str:
+    lines = [
+        "| run | final error (m) | max error (m) | RMS last quarter (m) | settling (s) | "
+        "converged | control energy | min separation (m) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['label']} | {_fmt(r['final_formation_error'])} | "
+            f"{_fmt(r['max_formation_error'])} | {_fmt(r['rms_last_quarter'])} | "
+            f"{_fmt(r['settling_time'], 1)} | {_fmt(r['converged'])} | "
+            f"{_fmt(r['control_energy'], 0)} | {_fmt(r['min_separation'])} |")
+    lines.append("")
+    lines.append(f"Exact delay margins of the paper's graph with gamma = 2 (double integrator): "
+                 f"Eq. 16 {margin_eq16:.4f} s, symmetric form {margin_symmetric:.4f} s. "
+                 f"Threshold for settling and convergence: {rows[0]['threshold_m']:g} m.")
+    return "\n".join(lines) + "\n"
