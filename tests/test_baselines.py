@@ -168,3 +168,24 @@ def test_reproduce_writes_a_table_and_figures(tmp_path):
     assert RUNS[0][0] in table and "Exact delay margins" in table
     assert (tmp_path / "run1" / "states.png").exists()
     assert rows[1]["final_formation_error"] < rows[0]["final_formation_error"]  # tau 0 vs 0.5
+
+
+def test_paper_heterogeneous_forms_well_inside_the_margin():
+    # dt = 0.01 s so that tau = 0.02 s is two ticks (at the presets' 0.05 s it rounds up to one).
+    env = afe.parallel_env("paper-heterogeneous", delay={"kind": "constant", "tau": 0.02},
+                           dt=0.01, duration=40.0)
+    policy = make_policy("paper-consensus", env.scenario.neighbour_slots,
+                         env.scenario.max_acceleration)
+    errors = run_episode(env, policy, seed=2).mean(axis=1)
+    assert errors[int(30 / env.scenario.dt):].max() < 1.0  # the offset -M^-1 d f tau is ~0.46 m
+
+
+@pytest.mark.parametrize("name, overrides, after_s, limit_m", [
+    ("predictor", {}, 60.0, 1.5),  # the preset: acoustic delays, 10 % loss, TDMA every 2 s
+    ("paper-consensus:symmetric", {"period": None, "phase": "none"}, 30.0, 1.5),
+])
+def test_remus_hybrid_6dof_fleet_forms_with_the_composed_law(name, overrides, after_s, limit_m):
+    env = afe.parallel_env("remus-hybrid", duration=120.0, **overrides)
+    policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
+    errors = run_episode(env, policy, seed=0).mean(axis=1)
+    assert errors[int(after_s / env.scenario.dt):].max() < limit_m
