@@ -252,9 +252,8 @@ def _cmd_margin(args: argparse.Namespace) -> int:
 # --- simulate -------------------------------------------------------------------------------
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from baselines import make_policy
-
     from .environment import AUVFormationEnv
+    from .policies import resolve_policy
     from .simulation import episode_metrics, run_episode, write_outputs
     from .task.scenario import get_scenario
 
@@ -268,7 +267,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.duration is not None:
         overrides["duration"] = args.duration
     scenario = get_scenario(args.scenario, **overrides)
-    policy = make_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration)
+    policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration)
     env = AUVFormationEnv(scenario)
     episode = run_episode(env, policy, args.seed)
     metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,

@@ -37,9 +37,58 @@ def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
     resumed = run(tmp_path, "--resume", "--total-timesteps", "1024")
     assert resumed["steps"] == 1024  # continued from 512: one more rollout of 64 x 8 steps
 
+    # The saved model runs wherever a policy name is accepted, as ppo:PATH.
+    from auv_formation_env.cli import main
+
+    assert main(["simulate", "--policy", f"ppo:{folder / 'model.zip'}", "--duration", "2",
+                 "--json"]) == 0
+
+
+def test_bad_checkpoints_give_one_line_errors(tmp_path, capsys):
+    from auv_formation_env.cli import main
+
+    corrupt = tmp_path / "model.zip"
+    corrupt.write_bytes(b"not a zip file")
+    for policy, fragment in ((f"ppo:{tmp_path / 'missing.zip'}", "no model at"),
+                             (f"ppo:{corrupt}", "cannot load"),
+                             ("ppo-nonsense", "allowed: paper-consensus")):
+        assert main(["simulate", "--policy", policy, "--duration", "1"]) == 2
+        err = capsys.readouterr().err
+        assert fragment in err and err.count("\n") == 1
+    assert corrupt.read_bytes() == b"not a zip file"  # nothing already written is damaged
+
 
 def test_help_lists_every_argument():
     out = subprocess.run([sys.executable, str(SCRIPT), "--help"], capture_output=True,
                          text=True, check=True).stdout
     for flag in ("--scenario", "--curriculum", "--resume", "--torch-threads", "--eval-seeds"):
         assert flag in out
+
+
+def test_shipped_policy_beats_random_and_zero_on_fixed_seeds():
+    import numpy as np
+
+    from auv_formation_env.policies import SHIPPED, resolve_policy
+    from auv_formation_env.vector import make_vec_env
+
+    if not SHIPPED["ppo-paper"].exists():
+        pytest.skip("no shipped policy in this checkout")
+
+    def rms_error(policy, seeds=3):
+        env = make_vec_env("paper-random-delay", n_envs=1, seed=0, duration=20.0)
+        errors = []
+        for k in range(seeds):
+            env.seed(10_000 + k)
+            obs, trace = env.reset(), []
+            while True:
+                obs, _, done, infos = env.step(policy.predict(obs)[0])
+                if done.all():
+                    break
+                trace.append(np.mean([info["formation_error"] for info in infos]))
+            quarter = np.array(trace[int(0.75 * len(trace)):])
+            errors.append(np.sqrt(np.mean(quarter**2)))
+        return float(np.mean(errors))
+
+    ppo = rms_error(resolve_policy("ppo-paper", 4, 2.0))
+    assert ppo < 0.8 * rms_error(resolve_policy("zero", 4, 2.0))
+    assert ppo < 0.6 * rms_error(resolve_policy("random", 4, 2.0))

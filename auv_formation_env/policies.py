@@ -1,0 +1,71 @@
+"""Policy names, resolved for the application layer: the scripted baselines, trained PPO models
+given as ``ppo:PATH`` (a ``model.zip`` with its ``model.pkl`` normalisation beside it), and the
+shipped ``ppo-paper``. One evaluation path runs them all through SB3's ``predict``.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines import POLICIES, make_policy
+
+#: The trained policy shipped with the package (see the README for the command that made it).
+SHIPPED = {"ppo-paper": Path(__file__).parent / "shipped" / "ppo-paper" / "model.zip"}
+
+
+class PPOPolicy:
+    """A trained SB3 PPO model with its observation normalisation, behind SB3's ``predict``."""
+
+    def __init__(self, path: str | Path):
+        path = Path(path)
+        if path.is_dir():
+            path = path / "model.zip"
+        if not path.exists():
+            raise ValueError(f"policy: no model at {path}; allowed: ppo:PATH to a model.zip "
+                             "written by train/ppo.py")
+        try:
+            from stable_baselines3 import PPO
+        except ImportError:
+            raise ValueError("policy: PPO models need the train extra "
+                             "(pip install -e '.[train]')") from None
+        try:
+            self.model = PPO.load(str(path), device="cpu")
+        except Exception as exc:  # a truncated or foreign file
+            raise ValueError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
+        stats = path.with_suffix(".pkl")
+        self.normaliser = None
+        if stats.exists():
+            try:
+                with stats.open("rb") as handle:
+                    self.normaliser = pickle.load(handle)
+            except Exception as exc:
+                raise ValueError(f"policy: cannot load {stats}: {exc}") from None
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True):
+        if isinstance(observation, dict):
+            names = list(observation)
+            actions, _ = self.predict(np.stack([observation[a] for a in names]),
+                                      deterministic=deterministic)
+            return {a: actions[k] for k, a in enumerate(names)}, state
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.normaliser is not None:
+            obs = self.normaliser.normalize_obs(obs).astype(np.float32)
+        actions, _ = self.model.predict(obs, deterministic=deterministic)
+        return actions, state
+
+
+def resolve_policy(name: str, slots: int, max_acceleration: float):
+    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``."""
+    if name.startswith("ppo:"):
+        return PPOPolicy(name[4:])
+    if name in SHIPPED:
+        return PPOPolicy(SHIPPED[name])
+    if name in POLICIES:
+        return make_policy(name, slots, max_acceleration)
+    known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])
+    raise ValueError(f"policy: got {name!r}; allowed: {known}")
