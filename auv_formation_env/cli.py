@@ -297,6 +297,27 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- evaluate -------------------------------------------------------------------------------
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from .evaluation import Sweep, evaluate
+
+    defaults = Sweep()
+    seeds = tuple(args.seed_list) if args.seed_list else tuple(range(args.seeds))
+    sweep = Sweep(
+        policies=tuple(args.policies or defaults.policies),
+        scenarios=tuple(args.scenarios or defaults.scenarios),
+        delays=tuple(args.delays if args.delays is not None else defaults.delays),
+        topologies=tuple(args.topologies or defaults.topologies),
+        seeds=seeds, duration=args.duration,
+    )
+    out = Path(args.out)
+    path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
+                    progress=not args.no_progress)
+    print(f"wrote {path}, {out / 'report.md'} and {out / 'robustness.png'}")
+    return 0
+
+
 # --- bench ----------------------------------------------------------------------------------
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -409,6 +430,22 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="paper-reproduction", help="output folder")
     rep.add_argument("--seed", type=int, default=0)
     rep.set_defaults(func=_cmd_reproduce)
+
+    ev = sub.add_parser("evaluate", help="policies x delays x topologies x seeds, with a report")
+    ev.add_argument("--policies", nargs="+", help="policy names (default: every baseline and "
+                    "ppo-paper); ppo:PATH for a trained model")
+    ev.add_argument("--scenarios", nargs="+", help="scenario presets (default paper-homogeneous)")
+    ev.add_argument("--delays", nargs="+", type=_finite_float,
+                    help="constant delays in s (default 0 0.1 0.2 0.5 1)")
+    ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring")
+    ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
+    ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")
+    ev.add_argument("--duration", type=_finite_float, default=20.0, help="episode length (s)")
+    ev.add_argument("--out", default="evaluation", help="output folder (default evaluation)")
+    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ev.add_argument("--resume", action="store_true", help="skip episodes already in the CSV")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_cmd_evaluate)
 
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")

@@ -1,0 +1,85 @@
+"""The evaluation harness: identical seeds, bit-for-bit CSVs, resume after a kill, bad input."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from auv_formation_env.cli import main
+
+SMALL = ["--policies", "paper-consensus", "predictor", "zero", "--delays", "0", "0.5",
+         "--topologies", "paper", "--seeds", "3", "--duration", "4", "--no-progress"]
+
+
+def test_same_seeds_give_the_same_csv_and_a_report(tmp_path, capsys):
+    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "a")]) == 0
+    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "b"), "--workers", "1"]) == 0
+    a = (tmp_path / "a" / "episodes.csv").read_bytes()
+    assert a == (tmp_path / "b" / "episodes.csv").read_bytes()
+    assert len(a.decode().splitlines()) == 1 + 3 * 2 * 3
+    report = (tmp_path / "a" / "report.md").read_text()
+    assert "predictor" in report and "Exact delay margins" in report
+    assert (tmp_path / "a" / "robustness.png").stat().st_size > 0
+
+
+def test_a_killed_sweep_resumes_to_the_same_rows(tmp_path, capsys):
+    reference = tmp_path / "reference"
+    assert main(["evaluate", *SMALL, "--out", str(reference)]) == 0
+    target = tmp_path / "killed"
+    args = [sys.executable, "-m", "auv_formation_env.cli", "evaluate", *SMALL, "--workers", "1",
+            "--out", str(target)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    csv_path = target / "episodes.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = len(csv_path.read_text().splitlines())
+    assert 4 <= partial < 1 + 18  # killed midway, with whole rows only
+    assert main(["evaluate", *SMALL, "--out", str(target), "--resume"]) == 0
+    assert csv_path.read_bytes() == (reference / "episodes.csv").read_bytes()
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    (["--policies", "mpc"], "allowed: paper-consensus"),
+    (["--policies", "ppo:/nonexistent/model.zip"], "no model at"),
+    (["--delays"], "expected at least one argument"),
+    (["--delays", "-0.1"], "delays: got [-0.1]"),
+])
+def test_bad_input_one_line_nonzero(tmp_path, capsys, extra, fragment):
+    args = [a for a in SMALL if a != "--no-progress"]
+    assert main(["evaluate", *args, *extra, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_existing_results_are_never_overwritten(tmp_path, capsys):
+    out = tmp_path / "done"
+    assert main(["evaluate", *SMALL, "--out", str(out)]) == 0
+    before = (out / "episodes.csv").read_bytes()
+    assert main(["evaluate", *SMALL, "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (out / "episodes.csv").read_bytes() == before
+
+
+def test_non_writable_output_folder(tmp_path, capsys):
+    if os.geteuid() == 0:
+        # root writes anywhere; use a path under a file instead, which no one can create
+        blocker = tmp_path / "file"
+        blocker.write_text("x")
+        out = blocker / "sub"
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir()
+        locked.chmod(0o500)
+        out = locked / "sub"
+    assert main(["evaluate", *SMALL, "--out", str(out)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
