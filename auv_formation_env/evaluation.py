@@ -260,7 +260,7 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for e in table:
-        def cell(metric, digits=2):
+        def cell(metric, digits=2, e=e):
             mean, half = e[metric]
             if math.isnan(mean):
                 return "–"
