@@ -313,7 +313,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     )
     out = Path(args.out)
     path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, backend=args.backend)
     print(f"wrote {path}, {out / 'report.md'} and {out / 'robustness.png'}")
     return 0
 
@@ -444,6 +444,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default="evaluation", help="output folder (default evaluation)")
     ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ev.add_argument("--resume", action="store_true", help="skip episodes already in the CSV")
+    ev.add_argument("--backend", choices=["process", "ray"], default="process",
+                    help="local processes, or Ray tasks (the ray extra)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=_cmd_evaluate)
 

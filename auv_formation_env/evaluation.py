@@ -150,9 +150,24 @@ def write_rows(path: Path, rows: dict[str, dict], order: list[str]) -> None:
     atomic_write_text(path, buffer.getvalue())
 
 
+BACKENDS = ("process", "ray")
+
+
 def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
-             progress: bool = True) -> Path:
-    """Run the sweep into ``out``; returns the path of ``episodes.csv``."""
+             progress: bool = True, backend: str = "process") -> Path:
+    """Run the sweep into ``out``; returns the path of ``episodes.csv``.
+
+    ``backend="process"`` uses a local process pool; ``"ray"`` sends each episode to Ray as a
+    task (joining a running cluster if ``ray.init`` was called, else starting a local one with
+    ``workers`` CPUs). Both write the same rows in the same order.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ValueError("backend: 'ray' needs Ray (pip install -e '.[ray]')") from None
     validate(sweep, out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "episodes.csv"
@@ -163,7 +178,12 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
         raise ValueError(f"{path} exists; allowed: --resume to continue it, or another --out")
     todo = [j for j in jobs if j["job"] not in rows]
     bar = _progress(len(jobs), len(jobs) - len(todo), progress)
-    if workers <= 1:
+    if backend == "ray":
+        for row in _run_on_ray(todo, sweep, workers):
+            rows[row["job"]] = row
+            write_rows(path, rows, order)
+            bar(1)
+    elif workers <= 1:
         for job in todo:
             rows[job["job"]] = run_job(job, sweep.duration, sweep.overrides)
             write_rows(path, rows, order)
@@ -180,6 +200,30 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     bar(0, close=True)
     write_report(sweep, read_rows(path), out)
     return path
+
+
+def _job_in_worker(job: dict, duration: float, overrides: dict) -> dict:
+    _init_worker()
+    return run_job(job, duration, overrides)
+
+
+def _run_on_ray(todo: list[dict], sweep: Sweep, workers: int):
+    """Yield rows as Ray tasks finish."""
+    import ray
+
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+    try:
+        task = ray.remote(num_cpus=1)(_job_in_worker)
+        pending = [task.remote(job, sweep.duration, sweep.overrides) for job in todo]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _progress(total: int, done: int, enabled: bool):

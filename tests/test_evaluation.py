@@ -83,3 +83,11 @@ def test_non_writable_output_folder(tmp_path, capsys):
         out = locked / "sub"
     assert main(["evaluate", *SMALL, "--out", str(out)]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_ray_backend_gives_the_same_csv_as_processes(tmp_path, capsys):
+    pytest.importorskip("ray")
+    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "proc")]) == 0
+    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
+    assert (tmp_path / "ray" / "episodes.csv").read_bytes() == \
+        (tmp_path / "proc" / "episodes.csv").read_bytes()
