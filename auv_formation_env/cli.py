@@ -437,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--scenarios", nargs="+", help="scenario presets (default paper-homogeneous)")
     ev.add_argument("--delays", nargs="+", type=_finite_float,
                     help="constant delays in s (default 0 0.1 0.2 0.5 1)")
-    ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring")
+    ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring star")
     ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
     ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")
     ev.add_argument("--duration", type=_finite_float, default=20.0, help="episode length (s)")

@@ -41,7 +41,7 @@ class Sweep:
                                  "leader-follower", "predictor", "random", "zero", "ppo-paper")
     scenarios: tuple[str, ...] = ("paper-homogeneous",)
     delays: tuple[float, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
-    topologies: tuple[str, ...] = ("paper", "ring")
+    topologies: tuple[str, ...] = ("paper", "ring", "star")
     seeds: tuple[int, ...] = tuple(range(20))
     duration: float = 20.0
     overrides: dict = field(default_factory=dict)

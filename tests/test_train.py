@@ -37,11 +37,15 @@ def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
     resumed = run(tmp_path, "--resume", "--total-timesteps", "1024")
     assert resumed["steps"] == 1024  # continued from 512: one more rollout of 64 x 8 steps
 
-    # The saved model runs wherever a policy name is accepted, as ppo:PATH.
+    # The saved model runs wherever a policy name is accepted, as ppo:PATH: here, evaluate.
     from auv_formation_env.cli import main
 
-    assert main(["simulate", "--policy", f"ppo:{folder / 'model.zip'}", "--duration", "2",
-                 "--json"]) == 0
+    out = tmp_path / "evaluation"
+    assert main(["evaluate", "--policies", f"ppo:{folder / 'model.zip'}", "zero", "--delays",
+                 "0.5", "--topologies", "paper", "--seeds", "2", "--duration", "3",
+                 "--out", str(out), "--no-progress"]) == 0
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2 and rows[1].startswith("ppo:")
 
 
 def test_bad_checkpoints_give_one_line_errors(tmp_path, capsys):
