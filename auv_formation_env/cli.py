@@ -39,6 +39,10 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _delay_setting(text: str):
+    return text if text == "scenario" else _finite_float(text)
+
+
 def _write_csv(path: Path, header: Sequence[str], rows) -> None:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -435,8 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--policies", nargs="+", help="policy names (default: every baseline and "
                     "ppo-paper); ppo:PATH for a trained model")
     ev.add_argument("--scenarios", nargs="+", help="scenario presets (default paper-homogeneous)")
-    ev.add_argument("--delays", nargs="+", type=_finite_float,
-                    help="constant delays in s (default 0 0.1 0.2 0.5 1)")
+    ev.add_argument("--delays", nargs="+", type=_delay_setting,
+                    help="constant delays in s, or 'scenario' for each scenario's own (random) "
+                    "delay and loss models (default 0 0.1 0.2 0.5 1)")
     ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring star")
     ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
     ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")

@@ -33,14 +33,20 @@ METRICS = ("formation_error", "settling_time", "success", "control_energy", "min
            "collision_steps")
 
 
+#: The delay setting that keeps each scenario's own delay and loss model, randomisation included
+#: (for example ``paper-random-delay``: a delay model and bound drawn per episode from the seed).
+SCENARIO_DELAY = "scenario"
+
+
 @dataclass(frozen=True)
 class Sweep:
-    """What to evaluate. ``delays`` are constant delays (s); ``topologies`` graph kinds."""
+    """What to evaluate. ``delays`` are constant delays (s), or "scenario" for each scenario's own
+    delay and loss models (random ones included); ``topologies`` are graph kinds."""
 
     policies: tuple[str, ...] = ("paper-consensus", "paper-consensus:symmetric",
                                  "leader-follower", "predictor", "random", "zero", "ppo-paper")
     scenarios: tuple[str, ...] = ("paper-homogeneous",)
-    delays: tuple[float, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
+    delays: tuple[float | str, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
     topologies: tuple[str, ...] = ("paper", "ring", "star")
     seeds: tuple[int, ...] = tuple(range(20))
     duration: float = 20.0
@@ -50,9 +56,11 @@ class Sweep:
         for name in ("policies", "scenarios", "delays", "topologies", "seeds"):
             if len(getattr(self, name)) == 0:
                 raise ValueError(f"{name}: got an empty list; allowed: at least one value")
-        bad = [d for d in self.delays if not (math.isfinite(d) and d >= 0)]
+        bad = [d for d in self.delays if d != SCENARIO_DELAY
+               and not (isinstance(d, (int, float)) and math.isfinite(d) and d >= 0)]
         if bad:
-            raise ValueError(f"delays: got {bad}; allowed: finite delays >= 0 s")
+            raise ValueError(f"delays: got {bad}; allowed: finite delays >= 0 s, or "
+                             f"{SCENARIO_DELAY!r}")
         if not (math.isfinite(self.duration) and self.duration > 0):
             raise ValueError(f"duration: got {self.duration!r}; allowed: > 0 s")
 
@@ -61,7 +69,8 @@ class Sweep:
         out = []
         for scenario, topology, delay, seed, policy in itertools.product(
                 self.scenarios, self.topologies, self.delays, self.seeds, self.policies):
-            job = f"{policy}|{scenario}|{topology}|tau={delay:g}|seed={seed}"
+            tau = delay if delay == SCENARIO_DELAY else f"{delay:g}"
+            job = f"{policy}|{scenario}|{topology}|tau={tau}|seed={seed}"
             out.append({"job": job, "policy": policy, "scenario": scenario, "delay": delay,
                         "topology": topology, "seed": seed})
         return out
@@ -91,10 +100,14 @@ def run_job(job: dict, duration: float, overrides: dict) -> dict:
     from .simulation import episode_metrics, run_episode
     from .task.scenario import get_scenario
 
-    scenario = get_scenario(job["scenario"], delay={"kind": "constant", "tau": job["delay"]},
-                            topology={"kind": job["topology"]}, duration=duration,
-                            randomisation={"delay_kinds": [], "loss_range": [0.0, 0.0],
-                                           "topology_kinds": []}, **overrides)
+    conditions = {"topology": {"kind": job["topology"]}, "duration": duration}
+    if job["delay"] != SCENARIO_DELAY:
+        conditions["delay"] = {"kind": "constant", "tau": float(job["delay"])}
+        conditions["randomisation"] = {"delay_kinds": [], "loss_range": [0.0, 0.0],
+                                       "topology_kinds": []}
+    else:
+        conditions["randomisation"] = {"topology_kinds": []}  # the sweep fixes the graph
+    scenario = get_scenario(job["scenario"], **conditions, **overrides)
     policy = resolve_policy(job["policy"], scenario.neighbour_slots, scenario.max_acceleration)
     episode = run_episode(AUVFormationEnv(scenario), policy, int(job["seed"]))
     m = episode_metrics(episode, scenario.dt, scenario.success_threshold)
@@ -262,10 +275,13 @@ def _ci95(values: np.ndarray) -> tuple[float, float]:
 def aggregate(rows: dict[str, dict]) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
     for row in rows.values():
-        key = (row["policy"], row["scenario"], row["topology"], float(row["delay"]))
+        delay = row["delay"]
+        delay = delay if delay == SCENARIO_DELAY else float(delay)
+        key = (row["policy"], row["scenario"], row["topology"], delay)
         groups.setdefault(key, []).append(row)
     out = []
-    for (policy, scenario, topology, delay), members in sorted(groups.items()):
+    for (policy, scenario, topology, delay), members in sorted(groups.items(),
+                                                               key=lambda kv: _sort_key(kv[0])):
         entry = {"policy": policy, "scenario": scenario, "topology": topology, "delay": delay,
                  "episodes": len(members)}
         for metric in METRICS:
@@ -276,6 +292,15 @@ def aggregate(rows: dict[str, dict]) -> list[dict]:
                 entry["settled"] = int(np.isfinite(values).sum())
         out.append(entry)
     return out
+
+
+def _delay_label(delay) -> str:
+    return delay if delay == SCENARIO_DELAY else f"{delay:g}"
+
+
+def _sort_key(key: tuple) -> tuple:
+    policy, scenario, topology, delay = key
+    return (policy, scenario, topology, (1, 0.0) if delay == SCENARIO_DELAY else (0, delay))
 
 
 def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
@@ -290,8 +315,10 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
     lines = [
         "# Evaluation report", "",
         f"{len(rows)} episodes: policies {', '.join(sweep.policies)}; scenarios "
-        f"{', '.join(sweep.scenarios)}; constant delays {', '.join(f'{d:g}' for d in sweep.delays)}"
-        f" s; topologies {', '.join(sweep.topologies)}; seeds {sweep.seeds[0]}..{sweep.seeds[-1]}"
+        f"{', '.join(sweep.scenarios)}; delays "
+        f"{', '.join(d if d == SCENARIO_DELAY else f'{d:g} s' for d in sweep.delays)}"
+        f" ('scenario': each scenario's own delay and loss models); topologies "
+        f"{', '.join(sweep.topologies)}; seeds {sweep.seeds[0]}..{sweep.seeds[-1]}"
         f" ({len(sweep.seeds)}); {sweep.duration:g} s episodes. Every policy meets identical "
         "conditions for a given seed.", "",
         "Formation error: RMS over the last quarter of the episode of the mean distance to the "
@@ -310,7 +337,8 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
                 return "–"
             return f"{mean:.{digits}f}" + ("" if math.isnan(half) else f" ± {half:.{digits}f}")
         lines.append(
-            f"| {e['topology']} | {e['delay']:g} | {e['policy']} | {cell('formation_error')} | "
+            f"| {e['topology']} | {_delay_label(e['delay'])} | {e['policy']} | "
+            f"{cell('formation_error')} | "
             f"{cell('success')} | {cell('settling_time', 1)} ({e['settled']}/{e['episodes']}) | "
             f"{cell('control_energy', 0)} | {cell('min_separation')} | "
             f"{cell('collision_steps', 1)} |")
@@ -333,7 +361,10 @@ def _robustness_plot(table: list[dict], margins: dict[str, float], path: Path) -
     for col, topology in enumerate(topologies):
         for policy in sorted({e["policy"] for e in table}):
             entries = sorted((e for e in table if e["topology"] == topology
-                              and e["policy"] == policy), key=lambda e: e["delay"])
+                              and e["policy"] == policy and e["delay"] != SCENARIO_DELAY),
+                             key=lambda e: e["delay"])
+            if not entries:
+                continue
             delays = [e["delay"] for e in entries]
             for row, metric in enumerate(("formation_error", "success")):
                 means = np.array([e[metric][0] for e in entries])

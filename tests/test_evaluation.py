@@ -91,3 +91,13 @@ def test_ray_backend_gives_the_same_csv_as_processes(tmp_path, capsys):
     assert main(["evaluate", *SMALL, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
     assert (tmp_path / "ray" / "episodes.csv").read_bytes() == \
         (tmp_path / "proc" / "episodes.csv").read_bytes()
+
+
+def test_random_delay_setting_keeps_the_scenarios_own_models(tmp_path, capsys):
+    out = tmp_path / "random"
+    assert main(["evaluate", "--policies", "paper-consensus", "predictor", "--scenarios",
+                 "paper-random-delay", "--delays", "scenario", "0.5", "--topologies", "paper",
+                 "--seeds", "2", "--duration", "4", "--no-progress", "--out", str(out)]) == 0
+    text = (out / "episodes.csv").read_text()
+    assert "|tau=scenario|" in text and "|tau=0.5|" in text
+    assert "| scenario |" in (out / "report.md").read_text()
