@@ -93,16 +93,19 @@ class AUVFormationVecEnv(VecEnv):
         self._episode_lengths += 1
         ended = bool(result.terminated.any() or result.truncated.any())
         world_terminated = np.repeat(result.terminated, self.n_agents)
+        # SB3 wants one dict per sub-environment; they stay empty between episode ends, so the
+        # per-step path does no per-agent Python work. The true formation error of every step is
+        # in ``last_formation_error`` (an array), and in each info at an episode's end.
         infos = [{} for _ in range(self.num_envs)]
-        error = result.formation_error.reshape(-1)
-        for k, info in enumerate(infos):
-            info["formation_error"] = float(error[k])
+        self.last_formation_error = result.formation_error.reshape(-1)
         dones = np.zeros(self.num_envs, dtype=bool)
         if ended:
             dones[:] = True
+            error = self.last_formation_error
             for k, info in enumerate(infos):
                 info["terminal_observation"] = observation[k].copy()
                 info["TimeLimit.truncated"] = not bool(world_terminated[k])
+                info["formation_error"] = float(error[k])
                 info["episode"] = {"r": float(self._episode_returns[k]),
                                    "l": int(self._episode_lengths[k])}
             observation = self._reset_world()

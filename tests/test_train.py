@@ -85,10 +85,10 @@ def test_shipped_policy_beats_random_and_zero_on_fixed_seeds():
             env.seed(10_000 + k)
             obs, trace = env.reset(), []
             while True:
-                obs, _, done, infos = env.step(policy.predict(obs)[0])
+                obs, _, done, _ = env.step(policy.predict(obs)[0])
                 if done.all():
                     break
-                trace.append(np.mean([info["formation_error"] for info in infos]))
+                trace.append(float(np.mean(env.last_formation_error)))
             quarter = np.array(trace[int(0.75 * len(trace)):])
             errors.append(np.sqrt(np.mean(quarter**2)))
         return float(np.mean(errors))

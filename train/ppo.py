@@ -220,11 +220,11 @@ def evaluate(model, args: Args) -> dict:
         while True:
             policy_obs = normaliser.normalize_obs(obs) if normaliser is not None else obs
             action, _ = model.predict(policy_obs, deterministic=True)
-            obs, reward, done, infos = env.step(action)
+            obs, reward, done, _ = env.step(action)
             total += float(np.mean(reward))
             if done.all():
                 break
-            trace.append(np.mean([info["formation_error"] for info in infos]))
+            trace.append(float(np.mean(env.last_formation_error)))
         quarter = np.array(trace[int(0.75 * len(trace)):] or [np.nan])
         errors.append(float(np.sqrt(np.mean(quarter**2))))
         returns.append(total)
