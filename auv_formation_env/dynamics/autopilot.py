@@ -23,7 +23,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .fossen6dof import STATE, Fossen6DofParams
-from .frames import wrap_angle
+from .frames import quaternion_pitch, wrap_angle
 from .layout import Layout
 
 SETPOINT = Layout(
@@ -107,11 +107,6 @@ def steady_rpm(params: Fossen6DofParams, speed: np.ndarray) -> np.ndarray:
     return np.sign(speed) * np.minimum(60.0 * n, params.rpm_max)
 
 
-def _pitch(state: np.ndarray) -> np.ndarray:
-    q = state[..., _QUAT]
-    return -np.arcsin(np.clip(2 * (q[..., 1] * q[..., 3] - q[..., 2] * q[..., 0]), -1.0, 1.0))
-
-
 def heave_rate(state: np.ndarray) -> np.ndarray:
     """NED down velocity z_dot (m/s) of each vehicle."""
     q = state[..., _QUAT]
@@ -168,7 +163,8 @@ def autopilot_command(
     e_heave = zdot_d - heave_rate(state)
     theta_raw = -np.arcsin(ratio) - gains.heave_kp * e_heave - gains.heave_ki * i_heave
     theta_d = np.clip(theta_raw, -max_pitch, max_pitch)
-    stern_raw = -gains.pitch_kp * (theta_d - _pitch(state)) + gains.pitch_kd * q
+    pitch = quaternion_pitch(state[..., _QUAT])
+    stern_raw = -gains.pitch_kp * (theta_d - pitch) + gains.pitch_kd * q
     stern = np.clip(stern_raw, -params.stern_max, params.stern_max)
     unsaturated = (theta_raw == theta_d) & (stern_raw == stern)
     i_heave = i_heave + np.where(unsaturated, e_heave, 0.0) * dt

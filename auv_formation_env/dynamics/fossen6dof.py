@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -173,18 +174,14 @@ class Fossen6DofParams:
             current=current,
         )
 
-    @property
+    @cached_property
     def has_current(self) -> bool:
+        """Whether any current is set; computed once, since the derivative asks every call."""
         return bool(np.any(self.current != 0))
 
     @property
     def n_agents(self) -> int:
         return len(self.names)
-
-    def saturate(self, command: np.ndarray) -> np.ndarray:
-        """Clip a command ``(..., agents, 3)`` to the fin-angle and shaft-speed limits."""
-        limits = np.stack((self.rudder_max, self.stern_max, self.rpm_max), axis=-1)
-        return np.clip(command, -limits, limits)
 
 
 def cross_flow_integrals(

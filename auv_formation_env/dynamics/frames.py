@@ -79,11 +79,16 @@ def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
+def quaternion_pitch(q: np.ndarray) -> np.ndarray:
+    """Pitch theta of a unit quaternion, in [-90, 90] deg (theta = -asin(R31))."""
+    return -np.arcsin(np.clip(2 * (q[..., 1] * q[..., 3] - q[..., 2] * q[..., 0]), -1.0, 1.0))
+
+
 def quaternion_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler angles (phi, theta, psi) of a unit quaternion; theta is clipped to [-90, 90] deg."""
     w, x, y, z = (q[..., k] for k in range(4))
     phi = np.arctan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
-    theta = -np.arcsin(np.clip(2 * (x * z - y * w), -1.0, 1.0))
+    theta = quaternion_pitch(q)
     psi = np.arctan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
     return phi, theta, psi
 

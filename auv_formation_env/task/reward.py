@@ -52,11 +52,11 @@ def step_metrics(
 
     rel = (pos[:, receivers] - pos[:, senders]) - (node_offsets[:, receivers]
                                                    - node_offsets[:, senders])
-    link_error = np.linalg.norm(rel, axis=-1) * (weights > 0)
-    incidence = np.zeros((len(receivers), nodes))
-    incidence[np.arange(len(receivers)), receivers] = 1.0
-    count = (weights > 0) @ incidence  # (batch, nodes)
-    neighbour_error = ((link_error @ incidence) / np.maximum(count, 1))[:, agent_nodes]
+    up = weights > 0
+    link_error = np.linalg.norm(rel, axis=-1) * up
+    total = per_receiver_sum(link_error, receivers, nodes)
+    count = per_receiver_sum(up.astype(float), receivers, nodes)
+    neighbour_error = (total / np.maximum(count, 1))[:, agent_nodes]
     return StepMetrics(
         formation_error=formation_error,
         neighbour_error=neighbour_error,
@@ -65,6 +65,15 @@ def step_metrics(
         distance_to_leader=np.linalg.norm(agent_pv[..., 0:3] - reference_pv[:, None, 0:3],
                                           axis=-1),
     )
+
+
+def per_receiver_sum(values: np.ndarray, receivers: np.ndarray, nodes: int) -> np.ndarray:
+    """Sum ``(batch, links)`` values into their receiving nodes, ``(batch, nodes)``, with one
+    ``bincount`` over every world (linear in links; no dense link-by-node matrix)."""
+    batch = values.shape[0]
+    index = receivers[None, :] + nodes * np.arange(batch)[:, None]
+    return np.bincount(index.ravel(), weights=values.ravel(),
+                       minlength=batch * nodes).reshape(batch, nodes)
 
 
 #: Above this many vehicles per world, nearest neighbours come from a k-d tree (O(n log n))
