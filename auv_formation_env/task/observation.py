@@ -154,7 +154,8 @@ def build_observation(
     content = view.content[:, links]  # (batch, agents, K, payload)
     own_then = view.own_at_send[:, links]
     here = own_pv[:, :, None, 0:3]
-    slot = np.zeros((batch, agents, k, layout.slot_size))
+    # The slot fields are written straight into ``out`` (a view), not into a second buffer.
+    slot = out[..., layout.own_size:].reshape(batch, agents, k, layout.slot_size)
     sl = layout.slot
     slot[..., sl["valid"]] = valid[..., None]
     slot[..., sl["age"]] = np.where(valid, view.age[:, links], 0.0)[..., None]
@@ -172,5 +173,4 @@ def build_observation(
                                                               0.0)
     slot[..., sl["own_velocity_at_send"]] = np.where(mask, own_then[..., 3:6], 0.0)
     slot[..., sl["reference_velocity_at_send"]] = np.where(mask, content[..., 6:9], 0.0)
-    out[..., layout.own_size:] = slot.reshape(batch, agents, k * layout.slot_size)
     return out
