@@ -32,7 +32,7 @@ from .dynamics.autopilot import (
     heading_to_yaw_rate,
     steady_rpm,
 )
-from .dynamics.frames import quaternion_to_rotation
+from .dynamics.frames import quaternion_heading, quaternion_to_rotation
 from .dynamics.integrate import rk4_step
 from .dynamics.vehicles import get_vehicle
 from .task.scenario import Scenario
@@ -76,8 +76,9 @@ class Fleet(ABC):
         """States ``(batch, followers, state_dim)`` at ``positions``, on ``heading``, at speed."""
 
     @abstractmethod
-    def step(self, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """Apply clipped actions for one control step; returns the new state array."""
+    def step(self, state: np.ndarray, actions: np.ndarray, pv: np.ndarray) -> np.ndarray:
+        """Apply clipped actions for one control step; returns the new state array. ``pv`` is
+        :meth:`position_velocity` of ``state``, which the caller already holds."""
 
     @abstractmethod
     def position_velocity(self, state: np.ndarray) -> np.ndarray:
@@ -94,7 +95,7 @@ class DoubleIntegratorFleet(Fleet):
         state[..., 4] = speed * np.sin(heading)
         return state
 
-    def step(self, state, actions):
+    def step(self, state, actions, pv):
         s = self.scenario
         if s.action_level == "acceleration":
             accel = actions * s.max_acceleration
@@ -128,7 +129,7 @@ class KinematicFleet(Fleet):
         state[..., s.index("v")] = speed
         return state
 
-    def step(self, state, actions):
+    def step(self, state, actions, pv):
         s = self.scenario
         if s.action_level == "acceleration":
             return rk4_step(kinematic.hand_point_derivative, state, actions * s.max_acceleration,
@@ -166,7 +167,7 @@ class Fossen6DofFleet(Fleet):
         )
         return np.concatenate((vehicle, np.zeros((self.batch, self.n, 3))), axis=-1)
 
-    def step(self, state, actions):
+    def step(self, state, actions, pv):
         s = self.scenario
         vehicle = fossen6dof.component_major(state[..., self._vehicle])
         integrators = state[..., self._integrators]
@@ -175,22 +176,21 @@ class Fossen6DofFleet(Fleet):
             command = np.stack((actions[..., 0] * p.rudder_max, actions[..., 1] * p.stern_max,
                                 (actions[..., 2] + 1) / 2 * p.rpm_max), axis=-1)
         else:
-            setpoint = self._setpoint(vehicle, actions)
+            setpoint = self._setpoint(vehicle, actions, pv[..., 3:6])
             command, integrators = autopilot_command(setpoint, vehicle, integrators,
                                                      self.params, self.gains, s.dt)
         vehicle = rk4_step(fossen6dof.derivative, vehicle, command, self.params, s.dt,
                            s.substeps, fossen6dof.normalise)
         return np.concatenate((vehicle, integrators), axis=-1)
 
-    def _setpoint(self, vehicle, actions):
+    def _setpoint(self, vehicle, actions, velocity):
         s = self.scenario
         if s.action_level == "velocity":
             return np.stack(((actions[..., 0] + 1) / 2 * s.max_speed,
                              actions[..., 1] * np.radians(s.max_yaw_rate_deg),
                              actions[..., 2] * s.max_heave_rate), axis=-1)
-        velocity = self.position_velocity(vehicle)[..., 3:6]
         target = velocity + actions * s.max_acceleration * LEAD_TIME
-        heading = fossen6dof.euler_angles(vehicle)[..., 2]
+        heading = quaternion_heading(vehicle[..., fossen6dof.STATE.slice("quaternion")])
         desired_heading = np.arctan2(target[..., 1], target[..., 0])
         speed = np.minimum(np.hypot(target[..., 0], target[..., 1]), s.max_speed)
         yaw_rate = heading_to_yaw_rate(heading, desired_heading, self.gains)

@@ -194,7 +194,8 @@ class BatchedWorld:
         if actions.shape != expected:
             raise ValueError(f"actions: got shape {actions.shape}; allowed: {expected}")
         actions = check_actions(actions, agent_names)
-        self.state = self.fleet.step(self.state, actions)  # 1-2: action adapter and dynamics
+        # 1-2: action adapter and dynamics (agent_pv is still that of the state being stepped)
+        self.state = self.fleet.step(self.state, actions, self.agent_pv)
         self.agent_pv = self.fleet.position_velocity(self.state)  # once per step
         self.step_count += 1
         self._leader()

@@ -84,12 +84,18 @@ def quaternion_pitch(q: np.ndarray) -> np.ndarray:
     return -np.arcsin(np.clip(2 * (q[..., 1] * q[..., 3] - q[..., 2] * q[..., 0]), -1.0, 1.0))
 
 
+def quaternion_heading(q: np.ndarray) -> np.ndarray:
+    """Yaw psi of a unit quaternion, in (-pi, pi]."""
+    w, x, y, z = (q[..., k] for k in range(4))
+    return np.arctan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+
+
 def quaternion_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler angles (phi, theta, psi) of a unit quaternion; theta is clipped to [-90, 90] deg."""
     w, x, y, z = (q[..., k] for k in range(4))
     phi = np.arctan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
     theta = quaternion_pitch(q)
-    psi = np.arctan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+    psi = quaternion_heading(q)
     return phi, theta, psi
 
 
