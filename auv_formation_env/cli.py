@@ -271,7 +271,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.duration is not None:
         overrides["duration"] = args.duration
     scenario = get_scenario(args.scenario, **overrides)
-    policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration)
+    policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration,
+                            scenario)
     env = AUVFormationEnv(scenario)
     episode = run_episode(env, policy, args.seed)
     metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,

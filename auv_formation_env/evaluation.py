@@ -108,7 +108,8 @@ def run_job(job: dict, duration: float, overrides: dict) -> dict:
     else:
         conditions["randomisation"] = {"topology_kinds": []}  # the sweep fixes the graph
     scenario = get_scenario(job["scenario"], **conditions, **overrides)
-    policy = resolve_policy(job["policy"], scenario.neighbour_slots, scenario.max_acceleration)
+    policy = resolve_policy(job["policy"], scenario.neighbour_slots, scenario.max_acceleration,
+                            scenario)
     episode = run_episode(AUVFormationEnv(scenario), policy, int(job["seed"]))
     m = episode_metrics(episode, scenario.dt, scenario.success_threshold)
     # Steps during which some agent was closer than the collision distance to another vehicle.

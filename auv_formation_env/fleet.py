@@ -9,12 +9,13 @@ Action scaling (documented in the README):
 
 - ``acceleration``: ``a = action * max_acceleration`` (m/s^2, NED axes). The double integrator
   takes it as is; the kinematic model takes it as the hand-point acceleration of Eq. 13-14
-  (evaluated in every RK4 stage); the 6-DoF vehicle realises it through its autopilots, tracking
-  the velocity ``v + a * lead_time`` (speed, heading and heave-rate set-points).
+  (evaluated in every RK4 stage); the Eq. 29 model takes it as its input u_i; the 6-DoF vehicle
+  realises it through its autopilots, tracking the velocity ``v + a * lead_time`` (speed,
+  heading and heave-rate set-points).
 - ``velocity``: surge speed ``(action_0 + 1) / 2 * max_speed`` (m/s), yaw rate
-  ``action_1 * max_yaw_rate`` and heave rate ``action_2 * max_heave_rate``; the double integrator,
-  which has no heading, takes ``action * max_speed`` as an NED velocity set-point tracked with a
-  1 s time constant.
+  ``action_1 * max_yaw_rate`` and heave rate ``action_2 * max_heave_rate``; the double integrator
+  and the Eq. 29 model, which have no heading, take ``action * max_speed`` as an NED velocity
+  set-point tracked with a 1 s time constant.
 - ``actuator`` (6-DoF only): rudder ``action_0 * rudder_max``, stern plane
   ``action_1 * stern_max``, shaft speed ``(action_2 + 1) / 2 * rpm_max``.
 """
@@ -25,7 +26,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from .dynamics import double_integrator, fossen6dof, kinematic
+from .dynamics import delayed_nonlinear, double_integrator, fossen6dof, kinematic
 from .dynamics.autopilot import (
     AutopilotGains,
     autopilot_command,
@@ -205,8 +206,39 @@ class Fossen6DofFleet(Fleet):
         return np.concatenate((vehicle[..., s.slice("position")], velocity), axis=-1)
 
 
+class DelayedNonlinearFleet(Fleet):
+    """The paper's Eq. 29 vehicles; the velocity history of the delayed term is part of the
+    state, so a world stays one array (and resets, copies and ``state()`` need nothing extra)."""
+
+    def __init__(self, scenario, batch):
+        super().__init__(scenario, batch)
+        s = scenario
+        self.params = delayed_nonlinear.DelayedNonlinearParams.build(
+            self.per_vehicle("linear_damping"), np.full(self.n, s.nonlinear_gain),
+            np.full(self.n, s.delayed_nonlinear_gain), self.per_vehicle("state_delay"),
+            s.dt / s.substeps)
+        self.state_dim = delayed_nonlinear.state_size(self.params)
+
+    def initial_state(self, positions, heading, speed):
+        velocity = np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
+        return delayed_nonlinear.initial_state(
+            positions, np.broadcast_to(velocity, positions.shape), self.params)
+
+    def step(self, state, actions, pv):
+        s = self.scenario
+        if s.action_level == "acceleration":
+            command = actions * s.max_acceleration
+        else:
+            command = (actions * s.max_speed - state[..., 3:6]) / VELOCITY_TIME_CONSTANT
+        return delayed_nonlinear.step(state, command, self.params, s.substeps)
+
+    def position_velocity(self, state):
+        return state[..., 0:6]
+
+
 FLEETS = {
     "double_integrator": DoubleIntegratorFleet,
+    "delayed_nonlinear": DelayedNonlinearFleet,
     "kinematic": KinematicFleet,
     "fossen6dof": Fossen6DofFleet,
 }

@@ -59,13 +59,27 @@ class PPOPolicy:
         return actions, state
 
 
-def resolve_policy(name: str, slots: int, max_acceleration: float):
-    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``."""
+def model_knowledge(scenario) -> dict:
+    """What the paper's heterogeneous law is told off-line about the vehicles (Eq. 36's A, B,
+    the delay bound tau_im) and the control period its memory runs at. Vehicles other than the
+    Eq. 29 model have no such terms, so A = B = 0 there and the law is pure consensus."""
+    eq29 = scenario.model == "delayed_nonlinear"
+    return {"gain": scenario.nonlinear_gain if eq29 else 0.0,
+            "delayed_gain": scenario.delayed_nonlinear_gain if eq29 else 0.0,
+            "delay_bound": max(scenario.state_delay) if eq29 else 0.0,
+            "dt": scenario.dt}
+
+
+def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None):
+    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``. ``scenario`` supplies the
+    model knowledge of ``paper-heterogeneous`` (see :func:`model_knowledge`)."""
     if name.startswith("ppo:"):
         return PPOPolicy(name[4:])
     if name in SHIPPED:
         return PPOPolicy(SHIPPED[name])
     if name in POLICIES:
-        return make_policy(name, slots, max_acceleration)
+        options = model_knowledge(scenario) if (
+            scenario is not None and name.startswith("paper-heterogeneous")) else {}
+        return make_policy(name, slots, max_acceleration, **options)
     known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])
     raise ValueError(f"policy: got {name!r}; allowed: {known}")

@@ -9,12 +9,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from baselines import make_policy
-
 from .analysis import margins
 from .atomic import atomic_write_text
 from .comms.generators import paper
 from .environment import AUVFormationEnv
+from .policies import resolve_policy
 from .simulation import episode_metrics, run_episode, write_outputs
 from .task.scenario import get_scenario
 
@@ -29,10 +28,18 @@ RUNS = (
     ("§4.1, predictor, tau = 0.5 s", "paper-homogeneous", "predictor", 0.5),
     ("§4.1 on the double integrator, tau = 0.5 s", "paper-double-integrator", "paper-consensus",
      0.5),
-    ("§4.2 heterogeneous group, Eq. 16, tau = 0.5 s", "paper-heterogeneous", "paper-consensus",
-     0.5),
-    ("§4.2 heterogeneous group, Eq. 16, tau = 0.1 s", "paper-heterogeneous", "paper-consensus",
-     0.1),
+    ("§4.2 as stated: Eq. 35-36 on the Eq. 29 group, tau = 0.5 s", "paper-heterogeneous",
+     "paper-heterogeneous", 0.5),
+    ("§4.2, Eq. 35-36, tau = 0", "paper-heterogeneous", "paper-heterogeneous", 0.0),
+    ("§4.2, Eq. 35-36, tau = 0.1 s", "paper-heterogeneous", "paper-heterogeneous", 0.1),
+    ("§4.2, Eq. 35-36 symmetric form, tau = 0.1 s", "paper-heterogeneous",
+     "paper-heterogeneous:symmetric", 0.1),
+    ("§4.2, Eq. 35-36 symmetric form, tau = 0.5 s", "paper-heterogeneous",
+     "paper-heterogeneous:symmetric", 0.5),
+    ("§4.2 group under Eq. 16, tau = 0.5 s", "paper-heterogeneous", "paper-consensus", 0.5),
+    ("§4.2 group, predictor, tau = 0.5 s", "paper-heterogeneous", "predictor", 0.5),
+    ("Eq. 11 group with per-vehicle time constants, Eq. 16, tau = 0.5 s",
+     "heterogeneous-kinematic", "paper-consensus", 0.5),
 )
 
 
@@ -42,7 +49,8 @@ def reproduce(out: Path, seed: int = 0, runs=RUNS, duration: float | None = None
     extra = {} if duration is None else {"duration": duration}
     for k, (label, preset, policy_name, tau) in enumerate(runs):
         scenario = get_scenario(preset, delay={"kind": "constant", "tau": tau}, **extra)
-        policy = make_policy(policy_name, scenario.neighbour_slots, scenario.max_acceleration)
+        policy = resolve_policy(policy_name, scenario.neighbour_slots, scenario.max_acceleration,
+                                scenario)
         episode = run_episode(AUVFormationEnv(scenario), policy, seed)
         metrics = episode_metrics(episode, scenario.dt, scenario.success_threshold)
         # "formed": the first time the mean formation error drops below the threshold.

@@ -40,8 +40,11 @@ def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
     obs, _ = env.reset(seed=seed)
     names = list(env.agents)
     actions_log, errors, separations, rewards = [], [], [], []
+    memory, start = None, True  # a policy's own state, handed back as SB3's recurrent API does
     while env.agents:
-        actions, _ = policy.predict(obs, deterministic=True)
+        actions, memory = policy.predict(obs, state=memory, episode_start=start,
+                                         deterministic=True)
+        start = False
         obs, reward, _, _, infos = env.step(actions)
         actions_log.append([np.clip(np.asarray(actions[a], dtype=float), -1, 1) for a in names])
         errors.append([infos[a]["formation_error"] for a in names])

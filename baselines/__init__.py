@@ -9,10 +9,11 @@ Build them by name with :func:`make_policy`.
 from __future__ import annotations
 
 from .consensus import LeaderFollower, PaperConsensus, Predictor
+from .heterogeneous import PaperHeterogeneous
 from .policy import Policy, RandomPolicy, ZeroPolicy
 
-POLICIES = ("paper-consensus", "paper-consensus:symmetric", "leader-follower", "predictor",
-            "random", "zero")
+POLICIES = ("paper-consensus", "paper-consensus:symmetric", "paper-heterogeneous",
+            "paper-heterogeneous:symmetric", "leader-follower", "predictor", "random", "zero")
 
 
 def make_policy(name: str, slots: int, max_acceleration: float = 2.0, **kwargs) -> Policy:
@@ -21,6 +22,10 @@ def make_policy(name: str, slots: int, max_acceleration: float = 2.0, **kwargs) 
         return PaperConsensus(slots, max_acceleration, **kwargs)
     if name == "paper-consensus:symmetric":
         return PaperConsensus(slots, max_acceleration, form="symmetric", **kwargs)
+    if name == "paper-heterogeneous":
+        return PaperHeterogeneous(slots, max_acceleration, **kwargs)
+    if name == "paper-heterogeneous:symmetric":
+        return PaperHeterogeneous(slots, max_acceleration, form="symmetric", **kwargs)
     if name == "predictor":
         return Predictor(slots, max_acceleration, **kwargs)
     if name == "leader-follower":
@@ -32,5 +37,5 @@ def make_policy(name: str, slots: int, max_acceleration: float = 2.0, **kwargs) 
     raise ValueError(f"policy: got {name!r}; allowed: {', '.join(POLICIES)}")
 
 
-__all__ = ["POLICIES", "LeaderFollower", "PaperConsensus", "Policy", "Predictor", "RandomPolicy",
-           "ZeroPolicy", "make_policy"]
+__all__ = ["POLICIES", "LeaderFollower", "PaperConsensus", "PaperHeterogeneous", "Policy",
+           "Predictor", "RandomPolicy", "ZeroPolicy", "make_policy"]

@@ -4,7 +4,10 @@ A policy maps observations to actions and keeps whatever memory it needs itself.
 reference to the environment: a baseline is built from the observation layout (``slots``) and the
 documented action scaling (``max_acceleration``), so it sees exactly what a learned policy sees.
 ``predict`` accepts one observation ``(obs_size,)``, a batch ``(n, obs_size)`` or a PettingZoo dict
-of them, and returns actions of the same structure with ``state`` passed through.
+of them, and returns actions of the same structure and the policy's state. Stateless policies pass
+``state`` through; a policy with memory (:class:`~baselines.heterogeneous.PaperHeterogeneous`)
+returns it, as SB3's recurrent policies do, so the caller hands it back on the next call, and
+``episode_start`` (one flag per row, or one for all) clears it.
 """
 
 from __future__ import annotations
@@ -32,6 +35,11 @@ class Policy(ABC):
     def act(self, fields: dict[str, np.ndarray]) -> np.ndarray:
         """Actions ``(n, 3)`` in [-1, 1] from decoded observation fields of ``n`` agents."""
 
+    def act_with_state(self, fields: dict[str, np.ndarray], state: Any,
+                       episode_start: Any) -> tuple[np.ndarray, Any]:
+        """:meth:`act` with the policy's memory; stateless policies pass ``state`` through."""
+        return self.act(fields), state
+
     def predict(
         self,
         observation: Any,
@@ -41,12 +49,15 @@ class Policy(ABC):
     ) -> tuple[Any, Any]:
         if isinstance(observation, dict):
             names = list(observation)
-            actions = self.predict(np.stack([observation[a] for a in names]))[0]
+            if isinstance(episode_start, dict):
+                episode_start = np.array([episode_start[a] for a in names])
+            actions, state = self.predict(np.stack([observation[a] for a in names]), state,
+                                          episode_start)
             return {a: actions[k] for k, a in enumerate(names)}, state
         obs = np.asarray(observation, dtype=float)
         single = obs.ndim == 1
         batch = obs[None] if single else obs.reshape(-1, obs.shape[-1])
-        actions = self.act(self.layout.decode(batch))
+        actions, state = self.act_with_state(self.layout.decode(batch), state, episode_start)
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         if single:
             return actions[0], state

@@ -13,12 +13,18 @@ import auv_formation_env as afe
 from auv_formation_env.comms.generators import paper
 from baselines import POLICIES, make_policy
 
+#: Model knowledge of the heterogeneous law in the tests that build policies by name.
+KNOWLEDGE = {"paper-heterogeneous": {"gain": -0.3, "delayed_gain": 0.2, "delay_bound": 0.2,
+                                     "dt": 0.05}}
+KNOWLEDGE["paper-heterogeneous:symmetric"] = KNOWLEDGE["paper-heterogeneous"]
+
 
 def run_episode(env, policy, seed=0):
     obs, _ = env.reset(seed=seed)
     errors = []
+    memory = None
     while env.agents:
-        actions, _ = policy.predict(obs)
+        actions, memory = policy.predict(obs, state=memory)
         obs, _, _, _, infos = env.step(actions)
         errors.append([infos[a]["formation_error"] for a in env.possible_agents])
     return np.array(errors)
@@ -98,21 +104,26 @@ def test_policies_read_only_their_observations(tmp_path):
     env = afe.parallel_env("paper-random-delay")
     obs, _ = env.reset(seed=5)
     records = []
-    policies = {name: make_policy(name, env.scenario.neighbour_slots) for name in POLICIES}
+    policies = {name: make_policy(name, env.scenario.neighbour_slots,
+                                  **KNOWLEDGE.get(name, {})) for name in POLICIES}
     actions = {name: [] for name in POLICIES}
+    memory = dict.fromkeys(POLICIES)
     for _ in range(30):
         batch = np.stack([obs[a] for a in env.agents])
         records.append(batch)
         for name, policy in policies.items():
-            actions[name].append(policy.predict(batch)[0])
+            action, memory[name] = policy.predict(batch, memory[name])
+            actions[name].append(action)
         obs = env.step(make_policy("paper-consensus", env.scenario.neighbour_slots)
                        .predict(obs)[0])[0]
     np.save(tmp_path / "obs.npy", np.array(records))
     code = (
         "import sys, json, numpy as np; from baselines import make_policy, POLICIES; "
-        f"obs = np.load({str(tmp_path / 'obs.npy')!r}); out = {{}}\n"
+        f"obs = np.load({str(tmp_path / 'obs.npy')!r}); out = {{}}; knowledge = {KNOWLEDGE!r}\n"
         "for name in POLICIES:\n"
-        "    p = make_policy(name, 4); out[name] = [p.predict(o)[0].tolist() for o in obs]\n"
+        "    p = make_policy(name, 4, **knowledge.get(name, {})); out[name] = []; m = None\n"
+        "    for o in obs:\n"
+        "        a, m = p.predict(o, m); out[name].append(a.tolist())\n"
         "out['loaded'] = [m for m in ('pettingzoo', 'auv_formation_env.world', "
         "'auv_formation_env.environment') if m in sys.modules]\n"
         "print(json.dumps(out))"
@@ -170,14 +181,63 @@ def test_reproduce_writes_a_table_and_figures(tmp_path):
     assert rows[1]["final_formation_error"] < rows[0]["final_formation_error"]  # tau 0 vs 0.5
 
 
-def test_paper_heterogeneous_forms_well_inside_the_margin():
+def test_heterogeneous_kinematic_group_forms_well_inside_the_margin():
     # dt = 0.01 s so that tau = 0.02 s is two ticks (at the presets' 0.05 s it rounds up to one).
-    env = afe.parallel_env("paper-heterogeneous", delay={"kind": "constant", "tau": 0.02},
+    env = afe.parallel_env("heterogeneous-kinematic", delay={"kind": "constant", "tau": 0.02},
                            dt=0.01, duration=40.0)
     policy = make_policy("paper-consensus", env.scenario.neighbour_slots,
                          env.scenario.max_acceleration)
     errors = run_episode(env, policy, seed=2).mean(axis=1)
     assert errors[int(30 / env.scenario.dt):].max() < 1.0  # the offset -M^-1 d f tau is ~0.46 m
+
+
+def heterogeneous_errors(name, tau, **overrides):
+    from auv_formation_env.policies import resolve_policy
+
+    env = afe.parallel_env("paper-heterogeneous", delay={"kind": "constant", "tau": tau},
+                           duration=30.0, **overrides)
+    s = env.scenario
+    policy = resolve_policy(name, s.neighbour_slots, s.max_acceleration, s)
+    return run_episode(env, policy, seed=0).mean(axis=1), s.dt
+
+
+@pytest.mark.parametrize("name, tau", [("paper-heterogeneous", 0.0),
+                                       ("paper-heterogeneous:symmetric", 0.1)])
+def test_paper_heterogeneous_law_forms_the_eq29_group_within_10_s(name, tau):
+    """Eq. 35-36 on the Eq. 29 vehicles: below 1 m from 10 s on. What is left (0.88 m) is the
+    lag the printed law leaves, since it does not cancel the damping -C_i v at 5 m/s."""
+    errors, dt = heterogeneous_errors(name, tau)
+    assert errors[int(10 / dt):].max() < 1.0
+    assert errors[-1] > 0.5
+
+
+def test_paper_heterogeneous_as_printed_lags_in_proportion_to_the_delay():
+    """Own current position against delayed neighbours: a steady offset growing with f tau."""
+    finals = [heterogeneous_errors("paper-heterogeneous", tau, dt=0.01)[0][-1]
+              for tau in (0.0, 0.02, 0.04)]
+    assert finals[0] < 1.0 and np.all(np.diff(finals) > 0.2)
+
+
+def test_paper_heterogeneous_memory_and_episode_start():
+    policy = make_policy("paper-heterogeneous", 4, gain=-0.3, delayed_gain=0.2,
+                         delay_bound=0.1, dt=0.05)
+    layout = policy.layout
+    obs = np.zeros((2, layout.size))
+    velocities = []
+    memory = None
+    for k in range(4):
+        v = np.array([[1.0 + k, 0.0, 0.0], [0.0, -k, 0.0]])
+        obs[:, layout.own["own_velocity"]] = v
+        velocities.append(v)
+        actions, memory = policy.predict(obs, memory)
+    from auv_formation_env.dynamics.delayed_nonlinear import nonlinearity
+    expected = -(-0.3 * nonlinearity(velocities[-1]) + 0.2 * nonlinearity(velocities[-3])) / 2.0
+    np.testing.assert_allclose(actions, expected, rtol=1e-6)
+    _, fresh = policy.predict(obs, memory, episode_start=np.array([True, False]))
+    np.testing.assert_array_equal(fresh[0], np.broadcast_to(velocities[-1][0], (3, 3)))
+    np.testing.assert_array_equal(fresh[1, 1:], memory[1, :2])
+    with pytest.raises(ValueError, match="state: got shape"):
+        policy.predict(obs[:1], memory)
 
 
 @pytest.mark.parametrize("name, overrides, after_s, limit_m", [

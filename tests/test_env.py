@@ -19,6 +19,7 @@ COMBINATIONS = [
     ("double_integrator", "acceleration"), ("double_integrator", "velocity"),
     ("kinematic", "acceleration"), ("kinematic", "velocity"),
     ("fossen6dof", "acceleration"), ("fossen6dof", "velocity"), ("fossen6dof", "actuator"),
+    ("delayed_nonlinear", "acceleration"), ("delayed_nonlinear", "velocity"),
 ]
 
 
@@ -106,7 +107,8 @@ def neighbour_truth(env, history_index):
     return np.concatenate((frame["leader"][None], frame["followers"]), axis=0)
 
 
-@pytest.mark.parametrize("model", ["double_integrator", "kinematic", "fossen6dof"])
+@pytest.mark.parametrize("model", ["double_integrator", "kinematic", "fossen6dof",
+                                   "delayed_nonlinear"])
 def test_zero_delay_neighbour_fields_equal_the_true_current_states(model):
     env = afe.parallel_env("paper-homogeneous", **small(model, "acceleration"),
                            delay={"kind": "none"})
@@ -302,7 +304,7 @@ def test_random_switching_changes_the_weights_the_agents_see():
     assert len(seen) >= 2
 
 
-@pytest.mark.parametrize("model", ["kinematic", "fossen6dof"])
+@pytest.mark.parametrize("model", ["kinematic", "fossen6dof", "delayed_nonlinear"])
 def test_leader_as_an_agent(model):
     kwargs = small(model, "acceleration", leader="agent", delay={"kind": "none"})
     parallel_api_test(afe.parallel_env("paper-homogeneous", **kwargs), num_cycles=30)

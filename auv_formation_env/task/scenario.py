@@ -33,7 +33,7 @@ from ..dynamics.vehicles import VEHICLES
 from .formation import SHAPES, formation_offsets
 from .reference import ReferencePath
 
-MODELS = ("double_integrator", "kinematic", "fossen6dof")
+MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 ACTION_LEVELS = ("acceleration", "velocity", "actuator")
 DELAY_KINDS = ("none", "constant", "uniform", "per_link", "acoustic")
 LOSS_KINDS = ("none", "bernoulli", "gilbert_elliott")
@@ -254,7 +254,8 @@ class Scenario:
     Attributes:
         name, description: labels.
         n_followers: number of follower vehicles (the agents); the leader is node 0.
-        model: vehicle model of the followers: double_integrator, kinematic or fossen6dof.
+        model: vehicle model of the followers: double_integrator, kinematic, fossen6dof or
+            delayed_nonlinear (the paper's Eq. 29, see ``dynamics.delayed_nonlinear``).
         action_level: acceleration (the paper's Eq. 15 input), velocity (set-points) or actuator
             (fossen6dof only: rudder, stern plane, rpm).
         dt: control step (s); also the channel's tick.
@@ -263,6 +264,9 @@ class Scenario:
         vehicles: fossen6dof parameter sets, cycled over the followers.
         lambda_v, lambda_r, lambda_z, hand_distance: kinematic time constants (s) and hand-point
             distance (m); one value for all or one per follower. The paper gives none.
+        linear_damping, nonlinear_gain, delayed_nonlinear_gain, state_delay: the Eq. 29 model's
+            c_i (1/s, one for all or one per follower), A and B (m/s^2) and tau_i (s, one for all
+            or one per follower; whole multiples of dt / substeps). The paper gives none.
         leader_spread, follower_spread: initial positions uniform in (-spread, spread) per axis
             (m), the paper's (-4, 4) and (-8, 8); 6-DoF fleets spread around their slots instead.
         initial_layout: "uniform" (positions uniform in the spreads, the paper's §4) or
@@ -297,6 +301,10 @@ class Scenario:
     lambda_r: tuple[float, ...] = (0.5,)
     lambda_z: tuple[float, ...] = (1.0,)
     hand_distance: tuple[float, ...] = (0.5,)
+    linear_damping: tuple[float, ...] = (0.1,)
+    nonlinear_gain: float = -0.3
+    delayed_nonlinear_gain: float = 0.2
+    state_delay: tuple[float, ...] = (0.1,)
     leader_spread: float = 4.0
     follower_spread: float = 8.0
     initial_layout: str = "uniform"
@@ -347,13 +355,24 @@ class Scenario:
         if not (isinstance(self.neighbour_slots, int) and self.neighbour_slots >= 1):
             raise ValueError(f"neighbour_slots: got {self.neighbour_slots!r}; allowed: an "
                              "integer >= 1")
-        for name in ("lambda_v", "lambda_r", "lambda_z", "hand_distance"):
+        for name in ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
+                     "state_delay"):
             values = getattr(self, name)
             if len(values) not in (1, self.n_followers) or not all(
                 isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values
             ):
                 raise ValueError(f"{name}: got {values!r}; allowed: one value > 0 or one per "
                                  f"follower ({self.n_followers})")
+        for name in ("nonlinear_gain", "delayed_nonlinear_gain"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
+        if self.model == "delayed_nonlinear":
+            step = self.dt / self.substeps
+            for tau in self.state_delay:
+                if tau < step - 1e-12 or abs(round(tau / step) * step - tau) > 1e-9:
+                    raise ValueError(f"state_delay: got {self.state_delay!r}; allowed: whole "
+                                     f"multiples (>= 1) of dt / substeps = {step:g} s")
         unknown = [v for v in self.vehicles if v not in VEHICLES]
         if not self.vehicles or unknown:
             raise ValueError(f"vehicles: got {self.vehicles!r}; allowed: names from "
@@ -509,7 +528,19 @@ PRESETS: dict[str, Scenario] = {
     "paper-heterogeneous": replace(
         PAPER_HOMOGENEOUS,
         name="paper-heterogeneous",
-        description="Chen et al. (2022) §4.2: a heterogeneous group (per-follower time "
+        description="Chen et al. (2022) §4.2: the Eq. 29 vehicles with per-follower damping "
+                    "c_i = 0.04-0.10 1/s and own-state delays 0.05-0.2 s, A = -0.3, B = 0.2 "
+                    "m/s^2 (values chosen; the paper gives none), tau = 0.5 s",
+        model="delayed_nonlinear",
+        linear_damping=(0.04, 0.06, 0.08, 0.10),
+        nonlinear_gain=-0.3,
+        delayed_nonlinear_gain=0.2,
+        state_delay=(0.05, 0.10, 0.15, 0.20),
+    ),
+    "heterogeneous-kinematic": replace(
+        PAPER_HOMOGENEOUS,
+        name="heterogeneous-kinematic",
+        description="The §4.1 setting with a heterogeneous Eq. 11 group (per-follower time "
                     "constants and hand-point distances), tau = 0.5 s",
         lambda_v=(0.5, 1.0, 1.5, 2.0),
         lambda_r=(0.3, 0.5, 0.7, 0.9),
