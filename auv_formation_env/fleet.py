@@ -33,7 +33,7 @@ from .dynamics.autopilot import (
     heading_to_yaw_rate,
     steady_rpm,
 )
-from .dynamics.frames import quaternion_heading, quaternion_to_rotation
+from .dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
 from .dynamics.integrate import rk4_step
 from .dynamics.vehicles import get_vehicle
 from .task.scenario import Scenario
@@ -42,6 +42,33 @@ from .task.scenario import Scenario
 LEAD_TIME = 1.0
 #: Double integrator at the velocity level: time constant of the velocity tracking (s).
 VELOCITY_TIME_CONSTANT = 1.0
+
+
+def point_attitude(velocity: np.ndarray) -> np.ndarray:
+    """:meth:`Fleet.attitude` of a point: course and horizontal speed, zero pitch and rates."""
+    speed = np.hypot(velocity[..., 0], velocity[..., 1])
+    moving = speed > 1e-9
+    safe = np.where(moving, speed, 1.0)
+    out = np.zeros((*velocity.shape[:-1], 6))
+    out[..., 0] = np.where(moving, velocity[..., 0] / safe, 1.0)
+    out[..., 1] = np.where(moving, velocity[..., 1] / safe, 0.0)
+    out[..., 3] = speed
+    return out
+
+
+def acceleration_setpoint(velocity: np.ndarray, heading: np.ndarray, acceleration: np.ndarray,
+                          max_speed: float, max_heave_rate: float,
+                          gains: AutopilotGains) -> np.ndarray:
+    """The 6-DoF acceleration level's map to autopilot set-points ``(..., 3)`` (surge speed,
+    yaw rate, heave rate): track the velocity ``v + a * LEAD_TIME`` by its speed (at most
+    max_speed), its course (through the heading loop) and its vertical part (at most
+    max_heave_rate). Composed baselines use it too, so a law drives every level the same way."""
+    target = velocity + acceleration * LEAD_TIME
+    desired_heading = np.arctan2(target[..., 1], target[..., 0])
+    speed = np.minimum(np.hypot(target[..., 0], target[..., 1]), max_speed)
+    yaw_rate = heading_to_yaw_rate(heading, desired_heading, gains)
+    heave = np.clip(target[..., 2], -max_heave_rate, max_heave_rate)
+    return np.stack((speed, yaw_rate, heave), axis=-1)
 
 
 def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
@@ -84,6 +111,12 @@ class Fleet(ABC):
     @abstractmethod
     def position_velocity(self, state: np.ndarray) -> np.ndarray:
         """``(batch, followers, 6)``: the point the formation is about and its NED velocity."""
+
+    def attitude(self, state: np.ndarray, pv: np.ndarray) -> np.ndarray:
+        """``(batch, followers, 6)``: cos psi, sin psi, pitch, surge speed, yaw rate, pitch rate
+        (the observation's own-vehicle block). Point models, which have no heading, report the
+        course and horizontal speed of their velocity and zero angles and rates."""
+        return point_attitude(pv[..., 3:6])
 
 
 class DoubleIntegratorFleet(Fleet):
@@ -145,6 +178,15 @@ class KinematicFleet(Fleet):
     def position_velocity(self, state):
         return kinematic.hand_point(state, self.params)
 
+    def attitude(self, state, pv):
+        s = kinematic.STATE
+        psi = state[..., s.index("psi")]
+        out = np.zeros((*psi.shape, 6))
+        out[..., 0], out[..., 1] = np.cos(psi), np.sin(psi)
+        out[..., 3] = state[..., s.index("v")]
+        out[..., 4] = state[..., s.index("r")]
+        return out
+
 
 class Fossen6DofFleet(Fleet):
     """6-DoF vehicles; the autopilot integrators are part of the fleet's state (after the 16
@@ -190,13 +232,19 @@ class Fossen6DofFleet(Fleet):
             return np.stack(((actions[..., 0] + 1) / 2 * s.max_speed,
                              actions[..., 1] * np.radians(s.max_yaw_rate_deg),
                              actions[..., 2] * s.max_heave_rate), axis=-1)
-        target = velocity + actions * s.max_acceleration * LEAD_TIME
         heading = quaternion_heading(vehicle[..., fossen6dof.STATE.slice("quaternion")])
-        desired_heading = np.arctan2(target[..., 1], target[..., 0])
-        speed = np.minimum(np.hypot(target[..., 0], target[..., 1]), s.max_speed)
-        yaw_rate = heading_to_yaw_rate(heading, desired_heading, self.gains)
-        heave = np.clip(target[..., 2], -s.max_heave_rate, s.max_heave_rate)
-        return np.stack((speed, yaw_rate, heave), axis=-1)
+        return acceleration_setpoint(velocity, heading, actions * s.max_acceleration,
+                                     s.max_speed, s.max_heave_rate, self.gains)
+
+    def attitude(self, state, pv):
+        s = fossen6dof.STATE
+        quaternion = state[..., s.slice("quaternion")]
+        w, x, y, z = (quaternion[..., k] for k in range(4))
+        r11, r21 = 1 - 2 * (y * y + z * z), 2 * (x * y + z * w)  # cos psi cos theta, sin psi ..
+        norm = np.maximum(np.hypot(r11, r21), 1e-12)
+        return np.stack((r11 / norm, r21 / norm, quaternion_pitch(quaternion),
+                         state[..., s.index("u")], state[..., s.index("r")],
+                         state[..., s.index("q")]), axis=-1)
 
     def position_velocity(self, state):
         vehicle = state[..., self._vehicle]

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from baselines import POLICIES, make_policy
+from baselines.composed import compose
 
 #: The trained policy shipped with the package (see the README for the command that made it).
 SHIPPED = {"ppo-paper": Path(__file__).parent / "shipped" / "ppo-paper" / "model.zip"}
@@ -53,6 +54,11 @@ class PPOPolicy:
                                       deterministic=deterministic)
             return {a: actions[k] for k, a in enumerate(names)}, state
         obs = np.asarray(observation, dtype=np.float32)
+        expected = self.model.observation_space.shape[-1]
+        if obs.shape[-1] != expected:
+            raise ValueError(f"observation: got length {obs.shape[-1]}; allowed: {expected}, "
+                             "the length this model was trained on (a different K, or a model "
+                             "from before the observation layout changed: retrain it)")
         if self.normaliser is not None:
             obs = self.normaliser.normalize_obs(obs).astype(np.float32)
         actions, _ = self.model.predict(obs, deterministic=deterministic)
@@ -71,8 +77,10 @@ def model_knowledge(scenario) -> dict:
 
 
 def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None):
-    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``. ``scenario`` supplies the
-    model knowledge of ``paper-heterogeneous`` (see :func:`model_knowledge`)."""
+    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``. With a ``scenario``, a
+    baseline gets the model knowledge it needs (:func:`model_knowledge`) and, at the velocity or
+    actuator level, is composed with the environment's mappings (``baselines.composed``);
+    trained models act at the level they were trained at."""
     if name.startswith("ppo:"):
         return PPOPolicy(name[4:])
     if name in SHIPPED:
@@ -80,6 +88,7 @@ def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None
     if name in POLICIES:
         options = model_knowledge(scenario) if (
             scenario is not None and name.startswith("paper-heterogeneous")) else {}
-        return make_policy(name, slots, max_acceleration, **options)
+        law = make_policy(name, slots, max_acceleration, **options)
+        return law if scenario is None else compose(law, scenario)
     known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])
     raise ValueError(f"policy: got {name!r}; allowed: {known}")

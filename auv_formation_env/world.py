@@ -246,7 +246,8 @@ class BatchedWorld:
 
     def _observe(self, view) -> np.ndarray:
         return build_observation(
-            self.layout, self.agent_pv, self.offsets,
+            self.layout, self.agent_pv, self.fleet.attitude(self.state, self.agent_pv),
+            self.offsets,
             self.reference_pv[:, 3:6], self.reference_acceleration, self.slot_links,
             self.slot_is_leader, self.node_offsets, self.links.senders, view, self.weights)
 

@@ -249,3 +249,67 @@ def test_remus_hybrid_6dof_fleet_forms_with_the_composed_law(name, overrides, af
     policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
     errors = run_episode(env, policy, seed=0).mean(axis=1)
     assert errors[int(after_s / env.scenario.dt):].max() < limit_m
+
+
+def resolved_errors(preset, name, seed=0, **overrides):
+    from auv_formation_env.policies import resolve_policy
+
+    env = afe.parallel_env(preset, **overrides)
+    s = env.scenario
+    policy = resolve_policy(name, s.neighbour_slots, s.max_acceleration, s)
+    return run_episode(env, policy, seed=seed).mean(axis=1), s.dt
+
+
+def test_composed_velocity_level_equals_the_acceleration_level_on_the_double_integrator():
+    """v + a T through the environment's velocity tracking gives back a exactly (up to the
+    float32 actions)."""
+    delay = {"kind": "constant", "tau": 0.1}
+    at_acceleration, _ = resolved_errors("paper-double-integrator", "paper-consensus",
+                                         delay=delay, duration=20.0)
+    at_velocity, _ = resolved_errors("paper-double-integrator", "paper-consensus",
+                                     delay=delay, duration=20.0, action_level="velocity")
+    np.testing.assert_allclose(at_velocity, at_acceleration, atol=1e-4)
+
+
+@pytest.mark.parametrize("preset, name, tau, after_s, limit_m", [
+    ("paper-homogeneous", "predictor", 0.5, 30.0, 0.1),  # Eq. 11 through the heading loop
+    ("paper-heterogeneous", "paper-heterogeneous", 0.0, 10.0, 1.0),  # Eq. 29
+])
+def test_composed_velocity_level_forms_the_formation(preset, name, tau, after_s, limit_m):
+    errors, dt = resolved_errors(preset, name, seed=1, action_level="velocity",
+                                 delay={"kind": "constant", "tau": tau})
+    assert errors[int(after_s / dt):].max() < limit_m
+
+
+@pytest.mark.parametrize("level", ["velocity", "actuator"])
+def test_remus_hybrid_composed_at_the_velocity_and_actuator_levels(level):
+    """The same law through the environment's set-point map and autopilot, run policy-side
+    from the observation: within 1.5 m from 60 s on, and within 5 cm of the acceleration-level
+    run throughout."""
+    reference, dt = resolved_errors("remus-hybrid", "predictor", duration=120.0)
+    errors, _ = resolved_errors("remus-hybrid", "predictor", duration=120.0, action_level=level)
+    assert errors[int(60 / dt):].max() < 1.5
+    assert np.abs(errors - reference).max() < 0.05
+
+
+def test_composed_policy_keeps_autopilot_integrators_per_row():
+    from auv_formation_env.policies import resolve_policy
+
+    env = afe.parallel_env("remus-hybrid", action_level="actuator")
+    s = env.scenario
+    policy = resolve_policy("predictor", s.neighbour_slots, s.max_acceleration, s)
+    obs, _ = env.reset(seed=0)
+    state = None
+    for _ in range(50):
+        actions, state = policy.predict(obs, state)
+        obs = env.step(actions)[0]
+    batch = np.stack([obs[a] for a in env.agents])
+    integrators = state[1]
+    assert integrators.shape == (s.n_followers, 3) and np.any(integrators != 0)
+    restart = np.zeros(s.n_followers, dtype=bool)
+    restart[3] = True
+    _, fresh = policy.predict(batch, state, episode_start=restart)
+    once = policy.predict(batch, (None, np.where(restart[:, None], 0.0, integrators)))[1][1]
+    np.testing.assert_array_equal(fresh[1], once)
+    with pytest.raises(ValueError, match="multiple of the 48 agents"):
+        policy.predict(batch[:5])

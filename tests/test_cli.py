@@ -156,7 +156,7 @@ def test_bench_quick_prints_figures(capsys):
     code, out, _ = run_cli(capsys, "bench", "--quick", "--json")
     assert code == 0
     result = json.loads(out)
-    assert {r["model"] for r in result["parallel_env"]} == {"double_integrator", "kinematic",
-                                                           "fossen6dof"}
+    assert {r["model"] for r in result["parallel_env"]} == {
+        "double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear"}
     assert all(r["env_steps_per_s"] > 0 for r in result["parallel_env"])
     assert result["hybrid"][0]["links"] > 0

@@ -96,3 +96,15 @@ def test_shipped_policy_beats_random_and_zero_on_fixed_seeds():
     ppo = rms_error(resolve_policy("ppo-paper", 4, 2.0))
     assert ppo < 0.8 * rms_error(resolve_policy("zero", 4, 2.0))
     assert ppo < 0.6 * rms_error(resolve_policy("random", 4, 2.0))
+
+
+def test_shipped_policy_rejects_observations_of_another_layout():
+    import numpy as np
+
+    from auv_formation_env.policies import SHIPPED, resolve_policy
+
+    if not SHIPPED["ppo-paper"].exists():
+        pytest.skip("no shipped policy in this checkout")
+    policy = resolve_policy("ppo-paper", 4, 2.0)
+    with pytest.raises(ValueError, match="the length this model was trained on"):
+        policy.predict(np.zeros((2, 101)))

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..environment import AUVFormationEnv
 
-MODELS = ("double_integrator", "kinematic", "fossen6dof")
+MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 
 
 def _scenario(model: str, n: int) -> dict:

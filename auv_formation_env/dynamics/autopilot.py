@@ -135,7 +135,27 @@ def autopilot_command(
         gains: loop gains.
         dt: control period (s), the integration step of the integrators.
     """
-    u, q, r = state[..., _U], state[..., _Q], state[..., _R]
+    return autopilot_from_measurements(
+        setpoint, state[..., _U], quaternion_pitch(state[..., _QUAT]), state[..., _Q],
+        state[..., _R], heave_rate(state), integrators, params, gains, dt)
+
+
+def autopilot_from_measurements(
+    setpoint: np.ndarray,
+    surge: np.ndarray,
+    pitch: np.ndarray,
+    pitch_rate: np.ndarray,
+    yaw_rate: np.ndarray,
+    heave: np.ndarray,
+    integrators: np.ndarray,
+    params: Fossen6DofParams,
+    gains: AutopilotGains,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`autopilot_command` from what the loops measure: surge speed u (m/s), pitch theta
+    (rad), pitch rate q and yaw rate r (rad/s) and the NED heave rate (m/s down), each
+    ``(..., agents)``. A policy that sees these in its observation runs the same autopilot."""
+    u, q, r = surge, pitch_rate, yaw_rate
     u_d, r_d, zdot_d = setpoint[..., 0], setpoint[..., 1], setpoint[..., 2]
     i_speed, i_yaw, i_heave = integrators[..., 0], integrators[..., 1], integrators[..., 2]
 
@@ -160,10 +180,9 @@ def autopilot_command(
     # Heave rate -> pitch set-point -> stern plane.
     max_pitch = np.radians(gains.max_pitch_deg)
     ratio = np.clip(zdot_d / speed, -np.sin(max_pitch), np.sin(max_pitch))
-    e_heave = zdot_d - heave_rate(state)
+    e_heave = zdot_d - heave
     theta_raw = -np.arcsin(ratio) - gains.heave_kp * e_heave - gains.heave_ki * i_heave
     theta_d = np.clip(theta_raw, -max_pitch, max_pitch)
-    pitch = quaternion_pitch(state[..., _QUAT])
     stern_raw = -gains.pitch_kp * (theta_d - pitch) + gains.pitch_kd * q
     stern = np.clip(stern_raw, -params.stern_max, params.stern_max)
     unsaturated = (theta_raw == theta_d) & (stern_raw == stern)

@@ -13,6 +13,13 @@ field                          size  meaning
 =============================  ====  ===========================================================
 own_velocity                   3     the agent's current velocity (hand point for Eq. 11 vehicles)
 own_depth                      1     its current depth z (m, down)
+own_heading                    2     (cos psi, sin psi) of its heading; the course of its velocity
+                                     for the point models (double integrator, Eq. 29)
+own_pitch                      1     pitch theta (rad, nose up); 0 for models without pitch
+own_surge                      1     body-axis forward speed (m/s); the horizontal speed for the
+                                     point models
+own_yaw_rate                   1     r (rad/s); 0 for the point models
+own_pitch_rate                 1     q (rad/s); 0 for models without pitch
 own_offset                     3     its formation offset, rotated by the reference heading
 reference_velocity             3     f(t)
 reference_acceleration         3     f'(t)
@@ -42,6 +49,11 @@ import numpy as np
 OWN_FIELDS = (
     ("own_velocity", 3),
     ("own_depth", 1),
+    ("own_heading", 2),
+    ("own_pitch", 1),
+    ("own_surge", 1),
+    ("own_yaw_rate", 1),
+    ("own_pitch_rate", 1),
     ("own_offset", 3),
     ("reference_velocity", 3),
     ("reference_acceleration", 3),
@@ -58,6 +70,9 @@ SLOT_FIELDS = (
     ("own_velocity_at_send", 3),
     ("reference_velocity_at_send", 3),
 )
+#: The own-vehicle block that the fleets report, in this order (see Fleet.attitude).
+ATTITUDE_FIELDS = ("own_heading", "own_pitch", "own_surge", "own_yaw_rate", "own_pitch_rate")
+ATTITUDE_DIM = 6
 #: Payload each vehicle broadcasts: position (3), velocity (3), reference velocity f (3).
 PAYLOAD_DIM = 9
 
@@ -98,13 +113,14 @@ class ObservationLayout:
 
     def decode(self, observation: np.ndarray) -> dict[str, np.ndarray]:
         """Split observations ``(..., size)`` into named fields; slot fields are ``(..., K, n)``
-        (``valid``, ``age``, ``is_leader`` and ``weight`` are ``(..., K)``)."""
+        (``valid``, ``age``, ``is_leader`` and ``weight`` are ``(..., K)``); fields of size one
+        lose their last axis."""
         obs = np.asarray(observation)
         if obs.shape[-1] != self.size:
             raise ValueError(f"observation: got length {obs.shape[-1]}; allowed: {self.size} "
                              f"(K = {self.slots})")
-        fields = {name: obs[..., sl] for name, sl in self.own.items()}
-        fields["own_depth"] = fields["own_depth"][..., 0]
+        fields = {name: obs[..., sl] if sl.stop - sl.start > 1 else obs[..., sl.start]
+                  for name, sl in self.own.items()}
         slots = obs[..., self.own_size:].reshape(*obs.shape[:-1], self.slots, self.slot_size)
         for name, sl in self.slot.items():
             value = slots[..., sl]
@@ -115,6 +131,7 @@ class ObservationLayout:
 def build_observation(
     layout: ObservationLayout,
     own_pv: np.ndarray,
+    own_attitude: np.ndarray,
     own_offset: np.ndarray,
     ref_velocity: np.ndarray,
     ref_acceleration: np.ndarray,
@@ -129,6 +146,7 @@ def build_observation(
 
     Args:
         own_pv: ``(batch, agents, 6)`` true current position and velocity of each agent.
+        own_attitude: ``(batch, agents, 6)``: cos psi, sin psi, theta, surge, r, q.
         own_offset: ``(batch, agents, 3)`` NED offsets of the agents.
         ref_velocity, ref_acceleration: ``(batch, 3)``.
         slot_links: ``(agents, K)`` link index per slot, -1 for an empty slot.
@@ -144,6 +162,7 @@ def build_observation(
     own = layout.own
     out[..., own["own_velocity"]] = own_pv[..., 3:6]
     out[..., own["own_depth"]] = own_pv[..., 2:3]
+    out[..., own["own_heading"].start:own["own_pitch_rate"].stop] = own_attitude
     out[..., own["own_offset"]] = own_offset
     out[..., own["reference_velocity"]] = ref_velocity[:, None, :]
     out[..., own["reference_acceleration"]] = ref_acceleration[:, None, :]
