@@ -259,7 +259,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
     from .simulation import episode_metrics, run_episode, write_outputs
-    from .task.scenario import get_scenario
+    from .task.scenario import get_scenario, load_toml
 
     if args.delay is not None and args.delay < 0:
         raise CliError(f"auv-formation simulate: error: --delay: got {args.delay:g}; allowed: "
@@ -270,7 +270,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         overrides["randomisation"] = {"delay_kinds": [], "loss_range": [0.0, 0.0]}
     if args.duration is not None:
         overrides["duration"] = args.duration
-    scenario = get_scenario(args.scenario, **overrides)
+    if args.action_level is not None:
+        overrides["action_level"] = args.action_level
+    base = load_toml(args.scenario) if args.scenario.endswith(".toml") else args.scenario
+    scenario = get_scenario(base, **overrides)
     policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     env = AUVFormationEnv(scenario)
@@ -315,6 +318,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         delays=tuple(args.delays if args.delays is not None else defaults.delays),
         topologies=tuple(args.topologies or defaults.topologies),
         seeds=seeds, duration=args.duration,
+        overrides={"action_level": args.action_level} if args.action_level else {},
     )
     out = Path(args.out)
     path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
@@ -390,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.set_defaults(func=_cmd_autopilot)
 
     from .comms.generators import KINDS
+    from .task.scenario import ACTION_LEVELS
 
     topo = sub.add_parser("topology", help="build and inspect a communication graph")
     topo.add_argument("--kind", choices=KINDS, default="paper")
@@ -422,7 +427,10 @@ def build_parser() -> argparse.ArgumentParser:
     margin.set_defaults(func=_cmd_margin)
 
     sim = sub.add_parser("simulate", help="one episode of a policy: CSV, metrics, figures")
-    sim.add_argument("--scenario", default="paper-homogeneous")
+    sim.add_argument("--scenario", default="paper-homogeneous",
+                     help="a preset name, or a scenario TOML file (save_toml writes one)")
+    sim.add_argument("--action-level", choices=ACTION_LEVELS,
+                     help="override the scenario's; baselines are composed for it")
     sim.add_argument("--policy", default="paper-consensus")
     sim.add_argument("--delay", type=_finite_float, help="constant delay tau (s)")
     sim.add_argument("--seed", type=int, default=0)
@@ -444,6 +452,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="constant delays in s, or 'scenario' for each scenario's own (random) "
                     "delay and loss models (default 0 0.1 0.2 0.5 1)")
     ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring star")
+    ev.add_argument("--action-level", choices=ACTION_LEVELS,
+                    help="override the scenarios' (baselines are composed for it)")
     ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
     ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")
     ev.add_argument("--duration", type=_finite_float, default=20.0, help="episode length (s)")

@@ -160,3 +160,15 @@ def test_bench_quick_prints_figures(capsys):
         "double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear"}
     assert all(r["env_steps_per_s"] > 0 for r in result["parallel_env"])
     assert result["hybrid"][0]["links"] > 0
+
+
+def test_simulate_takes_a_toml_scenario_and_an_action_level(capsys, tmp_path):
+    from auv_formation_env.task.scenario import get_scenario, save_toml
+
+    path = tmp_path / "remus.toml"
+    save_toml(get_scenario("remus-hybrid", duration=5.0), path)
+    code, out, _ = run_cli(capsys, "simulate", "--scenario", str(path), "--policy", "predictor",
+                           "--action-level", "actuator", "--json")
+    assert code == 0 and json.loads(out)["scenario"] == "remus-hybrid"
+    code, _, err = run_cli(capsys, "simulate", "--action-level", "actuator")
+    assert code == 2 and "actuator only with fossen6dof" in err
