@@ -101,3 +101,19 @@ def test_random_delay_setting_keeps_the_scenarios_own_models(tmp_path, capsys):
     text = (out / "episodes.csv").read_text()
     assert "|tau=scenario|" in text and "|tau=0.5|" in text
     assert "| scenario |" in (out / "report.md").read_text()
+
+
+def test_action_level_override_composes_the_baselines(tmp_path, capsys):
+    import csv
+
+    rows = {}
+    for level in ("acceleration", "velocity"):
+        out = tmp_path / level
+        assert main(["evaluate", "--policies", "predictor", "--delays", "0.5", "--topologies",
+                     "paper", "--seeds", "1", "--duration", "20", "--no-progress",
+                     "--action-level", level, "--out", str(out)]) == 0
+        with (out / "episodes.csv").open() as handle:
+            rows[level] = next(csv.DictReader(handle))
+    # The same law through the velocity level's heading loop: formed both times (< 1 m).
+    assert float(rows["velocity"]["formation_error"]) < 1.0
+    assert float(rows["acceleration"]["formation_error"]) < 1.0
