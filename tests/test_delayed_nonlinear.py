@@ -102,6 +102,10 @@ def test_state_delay_must_be_whole_steps():
         afe.parallel_env("paper-heterogeneous", linear_damping=(0.1, 0.2))
     with pytest.raises(ValueError, match=r"nonlinear_gain.*finite"):
         afe.parallel_env("paper-heterogeneous", nonlinear_gain=float("nan"))
+    with pytest.raises(ValueError, match=r"linear_damping: got 'x'"):
+        afe.parallel_env("paper-heterogeneous", linear_damping="x")
+    assert afe.parallel_env("paper-heterogeneous", linear_damping=0.2).scenario.linear_damping \
+        == (0.2,)
 
 
 def test_environment_integrates_the_model_and_reports_its_state():

@@ -37,6 +37,9 @@ MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 ACTION_LEVELS = ("acceleration", "velocity", "actuator")
 DELAY_KINDS = ("none", "constant", "uniform", "per_link", "acoustic")
 LOSS_KINDS = ("none", "bernoulli", "gilbert_elliott")
+#: Fields that take one value for every follower or one per follower.
+PER_FOLLOWER = ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
+                "state_delay")
 
 
 def _choice(owner: str, name: str, value: str, allowed: tuple[str, ...]) -> None:
@@ -355,9 +358,16 @@ class Scenario:
         if not (isinstance(self.neighbour_slots, int) and self.neighbour_slots >= 1):
             raise ValueError(f"neighbour_slots: got {self.neighbour_slots!r}; allowed: an "
                              "integer >= 1")
-        for name in ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
-                     "state_delay"):
+        for name in PER_FOLLOWER:
             values = getattr(self, name)
+            if isinstance(values, (int, float)) and not isinstance(values, bool):
+                values = (values,)  # one number means one value for every follower
+            elif isinstance(values, list):
+                values = tuple(values)
+            if not isinstance(values, tuple):
+                raise ValueError(f"{name}: got {values!r}; allowed: a number > 0 or a list of "
+                                 f"one per follower ({self.n_followers})")
+            object.__setattr__(self, name, values)
             if len(values) not in (1, self.n_followers) or not all(
                 isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values
             ):
