@@ -56,6 +56,22 @@ def point_attitude(velocity: np.ndarray) -> np.ndarray:
     return out
 
 
+def point_command(actions: np.ndarray, velocity: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """The acceleration of a point model (double integrator, Eq. 29) at either action level:
+    scaled directly, or tracking the velocity set-point ``action * max_speed``."""
+    if scenario.action_level == "acceleration":
+        return actions * scenario.max_acceleration
+    return (actions * scenario.max_speed - velocity) / VELOCITY_TIME_CONSTANT
+
+
+def velocity_setpoint(actions: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """The velocity level's set-points ``(..., 3)``: surge speed (m/s), yaw rate (rad/s) and
+    heave rate (m/s down), from actions in [-1, 1]."""
+    return np.stack(((actions[..., 0] + 1) / 2 * scenario.max_speed,
+                     actions[..., 1] * np.radians(scenario.max_yaw_rate_deg),
+                     actions[..., 2] * scenario.max_heave_rate), axis=-1)
+
+
 def acceleration_setpoint(velocity: np.ndarray, heading: np.ndarray, acceleration: np.ndarray,
                           max_speed: float, max_heave_rate: float,
                           gains: AutopilotGains) -> np.ndarray:
@@ -131,10 +147,7 @@ class DoubleIntegratorFleet(Fleet):
 
     def step(self, state, actions, pv):
         s = self.scenario
-        if s.action_level == "acceleration":
-            accel = actions * s.max_acceleration
-        else:
-            accel = (actions * s.max_speed - state[..., 3:6]) / VELOCITY_TIME_CONSTANT
+        accel = point_command(actions, state[..., 3:6], s)
         return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps)
 
     def position_velocity(self, state):
@@ -168,12 +181,8 @@ class KinematicFleet(Fleet):
         if s.action_level == "acceleration":
             return rk4_step(kinematic.hand_point_derivative, state, actions * s.max_acceleration,
                             self.params, s.dt, s.substeps)
-        command = np.stack((
-            (actions[..., 0] + 1) / 2 * s.max_speed,
-            actions[..., 1] * np.radians(s.max_yaw_rate_deg),
-            actions[..., 2] * s.max_heave_rate,
-        ), axis=-1)
-        return rk4_step(kinematic.derivative, state, command, self.params, s.dt, s.substeps)
+        return rk4_step(kinematic.derivative, state, velocity_setpoint(actions, s), self.params,
+                        s.dt, s.substeps)
 
     def position_velocity(self, state):
         return kinematic.hand_point(state, self.params)
@@ -229,9 +238,7 @@ class Fossen6DofFleet(Fleet):
     def _setpoint(self, vehicle, actions, velocity):
         s = self.scenario
         if s.action_level == "velocity":
-            return np.stack(((actions[..., 0] + 1) / 2 * s.max_speed,
-                             actions[..., 1] * np.radians(s.max_yaw_rate_deg),
-                             actions[..., 2] * s.max_heave_rate), axis=-1)
+            return velocity_setpoint(actions, s)
         heading = quaternion_heading(vehicle[..., fossen6dof.STATE.slice("quaternion")])
         return acceleration_setpoint(velocity, heading, actions * s.max_acceleration,
                                      s.max_speed, s.max_heave_rate, self.gains)
@@ -274,10 +281,7 @@ class DelayedNonlinearFleet(Fleet):
 
     def step(self, state, actions, pv):
         s = self.scenario
-        if s.action_level == "acceleration":
-            command = actions * s.max_acceleration
-        else:
-            command = (actions * s.max_speed - state[..., 3:6]) / VELOCITY_TIME_CONSTANT
+        command = point_command(actions, state[..., 3:6], s)
         return delayed_nonlinear.step(state, command, self.params, s.substeps)
 
     def position_velocity(self, state):

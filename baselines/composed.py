@@ -30,7 +30,7 @@ from auv_formation_env.dynamics.fossen6dof import Fossen6DofParams
 from auv_formation_env.dynamics.vehicles import get_vehicle
 from auv_formation_env.fleet import VELOCITY_TIME_CONSTANT, acceleration_setpoint
 
-from .policy import Policy
+from .policy import Policy, restart_rows
 
 POINT_MODELS = ("double_integrator", "delayed_nonlinear")
 
@@ -95,9 +95,7 @@ class ComposedPolicy(Policy):
         rows = len(setpoint)
         if integrators is None:
             integrators = np.zeros((rows, 3))
-        elif episode_start is not None:
-            restart = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (rows,))
-            integrators = np.where(restart[:, None], 0.0, integrators)
+        integrators = np.where(restart_rows(episode_start, rows)[:, None], 0.0, integrators)
         p = self.params(rows)
         command, integrators = autopilot_from_measurements(
             setpoint, fields["own_surge"], fields["own_pitch"], fields["own_pitch_rate"],

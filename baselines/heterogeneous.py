@@ -33,7 +33,7 @@ import numpy as np
 
 from auv_formation_env.dynamics.delayed_nonlinear import nonlinearity
 
-from .policy import Policy
+from .policy import Policy, restart_rows
 
 
 class PaperHeterogeneous(Policy):
@@ -83,10 +83,8 @@ class PaperHeterogeneous(Policy):
             raise ValueError(f"state: got shape {state.shape}; allowed: {fresh.shape} (as "
                              "returned by the previous predict on the same agents), or None")
         history = np.concatenate((own_velocity[:, None], state[:, :-1]), axis=1)
-        if episode_start is not None:
-            restart = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1),
-                                      (len(own_velocity),))
-            history[restart] = fresh[restart]
+        restart = restart_rows(episode_start, len(own_velocity))
+        history[restart] = fresh[restart]
         return history
 
     def act_with_state(self, fields, state, episode_start):

@@ -68,6 +68,13 @@ class Policy(ABC):
         return acceleration / self.max_acceleration
 
 
+def restart_rows(episode_start: Any, rows: int) -> np.ndarray:
+    """SB3's ``episode_start`` (None, one flag, or one per row) as a boolean mask ``(rows,)``."""
+    if episode_start is None:
+        return np.zeros(rows, dtype=bool)
+    return np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (rows,))
+
+
 class ZeroPolicy(Policy):
     """Always the zero action (hold velocity at the acceleration level)."""
 

@@ -79,19 +79,24 @@ class ConstantDelay(_IndependentOfDistance):
 
 
 @dataclass(frozen=True)
-class UniformDelay(_IndependentOfDistance):
-    """Bounded time-varying delay: each message draws tau ~ U[tau_min, tau_max] (the paper's
-    assumption 0 < tau_ij(t) <= tau_0 of §3.1)."""
+class _BoundedDelay(_IndependentOfDistance):
+    """Delays drawn from U[tau_min, tau_max] (s): validation and the bound they share."""
 
     tau_min: float
     tau_max: float
 
     def __post_init__(self) -> None:
-        _delay_bounds("UniformDelay", self.tau_min, self.tau_max)
+        _delay_bounds(type(self).__name__, self.tau_min, self.tau_max)
 
     @property
     def max_delay(self) -> float:
         return float(self.tau_max)
+
+
+@dataclass(frozen=True)
+class UniformDelay(_BoundedDelay):
+    """Bounded time-varying delay: each message draws tau ~ U[tau_min, tau_max] (the paper's
+    assumption 0 < tau_ij(t) <= tau_0 of §3.1)."""
 
     def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
         return None
@@ -101,18 +106,8 @@ class UniformDelay(_IndependentOfDistance):
 
 
 @dataclass(frozen=True)
-class PerLinkDelay(_IndependentOfDistance):
+class PerLinkDelay(_BoundedDelay):
     """A constant delay per directed link, drawn once per episode from U[tau_min, tau_max]."""
-
-    tau_min: float
-    tau_max: float
-
-    def __post_init__(self) -> None:
-        _delay_bounds("PerLinkDelay", self.tau_min, self.tau_max)
-
-    @property
-    def max_delay(self) -> float:
-        return float(self.tau_max)
 
     def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
         return rng.uniform(self.tau_min, self.tau_max, size=shape)

@@ -44,6 +44,17 @@ SPEED_SCALE = 1.0
 _MIDPOINT_WEIGHTS = (-0.125, 0.75, 0.375)
 
 
+def check_state_delay(state_delay, step: float) -> np.ndarray:
+    """The lags ``tau_i / h`` as integers; ``ValueError`` unless every tau_i is a whole number
+    (>= 1) of integration steps ``h``."""
+    delay = np.asarray(state_delay, dtype=float)
+    lag = np.rint(delay / step)
+    if np.any(lag < 1) or np.any(np.abs(lag * step - delay) > 1e-9 * np.maximum(delay, 1)):
+        raise ValueError(f"state_delay: got {delay.tolist()} s; allowed: whole multiples "
+                         f"(>= 1) of the integration step dt / substeps = {step:g} s")
+    return lag.astype(int)
+
+
 def nonlinearity(velocity: np.ndarray) -> np.ndarray:
     """f(v) of Eq. 29, per axis (dimensionless)."""
     return np.tanh(velocity / SPEED_SCALE)
@@ -70,13 +81,9 @@ class DelayedNonlinearParams:
     @classmethod
     def build(cls, damping, gain, delayed_gain, state_delay, step: float):
         """Validate and convert; ``state_delay`` (s) must be whole steps of ``step``."""
-        delay = np.asarray(state_delay, dtype=float)
-        lag = np.rint(delay / step)
-        if np.any(lag < 1) or np.any(np.abs(lag * step - delay) > 1e-9 * np.maximum(delay, 1)):
-            raise ValueError(f"state_delay: got {delay.tolist()} s; allowed: whole multiples "
-                             f"(>= 1) of the integration step dt / substeps = {step} s")
         return cls(np.asarray(damping, float), np.asarray(gain, float),
-                   np.asarray(delayed_gain, float), lag.astype(int), float(step))
+                   np.asarray(delayed_gain, float), check_state_delay(state_delay, step),
+                   float(step))
 
     @property
     def history_length(self) -> int:

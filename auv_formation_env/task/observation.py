@@ -70,9 +70,8 @@ SLOT_FIELDS = (
     ("own_velocity_at_send", 3),
     ("reference_velocity_at_send", 3),
 )
-#: The own-vehicle block that the fleets report, in this order (see Fleet.attitude).
+#: The own-vehicle block that the fleets report (Fleet.attitude), contiguous and in this order.
 ATTITUDE_FIELDS = ("own_heading", "own_pitch", "own_surge", "own_yaw_rate", "own_pitch_rate")
-ATTITUDE_DIM = 6
 #: Payload each vehicle broadcasts: position (3), velocity (3), reference velocity f (3).
 PAYLOAD_DIM = 9
 
@@ -106,6 +105,12 @@ class ObservationLayout:
     @property
     def own(self) -> dict[str, slice]:
         return _offsets(OWN_FIELDS)
+
+    @property
+    def attitude(self) -> slice:
+        """The own-vehicle block, ``ATTITUDE_FIELDS`` end to end."""
+        own = self.own
+        return slice(own[ATTITUDE_FIELDS[0]].start, own[ATTITUDE_FIELDS[-1]].stop)
 
     @property
     def slot(self) -> dict[str, slice]:
@@ -162,7 +167,7 @@ def build_observation(
     own = layout.own
     out[..., own["own_velocity"]] = own_pv[..., 3:6]
     out[..., own["own_depth"]] = own_pv[..., 2:3]
-    out[..., own["own_heading"].start:own["own_pitch_rate"].stop] = own_attitude
+    out[..., layout.attitude] = own_attitude
     out[..., own["own_offset"]] = own_offset
     out[..., own["reference_velocity"]] = ref_velocity[:, None, :]
     out[..., own["reference_acceleration"]] = ref_acceleration[:, None, :]

@@ -29,6 +29,7 @@ from ..comms import (
     UniformDelay,
 )
 from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..dynamics.delayed_nonlinear import check_state_delay
 from ..dynamics.vehicles import VEHICLES
 from .formation import SHAPES, formation_offsets
 from .reference import ReferencePath
@@ -378,11 +379,7 @@ class Scenario:
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
         if self.model == "delayed_nonlinear":
-            step = self.dt / self.substeps
-            for tau in self.state_delay:
-                if tau < step - 1e-12 or abs(round(tau / step) * step - tau) > 1e-9:
-                    raise ValueError(f"state_delay: got {self.state_delay!r}; allowed: whole "
-                                     f"multiples (>= 1) of dt / substeps = {step:g} s")
+            check_state_delay(self.state_delay, self.dt / self.substeps)
         unknown = [v for v in self.vehicles if v not in VEHICLES]
         if not self.vehicles or unknown:
             raise ValueError(f"vehicles: got {self.vehicles!r}; allowed: names from "
