@@ -117,7 +117,8 @@ class Fleet(ABC):
 
     @abstractmethod
     def initial_state(self, positions: np.ndarray, heading: float, speed: float) -> np.ndarray:
-        """States ``(batch, followers, state_dim)`` at ``positions``, on ``heading``, at speed."""
+        """States ``(worlds, vehicles, state_dim)`` at ``positions`` ``(worlds, vehicles, 3)``,
+        on ``heading``, at ``speed`` (any number of worlds: episodes start per world)."""
 
     @abstractmethod
     def step(self, state: np.ndarray, actions: np.ndarray, pv: np.ndarray) -> np.ndarray:
@@ -139,7 +140,7 @@ class DoubleIntegratorFleet(Fleet):
     state_dim = double_integrator.STATE.size
 
     def initial_state(self, positions, heading, speed):
-        state = np.zeros((self.batch, self.n, 6))
+        state = np.zeros((*positions.shape[:-1], 6))
         state[..., 0:3] = positions
         state[..., 3] = speed * np.cos(heading)
         state[..., 4] = speed * np.sin(heading)
@@ -167,7 +168,7 @@ class KinematicFleet(Fleet):
     def initial_state(self, positions, heading, speed):
         """Positions are hand points; the centre of gravity sits d behind them."""
         s = kinematic.STATE
-        state = s.zeros((self.batch, self.n))
+        state = s.zeros(positions.shape[:-1])
         d = self.params.hand_distance
         state[..., s.index("x")] = positions[..., 0] - d * np.cos(heading)
         state[..., s.index("y")] = positions[..., 1] - d * np.sin(heading)
@@ -213,11 +214,11 @@ class Fossen6DofFleet(Fleet):
 
     def initial_state(self, positions, heading, speed):
         vehicle = fossen6dof.initial_state(
-            (self.batch, self.n), position=positions,
+            positions.shape[:-1], position=positions,
             euler=np.array([0.0, 0.0, heading]), surge=speed,
             rpm=steady_rpm(self.params, np.full(self.n, speed)),
         )
-        return np.concatenate((vehicle, np.zeros((self.batch, self.n, 3))), axis=-1)
+        return np.concatenate((vehicle, np.zeros((*positions.shape[:-1], 3))), axis=-1)
 
     def step(self, state, actions, pv):
         s = self.scenario

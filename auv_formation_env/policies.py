@@ -21,6 +21,9 @@ SHIPPED = {"ppo-paper": Path(__file__).parent / "shipped" / "ppo-paper" / "model
 class PPOPolicy:
     """A trained SB3 PPO model with its observation normalisation, behind SB3's ``predict``."""
 
+    #: Rows per network evaluation (see ``predict``).
+    chunk_rows = 64
+
     def __init__(self, path: str | Path):
         path = Path(path)
         if path.is_dir():
@@ -61,8 +64,19 @@ class PPOPolicy:
                              "from before the observation layout changed: retrain it)")
         if self.normaliser is not None:
             obs = self.normaliser.normalize_obs(obs).astype(np.float32)
-        actions, _ = self.model.predict(obs, deterministic=deterministic)
-        return actions, state
+        rows = obs.reshape(-1, expected)
+        out = np.empty((len(rows), 3), dtype=np.float32)
+        # Fixed-size, zero-padded chunks: a matrix product's rounding can depend on how many
+        # rows it multiplies, so a row's action would depend on the batch it came in. With one
+        # chunk size, an agent acts alike alone and among the worlds of a batch, bit for bit.
+        chunk = np.zeros((self.chunk_rows, expected), dtype=np.float32)
+        for start in range(0, len(rows), self.chunk_rows):
+            part = rows[start:start + self.chunk_rows]
+            chunk[:len(part)] = part
+            chunk[len(part):] = 0.0
+            actions, _ = self.model.predict(chunk, deterministic=deterministic)
+            out[start:start + len(part)] = actions[:len(part)]
+        return out.reshape(*obs.shape[:-1], 3), state
 
 
 def model_knowledge(scenario) -> dict:
@@ -88,6 +102,8 @@ def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None
     if name in POLICIES:
         options = model_knowledge(scenario) if (
             scenario is not None and name.startswith("paper-heterogeneous")) else {}
+        if name == "random" and scenario is not None:
+            options = {"n_agents": scenario.n_followers + int(scenario.leader == "agent")}
         law = make_policy(name, slots, max_acceleration, **options)
         return law if scenario is None else compose(law, scenario)
     known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])

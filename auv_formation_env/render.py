@@ -27,7 +27,7 @@ def _plt():
 
 def draw_top_view(ax, env) -> None:
     """Draw the current state of ``env`` (an AUVFormationEnv) onto ``ax``."""
-    world = env.world
+    snapshot = env.world.snapshot
     history = env.history
     leader = np.array([h["leader"][0:2] for h in history])
     followers = np.array([h["followers"][:, 0:2] for h in history])
@@ -40,21 +40,23 @@ def draw_top_view(ax, env) -> None:
     ax.scatter(now["followers"][:, 1], now["followers"][:, 0], color="tab:blue", s=25,
                label="followers")
     ax.scatter([now["leader"][1]], [now["leader"][0]], marker="^", color="tab:red", s=60)
-    view = world.channel.view()
     nodes = np.concatenate((now["leader"][None, 0:3], now["followers"][:, 0:3]))
-    ages = view.age[0]
+    count = env.world.episodes[0].plan.size
+    receivers, senders = snapshot.link_receivers[0, :count], snapshot.link_senders[0, :count]
+    ages = snapshot.channel.age[0, :count]
     finite = np.isfinite(ages)
     top = max(float(ages[finite].max()) if finite.any() else 1.0, 1e-6)
     cmap = _plt().get_cmap("viridis")
-    for link in range(world.links.size):
-        i, j = world.links.receivers[link], world.links.senders[link]
-        if i < j and world.topology.adjacency[j, i] > 0:
-            continue  # draw undirected pairs once
+    pairs = set(zip(receivers.tolist(), senders.tolist(), strict=True))
+    for link in range(count):
+        i, j = int(receivers[link]), int(senders[link])
+        if i < j and (j, i) in pairs:
+            continue  # draw two-way pairs once
         color = cmap(min(ages[link] / top, 1.0)) if finite[link] else (0.8, 0.8, 0.8, 1.0)
         ax.plot(nodes[[i, j], 1], nodes[[i, j], 0], color=color, lw=0.8, alpha=0.8)
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
-    ax.set_title(f"{env.scenario.name}  t = {world.time:.1f} s  (links: age, max {top:.2f} s)")
+    ax.set_title(f"{env.scenario.name}  t = {now['time']:.1f} s  (links: age, max {top:.2f} s)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper left", fontsize=7)
 
@@ -76,7 +78,7 @@ def draw_3d_view(ax, env) -> None:
     ax.set_ylabel("east (m)")
     ax.set_zlabel("depth (m)")
     ax.invert_zaxis()
-    ax.set_title(f"{env.scenario.name}  t = {env.world.time:.1f} s")
+    ax.set_title(f"{env.scenario.name}  t = {history[-1]['time']:.1f} s")
     ax.legend(loc="upper left", fontsize=7)
 
 

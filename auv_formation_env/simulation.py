@@ -33,36 +33,124 @@ class Episode:
     min_separation: np.ndarray  # (T, agents) m, from infos
     rewards: np.ndarray  # (T, agents)
     agents: list[str]
+    ended_by: str = "horizon"  # horizon, collision, left_region (or error, see run_episodes)
+    end_time: float = 0.0  # s
+    steps: int = 0
+    end_detail: tuple[str, ...] = ()  # the colliding pair, or the agents that left the region
+    conditions: dict | None = None  # the episode's seed and drawn conditions
+
+
+def _frame(snapshot, world: int) -> tuple:
+    nodes = np.concatenate((snapshot.node_position[world], snapshot.node_velocity[world]),
+                           axis=-1)
+    return (float(snapshot.time[world]), nodes[0].copy(), nodes[1:].copy(),
+            np.concatenate((snapshot.reference_position[world],
+                            snapshot.reference_velocity[world])),
+            snapshot.node_offset[world, 1:].copy())
 
 
 def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
     """Roll out ``policy`` (anything with SB3's ``predict``) for one episode."""
     obs, _ = env.reset(seed=seed)
+    conditions = env.episode_conditions()
     names = list(env.agents)
+    frames = [_frame(env.snapshot, 0)]
     actions_log, errors, separations, rewards = [], [], [], []
     memory, start = None, True  # a policy's own state, handed back as SB3's recurrent API does
+    infos: dict = {}
     while env.agents:
         actions, memory = policy.predict(obs, state=memory, episode_start=start,
                                          deterministic=True)
         start = False
         obs, reward, _, _, infos = env.step(actions)
+        frames.append(_frame(env.snapshot, 0))
         actions_log.append([np.clip(np.asarray(actions[a], dtype=float), -1, 1) for a in names])
         errors.append([infos[a]["formation_error"] for a in names])
         separations.append([infos[a]["min_separation"] for a in names])
         rewards.append([reward[a] for a in names])
-    frames = env.history
-    return Episode(
-        time=np.array([f["time"] for f in frames]),
-        leader=np.array([f["leader"] for f in frames]),
-        followers=np.array([f["followers"] for f in frames]),
-        reference=np.array([f["reference"] for f in frames]),
-        offsets=np.array([f["offsets"] for f in frames]),
-        accelerations=np.array(actions_log) * env.scenario.max_acceleration,
-        formation_error=np.array(errors),
-        min_separation=np.array(separations),
-        rewards=np.array(rewards),
-        agents=names,
-    )
+    end = infos[names[0]]
+    detail = tuple(end.get("collision_pair", ()))
+    if end["ended_by"] == "left_region":
+        detail = _left(env.snapshot, 0, names, env.scenario.region_radius)
+    return _episode(frames, actions_log, errors, separations, rewards, names,
+                    env.scenario.max_acceleration, end["ended_by"], end["end_time"],
+                    end["steps"], detail, conditions)
+
+
+def _left(snapshot, world: int, names: list[str], radius: float) -> tuple[str, ...]:
+    """Agents of one world farther than the region radius from the reference point now."""
+    distance = np.linalg.norm(snapshot.agent_position[world]
+                              - snapshot.reference_position[world], axis=-1)
+    return tuple(a for a, d in zip(names, distance, strict=True) if d > radius)
+
+
+def _episode(frames, actions_log, errors, separations, rewards, names, max_acceleration,
+             ended_by, end_time, steps, detail, conditions) -> Episode:
+    time, leader, followers, reference, offsets = (np.array(x) for x in zip(*frames,
+                                                                            strict=True))
+    return Episode(time=time, leader=leader, followers=followers, reference=reference,
+                   offsets=offsets, accelerations=np.array(actions_log) * max_acceleration,
+                   formation_error=np.array(errors), min_separation=np.array(separations),
+                   rewards=np.array(rewards), agents=names, ended_by=ended_by,
+                   end_time=float(end_time), steps=int(steps), end_detail=tuple(detail),
+                   conditions=conditions)
+
+
+def run_episodes(scenario: Any, policy: Any, seeds: list[int]) -> list[Episode]:
+    """One episode per seed, run as the worlds of one batch: each equals, bit for bit,
+    :func:`run_episode` with that seed (worlds are independent, and a policy's memory is per
+    row). A world that ends early is restarted with its own seed and its later steps are
+    ignored, so it stays finite while the others finish."""
+    from .core.task import collision_pair
+    from .core.world import BatchedWorld
+
+    world = BatchedWorld(scenario, batch=len(seeds))
+    obs = world.reset(list(seeds))
+    conditions = world.episode_conditions()
+    batch, agents = len(seeds), world.n_agents
+    names = (["leader"] if world.lead_agent else []) + [
+        f"follower_{i}" for i in range(scenario.n_followers)]
+    log: dict[str, list] = {"frames": [[_frame(world.snapshot, w)] for w in range(batch)],
+                            "actions": [], "errors": [], "separations": [], "rewards": []}
+    ends: list[tuple | None] = [None] * batch
+    running = np.ones(batch, dtype=bool)
+    memory, start = None, np.ones(batch * agents, dtype=bool)
+    while running.any():
+        actions, memory = policy.predict(obs.reshape(batch * agents, -1), state=memory,
+                                         episode_start=start, deterministic=True)
+        start = np.zeros(batch * agents, dtype=bool)
+        actions = np.asarray(actions).reshape(batch, agents, 3)
+        result = world.step(actions, agent_names=names)
+        snapshot = world.snapshot
+        log["actions"].append(np.clip(actions.astype(float), -1, 1))
+        log["errors"].append(result.formation_error.copy())
+        log["separations"].append(result.min_separation.copy())
+        log["rewards"].append(result.reward.copy())
+        for w in np.nonzero(running)[0]:
+            log["frames"][w].append(_frame(snapshot, w))
+        ended = np.nonzero(running & (result.terminated | result.truncated))[0]
+        for w in ended:
+            how = str(result.ended_by[w])
+            detail = (collision_pair(snapshot, w, world.agent_nodes, names)
+                      if how == "collision" else
+                      _left(snapshot, w, names, scenario.region_radius)
+                      if how == "left_region" else ())
+            ends[w] = (how, float(snapshot.time[w]), int(snapshot.ticks[w]), tuple(detail))
+        if len(ended):
+            running[ended] = False
+            obs = world.reset_worlds(ended, [seeds[w] for w in ended])
+            start = np.repeat(~running, agents)
+        else:
+            obs = result.observation
+    stacked = {k: np.stack(v) for k, v in log.items() if k != "frames"}
+    out = []
+    for w in range(batch):
+        how, end_time, steps, detail = ends[w]
+        out.append(_episode(log["frames"][w], stacked["actions"][:steps, w],
+                            stacked["errors"][:steps, w], stacked["separations"][:steps, w],
+                            stacked["rewards"][:steps, w], names, scenario.max_acceleration,
+                            how, end_time, steps, detail, conditions[w]))
+    return out
 
 
 def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:

@@ -1,20 +1,19 @@
-"""An SB3 ``VecEnv`` over the batched core: ``n_envs`` worlds x ``N`` followers sub-environments
+"""An SB3 ``VecEnv`` over the batched core: ``n_envs`` worlds x ``N`` agents sub-environments
 sharing one policy (parameter sharing), with no SuperSuit and no per-agent dicts.
 
-Sub-environment ``w * N + i`` is follower ``i`` of world ``w``. Semantics, following SB3:
+Sub-environment ``w * N + i`` is agent ``i`` of world ``w``. Semantics, following SB3:
 
-- ``reset()`` returns observations only and fills ``reset_infos``;
-- ``seed(s)`` is applied once, at the next reset; each later batch reset draws its seed from a
-  ``SeedSequence`` of it, so a run is reproducible from one seed;
-- at an episode's end each sub-environment's info holds ``terminal_observation`` and
-  ``TimeLimit.truncated``, and the batch auto-resets; truncation is never reported as termination.
-
-**Episodes end together.** The worlds of one batch share a clock and a channel, so when any world's
-episode ends, the batch resets as a whole: the world that ended reports its own termination or
-truncation, and every other world reports a truncation (``TimeLimit.truncated = True``, done, with
-its terminal observation), which SB3 bootstraps from like a time limit. In the paper's presets
-episodes end only at the horizon, where all worlds end together anyway. Randomised conditions
-(delay, loss, topology) are drawn per batch reset, shared by the worlds of that batch.
+- **Seeding is SB3's** ``make_vec_env`` **convention**: with ``seed=s``, world w plays the episode
+  that a ParallelEnv reset with ``seed=s + w`` plays, and then, at each of its episode ends, the
+  episode that ParallelEnv's next unseeded ``reset()`` would play (Gymnasium's rule, see
+  :mod:`.core.seeding`), bit for bit in float64 before the float32 cast.
+- **Worlds are independent**: each has its own clock, conditions and graph, and when a world's
+  episode ends only that world resets. Its sub-environments' infos carry ``terminal_observation``,
+  ``TimeLimit.truncated`` (true only for a real time limit), ``episode`` (return and length) and
+  ``ended_by``, ``end_time``, ``steps``; the other worlds go on untouched.
+- ``reset()`` returns observations only and fills ``reset_infos``; ``seed(s)`` applies at the next
+  ``reset()``.
+- :meth:`AUVFormationVecEnv.episode_conditions` gives each world's current seed and conditions.
 """
 
 from __future__ import annotations
@@ -25,8 +24,12 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from .core.seeding import SeedStream, check_seed
+from .core.world import BatchedWorld
 from .task.scenario import Scenario, get_scenario
-from .world import BatchedWorld
+
+#: Observations beyond float32's range are clipped here, so the cast never gives inf.
+FLOAT32_LIMIT = float(np.finfo(np.float32).max) / 2
 
 
 class AUVFormationVecEnv(VecEnv):
@@ -43,8 +46,8 @@ class AUVFormationVecEnv(VecEnv):
         observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
         action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         super().__init__(n_envs * self.n_agents, observation_space, action_space)
-        self._seed_sequence = np.random.SeedSequence(seed)
-        self._pending_seed: int | None = seed
+        self._seed = check_seed(seed)
+        self._streams: list[SeedStream] | None = None
         self._actions: np.ndarray | None = None
         self._episode_returns = np.zeros(self.num_envs)
         self._episode_lengths = np.zeros(self.num_envs, dtype=np.int64)
@@ -52,30 +55,30 @@ class AUVFormationVecEnv(VecEnv):
     # -- seeding and reset ---------------------------------------------------------------------
 
     def seed(self, seed: int | None = None):
-        """Apply ``seed`` at the next reset; returns the seeds of the sub-environments."""
-        self._pending_seed = seed
-        self._seed_sequence = np.random.SeedSequence(seed)
-        return [None if seed is None else seed + k for k in range(self.num_envs)]
-
-    def _next_seed(self) -> int:
-        if self._pending_seed is not None:
-            seed, self._pending_seed = self._pending_seed, None
-            return int(seed)
-        return int(self._seed_sequence.spawn(1)[0].generate_state(1)[0])
-
-    def _reset_world(self) -> np.ndarray:
-        observation = self.world.reset(self._next_seed())
-        self._episode_returns[:] = 0.0
-        self._episode_lengths[:] = 0
-        return self._flat(observation)
+        """Apply ``seed`` at the next reset; returns the seeds of the worlds, per sub-env."""
+        self._seed = check_seed(seed)
+        self._streams = None
+        return [None if seed is None else seed + k // self.n_agents
+                for k in range(self.num_envs)]
 
     def reset(self) -> np.ndarray:
-        observation = self._reset_world()
+        if self._streams is None or self._seed is not None:
+            base = self._seed
+            self._streams = [SeedStream(None if base is None else base + w)
+                             for w in range(self.n_worlds)]
+            self._seed = None
+        observation = self.world.reset([stream.next() for stream in self._streams])
+        self._episode_returns[:] = 0.0
+        self._episode_lengths[:] = 0
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return observation
+        return self._flat(observation)
 
     def _flat(self, observation: np.ndarray) -> np.ndarray:
-        return observation.reshape(self.num_envs, -1).astype(np.float32)
+        flat = observation.reshape(self.num_envs, -1).astype(np.float32)
+        if not np.isfinite(flat).all():  # only a state beyond float32's range gets here
+            flat = np.clip(observation.reshape(self.num_envs, -1), -FLOAT32_LIMIT,
+                           FLOAT32_LIMIT).astype(np.float32)
+        return flat
 
     # -- stepping ------------------------------------------------------------------------------
 
@@ -91,27 +94,38 @@ class AUVFormationVecEnv(VecEnv):
         rewards = result.reward.reshape(-1).astype(np.float32)
         self._episode_returns += rewards
         self._episode_lengths += 1
-        ended = bool(result.terminated.any() or result.truncated.any())
-        world_terminated = np.repeat(result.terminated, self.n_agents)
         # SB3 wants one dict per sub-environment; they stay empty between episode ends, so the
         # per-step path does no per-agent Python work. The true formation error of every step is
         # in ``last_formation_error`` (an array), and in each info at an episode's end.
         infos = [{} for _ in range(self.num_envs)]
         self.last_formation_error = result.formation_error.reshape(-1)
-        dones = np.zeros(self.num_envs, dtype=bool)
-        if ended:
-            dones[:] = True
-            error = self.last_formation_error
-            for k, info in enumerate(infos):
-                info["terminal_observation"] = observation[k].copy()
-                info["TimeLimit.truncated"] = not bool(world_terminated[k])
-                info["formation_error"] = float(error[k])
-                info["episode"] = {"r": float(self._episode_returns[k]),
-                                   "l": int(self._episode_lengths[k])}
-            observation = self._reset_world()
+        ended = result.terminated | result.truncated
+        dones = np.repeat(ended, self.n_agents)
+        if ended.any():
+            worlds = np.nonzero(ended)[0]
+            snapshot = self.world.snapshot
+            for w in worlds:
+                end = {"ended_by": str(result.ended_by[w]), "end_time": float(snapshot.time[w]),
+                       "steps": int(snapshot.ticks[w])}
+                for k in range(w * self.n_agents, (w + 1) * self.n_agents):
+                    info = infos[k]
+                    info["terminal_observation"] = observation[k].copy()
+                    info["TimeLimit.truncated"] = bool(result.truncated[w])
+                    info["formation_error"] = float(self.last_formation_error[k])
+                    info["episode"] = {"r": float(self._episode_returns[k]),
+                                       "l": int(self._episode_lengths[k])}
+                    info.update(end)
+            fresh = self.world.reset_worlds(worlds, [self._streams[w].next() for w in worlds])
+            observation = self._flat(fresh)
+            self._episode_returns[dones] = 0.0
+            self._episode_lengths[dones] = 0
         return observation, rewards, dones, infos
 
     # -- the rest of the VecEnv interface ------------------------------------------------------
+
+    def episode_conditions(self) -> list[dict]:
+        """One dict per world: the current episode's seed and drawn conditions."""
+        return self.world.episode_conditions()
 
     def close(self) -> None:
         return None
@@ -143,5 +157,6 @@ class AUVFormationVecEnv(VecEnv):
 
 def make_vec_env(scenario: str | Scenario = "paper-homogeneous", n_envs: int = 8,
                  seed: int | None = None, **overrides: Any) -> AUVFormationVecEnv:
-    """``n_envs`` worlds x N followers as one SB3 VecEnv (parameter sharing)."""
+    """``n_envs`` worlds x N agents as one SB3 VecEnv (parameter sharing); world w plays the
+    episodes of a ParallelEnv seeded ``seed + w`` (SB3's ``make_vec_env`` convention)."""
     return AUVFormationVecEnv(scenario, n_envs=n_envs, seed=seed, **overrides)

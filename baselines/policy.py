@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_formation_env.comms.random import mix64, uniforms
 from auv_formation_env.task.observation import ObservationLayout
 
 
@@ -85,13 +86,36 @@ class ZeroPolicy(Policy):
 
 
 class RandomPolicy(Policy):
-    """Uniform random actions from its own seeded generator."""
+    """Uniform random actions, a pure function of (seed, agent, step of the episode).
+
+    Counter-based draws (the channel's, :mod:`auv_formation_env.comms.random`) rather than one
+    generator: an agent's actions depend only on its index within its world (row modulo
+    ``n_agents``) and on how many steps its episode has run, so a world run alone and the same
+    world in a batch act alike. The step counters are the policy's ``state`` (SB3's recurrent
+    convention); ``episode_start`` restarts them.
+    """
 
     name = "random"
 
-    def __init__(self, slots: int, max_acceleration: float = 2.0, seed: int = 0):
+    def __init__(self, slots: int, max_acceleration: float = 2.0, seed: int = 0,
+                 n_agents: int = 1):
         super().__init__(slots, max_acceleration)
-        self.rng = np.random.default_rng(seed)
+        if isinstance(n_agents, bool) or not isinstance(n_agents, int) or n_agents < 1:
+            raise ValueError(f"n_agents: got {n_agents!r}; allowed: an integer >= 1")
+        self.n_agents = n_agents
+        self.keys = mix64(np.uint64(seed) * np.uint64(0x100000001B3)
+                          + np.arange(n_agents, dtype=np.uint64))
+
+    def act_with_state(self, fields, state, episode_start):
+        rows = fields["own_velocity"].shape[0]
+        steps = np.zeros(rows, dtype=np.int64) if state is None else np.asarray(state).copy()
+        if steps.shape != (rows,):
+            raise ValueError(f"state: got shape {steps.shape}; allowed: ({rows},) as returned "
+                             "by the previous predict, or None")
+        steps[restart_rows(episode_start, rows)] = 0
+        keys = self.keys[np.arange(rows) % self.n_agents]
+        actions = 2.0 * uniforms(keys, 0, steps, 3) - 1.0
+        return actions, steps + 1
 
     def act(self, fields):
-        return self.rng.uniform(-1.0, 1.0, size=(fields["own_velocity"].shape[0], 3))
+        return self.act_with_state(fields, None, None)[0]

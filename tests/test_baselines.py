@@ -38,7 +38,7 @@ def grounded_laplacian():
 def test_zero_delay_double_integrator_matches_the_matrix_exponential():
     """Eq. 16 with tau = 0 on Eq. 15, sampled with zero-order hold: x_{k+1} = (Phi + Gamma K) x_k,
     Phi and Gamma from the matrix exponential of the augmented open loop."""
-    env = afe.parallel_env("paper-double-integrator", delay={"kind": "none"},
+    env = afe.parallel_env("paper-double-integrator", record=True, delay={"kind": "none"},
                            max_acceleration=1e6, duration=20.0)
     policy = make_policy("paper-consensus", env.scenario.neighbour_slots, 1e6)
     obs, _ = env.reset(seed=4)
@@ -75,7 +75,8 @@ def test_eq16_as_printed_keeps_a_steady_offset_proportional_to_the_delay(tau):
     M e = -d f tau (M the followers' grounded Laplacian, d their in-degrees), so the formation is
     offset along the path by -M^-1 d f tau. This is the paper's §4.1 observation that the
     followers "cannot keep a horizontal line with the leader"."""
-    env = afe.parallel_env("paper-double-integrator", delay={"kind": "constant", "tau": tau},
+    env = afe.parallel_env("paper-double-integrator", record=True,
+                           delay={"kind": "constant", "tau": tau},
                            max_acceleration=1e6, duration=60.0)
     policy = make_policy("paper-consensus", env.scenario.neighbour_slots, 1e6)
     run_episode(env, policy)
@@ -93,7 +94,7 @@ def test_eq16_as_printed_keeps_a_steady_offset_proportional_to_the_delay(tau):
     ("predictor", 0.5, 30.0, 0.1),
 ])
 def test_paper_homogeneous_formation_forms_within_a_stated_time(name, tau, limit_s, tolerance):
-    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": tau})
+    env = afe.parallel_env("paper-homogeneous", record=True, delay={"kind": "constant", "tau": tau})
     policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
     errors = run_episode(env, policy, seed=1)
     after = int(limit_s / env.scenario.dt)
@@ -101,7 +102,7 @@ def test_paper_homogeneous_formation_forms_within_a_stated_time(name, tau, limit
 
 
 def test_policies_read_only_their_observations(tmp_path):
-    env = afe.parallel_env("paper-random-delay")
+    env = afe.parallel_env("paper-random-delay", record=True)
     obs, _ = env.reset(seed=5)
     records = []
     policies = {name: make_policy(name, env.scenario.neighbour_slots,
@@ -124,7 +125,7 @@ def test_policies_read_only_their_observations(tmp_path):
         "    p = make_policy(name, 4, **knowledge.get(name, {})); out[name] = []; m = None\n"
         "    for o in obs:\n"
         "        a, m = p.predict(o, m); out[name].append(a.tolist())\n"
-        "out['loaded'] = [m for m in ('pettingzoo', 'auv_formation_env.world', "
+        "out['loaded'] = [m for m in ('pettingzoo', 'auv_formation_env.core.world', "
         "'auv_formation_env.environment') if m in sys.modules]\n"
         "print(json.dumps(out))"
     )
@@ -183,7 +184,8 @@ def test_reproduce_writes_a_table_and_figures(tmp_path):
 
 def test_heterogeneous_kinematic_group_forms_well_inside_the_margin():
     # dt = 0.01 s so that tau = 0.02 s is two ticks (at the presets' 0.05 s it rounds up to one).
-    env = afe.parallel_env("heterogeneous-kinematic", delay={"kind": "constant", "tau": 0.02},
+    env = afe.parallel_env("heterogeneous-kinematic", record=True,
+                           delay={"kind": "constant", "tau": 0.02},
                            dt=0.01, duration=40.0)
     policy = make_policy("paper-consensus", env.scenario.neighbour_slots,
                          env.scenario.max_acceleration)
@@ -194,7 +196,8 @@ def test_heterogeneous_kinematic_group_forms_well_inside_the_margin():
 def heterogeneous_errors(name, tau, **overrides):
     from auv_formation_env.policies import resolve_policy
 
-    env = afe.parallel_env("paper-heterogeneous", delay={"kind": "constant", "tau": tau},
+    env = afe.parallel_env("paper-heterogeneous", record=True,
+                           delay={"kind": "constant", "tau": tau},
                            duration=30.0, **overrides)
     s = env.scenario
     policy = resolve_policy(name, s.neighbour_slots, s.max_acceleration, s)
@@ -245,7 +248,7 @@ def test_paper_heterogeneous_memory_and_episode_start():
     ("paper-consensus:symmetric", {"period": None, "phase": "none"}, 30.0, 1.5),
 ])
 def test_remus_hybrid_6dof_fleet_forms_with_the_composed_law(name, overrides, after_s, limit_m):
-    env = afe.parallel_env("remus-hybrid", duration=120.0, **overrides)
+    env = afe.parallel_env("remus-hybrid", record=True, duration=120.0, **overrides)
     policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
     errors = run_episode(env, policy, seed=0).mean(axis=1)
     assert errors[int(after_s / env.scenario.dt):].max() < limit_m
@@ -295,7 +298,7 @@ def test_remus_hybrid_composed_at_the_velocity_and_actuator_levels(level):
 def test_composed_policy_keeps_autopilot_integrators_per_row():
     from auv_formation_env.policies import resolve_policy
 
-    env = afe.parallel_env("remus-hybrid", action_level="actuator")
+    env = afe.parallel_env("remus-hybrid", record=True, action_level="actuator")
     s = env.scenario
     policy = resolve_policy("predictor", s.neighbour_slots, s.max_acceleration, s)
     obs, _ = env.reset(seed=0)

@@ -14,16 +14,58 @@ from auv_formation_env.comms import (
     ChannelConfig,
     ConstantDelay,
     GilbertElliottLoss,
+    LinkPlan,
+    LinkTable,
     NoDelay,
     NoLoss,
     PerLinkDelay,
-    RandomSwitching,
-    SwitchingLinks,
-    SwitchingSchedule,
     UniformDelay,
     delay_ticks,
+    ring_ticks,
 )
 from auv_formation_env.comms import generators as gen
+from auv_formation_env.comms.random import episode_keys, uniforms
+from auv_formation_env.core.episode import switching_schedule
+
+
+class Harness:
+    """One delay and loss model for every world of a batch, over one graph's links: the shape in
+    which these properties are simplest to state. World w's keys come from seed + w."""
+
+    def __init__(self, config, links, batch, payload_dim=1, seed=0, loss_seed=1,
+                 max_tick=10**6):
+        ring = ring_ticks(config.delay.max_delay, config.dt, max_tick)
+        self.channel = Channel(config, batch, links.n_nodes, payload_dim, ring, max_tick)
+        self.channel.grow(links.size)
+        self.links, self.batch = links, batch
+        shape = (batch, links.size)
+        self.receivers = np.broadcast_to(links.receivers, shape).copy()
+        self.senders = np.broadcast_to(links.senders, shape).copy()
+        self.weights = np.broadcast_to(links.weights, shape).copy()
+        for w in range(batch):
+            self.channel.configure(
+                w, config.delay.form(), config.loss.form(),
+                episode_keys(np.random.SeedSequence(seed + w), 1)[0],
+                episode_keys(np.random.SeedSequence(loss_seed + w), 1)[0])
+
+    def distance(self, positions):
+        if positions is None:
+            return None
+        diff = positions[:, self.links.senders] - positions[:, self.links.receivers]
+        return np.sqrt(np.sum(diff * diff, axis=-1))
+
+    def reset(self, payload, positions=None):
+        self.channel.restart(np.ones(self.batch, dtype=bool))
+        return self.step(payload, positions)
+
+    def step(self, payload, positions=None, weights=None):
+        weights = self.weights if weights is None else weights
+        return self.channel.step(payload, self.receivers, self.senders, weights,
+                                 self.distance(positions))
+
+    @property
+    def last_delays(self):
+        return self.channel.last_delays
 
 
 def tick_payload(k, batch, n):
@@ -32,10 +74,8 @@ def tick_payload(k, batch, n):
 
 
 def run(config, topology, steps, batch=2, seed=0, loss_seed=1, positions=None):
-    links = topology.links()
-    channel = Channel(config, links, batch, 1)
-    views = [channel.reset(np.random.default_rng(seed), np.random.default_rng(loss_seed),
-                           tick_payload(0, batch, topology.n), positions)]
+    channel = Harness(config, topology.links(), batch, seed=seed, loss_seed=loss_seed)
+    views = [channel.reset(tick_payload(0, batch, topology.n), positions)]
     views[0] = _snapshot(views[0])
     for k in range(1, steps):
         views.append(_snapshot(channel.step(tick_payload(k, batch, topology.n), positions)))
@@ -98,7 +138,8 @@ def test_loss_probability_one_delivers_nothing():
     channel, views = run(config, gen.complete(4), steps=50)
     assert not any(v["valid"].any() for v in views)
     assert np.isinf(views[-1]["age"]).all()
-    assert channel.dropped == channel.sent > 0
+    assert np.array_equal(channel.channel.dropped, channel.channel.sent)
+    assert channel.channel.sent.min() > 0
 
 
 @settings(max_examples=25, deadline=None)
@@ -110,8 +151,8 @@ def test_age_is_never_negative_and_out_of_order_never_replaces_newer(tau_max, p,
     for view in views:
         valid = view["valid"]
         assert np.all(view["age"][valid] >= 0)
-        np.testing.assert_allclose(view["age"][valid], view["now"] - view["send_time"][valid],
-                                   atol=1e-9)
+        np.testing.assert_allclose(view["age"][valid],
+                                   (view["now"][:, None] - view["send_time"])[valid], atol=1e-9)
         assert np.all(view["send_time"] >= last)  # held messages only ever get newer
         last = view["send_time"]
         # The content is the one stamped with the held send time.
@@ -135,9 +176,8 @@ def test_delays_do_not_depend_on_the_loss_model():
     delays = []
     for loss in (NoLoss(), BernoulliLoss(0.5), GilbertElliottLoss(0.1, 0.3)):
         config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 1.0), loss=loss)
-        channel = Channel(config, gen.paper().links(), 2, 1)
-        channel.reset(np.random.default_rng(11), np.random.default_rng(12),
-                      tick_payload(0, 2, 5))
+        channel = Harness(config, gen.paper().links(), 2, seed=11, loss_seed=12)
+        channel.reset(tick_payload(0, 2, 5))
         draws = [channel.last_delays.copy()]
         for k in range(1, 20):
             channel.step(tick_payload(k, 2, 5))
@@ -149,8 +189,8 @@ def test_delays_do_not_depend_on_the_loss_model():
 
 def test_per_link_delay_is_constant_within_an_episode():
     config = ChannelConfig(dt=0.1, delay=PerLinkDelay(0.2, 1.0))
-    channel = Channel(config, gen.paper().links(), 3, 1)
-    channel.reset(np.random.default_rng(0), np.random.default_rng(1), tick_payload(0, 3, 5))
+    channel = Harness(config, gen.paper().links(), 3)
+    channel.reset(tick_payload(0, 3, 5))
     first = channel.last_delays.copy()
     for k in range(1, 10):
         channel.step(tick_payload(k, 3, 5))
@@ -164,9 +204,8 @@ def test_acoustic_delay_and_range():
     positions = np.array([[[0.0, 0, 0], [750.0, 0, 0], [0.0, 1200.0, 0]]])
     config = ChannelConfig(dt=0.05, delay=model, period=100.0)
     links = gen.complete(3).links()
-    channel = Channel(config, links, 1, 1)
-    channel.reset(np.random.default_rng(0), np.random.default_rng(1), tick_payload(0, 1, 3),
-                  positions)
+    channel = Harness(config, links, 1)
+    channel.reset(tick_payload(0, 1, 3), positions)
     expected = 750.0 / 1500.0 + 300.0 / 3000.0 + 0.05  # 0.65 s
     np.testing.assert_allclose(channel.last_delays[0, links.index_of(1, 0)], expected)
     view = None
@@ -176,9 +215,8 @@ def test_acoustic_delay_and_range():
         assert visible == (k >= delay_ticks(expected, 0.05))
     far = links.index_of(2, 0)  # 1200 m > range: lost
     assert not view.valid[0, far]
-    with pytest.raises(ValueError, match="positions"):
-        Channel(config, links, 1, 1).reset(np.random.default_rng(0), np.random.default_rng(1),
-                                           tick_payload(0, 1, 3))
+    with pytest.raises(ValueError, match="distance"):
+        Harness(config, links, 1).reset(tick_payload(0, 1, 3))
 
 
 def test_period_and_tdma_phases():
@@ -197,49 +235,83 @@ def test_period_and_tdma_phases():
 
 def test_gilbert_elliott_loss_rate_and_bursts():
     model = GilbertElliottLoss(p_good_to_bad=0.05, p_bad_to_good=0.25)
-    rng = np.random.default_rng(0)
-    state = model.initial_state(rng, (1, 2000))
-    drops = []
-    for _ in range(500):
-        drop, state = model.draw(rng, state, (1, 2000))
-        drops.append(drop)
-    drops = np.array(drops)[:, 0, :]
+    topo = gen.complete(46)  # 2,070 links
+    channel = Harness(ChannelConfig(dt=0.1, loss=model), topo.links(), 1)
+    payload = np.zeros((1, 46, 1))
+    drops = [~(channel.reset(payload).age[0] == 0)]
+    for _ in range(499):  # zero delay: a link's message is fresh exactly when it got through
+        drops.append(~(channel.step(payload).age[0] == 0))
+    drops = np.array(drops)
     assert drops.mean() == pytest.approx(model.mean_loss, abs=0.01)  # 1/6
     # Mean burst length of consecutive drops: 1 / p_bad_to_good = 4 ticks.
     starts = np.sum(drops[1:] & ~drops[:-1])
-    assert drops.sum() / starts == pytest.approx(4.0, rel=0.05)
+    assert drops[1:].sum() / starts == pytest.approx(4.0, rel=0.05)
 
 
 def test_switching_schedule_changes_the_links_at_the_stated_times():
     a, b = gen.line(3), gen.star(3, center=2)
-    process = SwitchingLinks(SwitchingSchedule(times=(0.0, 1.0), topologies=(a, b)))
-    process.reset(np.random.default_rng(0), batch=2, horizon_ticks=40, dt=0.1)
-    mask_a = process.active(9)[0][0]
-    mask_b = process.active(10)[0][0]
-    pairs = lambda mask: {(int(process.links.receivers[i]), int(process.links.senders[i]))  # noqa
-                          for i in np.nonzero(mask)[0]}
-    assert pairs(mask_a) == {(i, j) for i, j, _ in a.edges}
-    assert pairs(mask_b) == {(i, j) for i, j, _ in b.edges}
+    plan = LinkPlan.from_topologies((a, b), np.arange(3), starts=np.array([0, 10]),
+                                    graphs=np.array([0, 1]))
+    table = LinkTable(2, 3)
+    for world in range(2):
+        table.load(world, plan)
+
+    def pairs(tick):
+        weights = table.weights(np.full(2, tick), None)[0]
+        return {(int(table.receivers[0, i]), int(table.senders[0, i]))
+                for i in np.nonzero(weights > 0)[0]}
+
+    assert pairs(9) == {(i, j) for i, j, _ in a.edges}
+    assert pairs(10) == {(i, j) for i, j, _ in b.edges}
 
 
 def test_random_switching_is_seeded_and_differs_between_worlds():
-    pool = (gen.line(4), gen.ring(4), gen.star(4))
-    process = SwitchingLinks(RandomSwitching(pool=pool, mean_dwell=2.0))
-    process.reset(np.random.default_rng(3), batch=8, horizon_ticks=200, dt=0.1)
-    first = np.array([process.segment(k) for k in range(200)])
-    process.reset(np.random.default_rng(3), batch=8, horizon_ticks=200, dt=0.1)
-    again = np.array([process.segment(k) for k in range(200)])
+    def schedules(seed):
+        rngs = [np.random.default_rng([seed, w]) for w in range(8)]
+        out = []
+        for rng in rngs:
+            starts, graphs = switching_schedule(rng, 3, 2.0, 200, 0.1)
+            out.append(graphs[np.searchsorted(starts, np.arange(200), side="right") - 1])
+        return np.array(out).T
+
+    first, again = schedules(3), schedules(3)
     np.testing.assert_array_equal(first, again)
     assert len({tuple(col) for col in first.T}) > 1  # worlds have their own schedules
     switches = np.sum(first[1:] != first[:-1])
     assert switches / 8 == pytest.approx(20.0 / 2.0, rel=0.35)  # ~ horizon / mean dwell
 
 
-def test_memory_is_bounded_by_the_largest_delay():
+def test_memory_is_bounded_by_the_largest_delay_and_the_episode():
     config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 2.0))
-    channel = Channel(config, gen.complete(5).links(), 4, 6)
-    assert channel.horizon == math.ceil(2.0 / 0.1) + 1
+    channel = Harness(config, gen.complete(5).links(), 4, payload_dim=6).channel
+    assert channel.ring == math.ceil(2.0 / 0.1) + 1
     assert channel._history.shape == (21, 4, 5, 6)
+    # A delay longer than the episode costs no more than the episode.
+    assert ring_ticks(1e5, 0.05, 20) == 21
+
+
+def test_a_message_carries_the_links_weight_at_its_send_time():
+    config = ChannelConfig(dt=0.1, delay=ConstantDelay(0.3))
+    harness = Harness(config, gen.line(2).links(), 1)
+    payload = np.zeros((1, 2, 1))
+    harness.reset(payload)
+    seen = []
+    for k in range(1, 12):  # the weight is 1 + tick; the view holds the weight 3 ticks ago
+        view = harness.step(payload, weights=np.full((1, 2), 1.0 + k))
+        seen.append(view.weight[0, 0])
+    assert seen[4:] == [1.0 + k - 3 for k in range(5, 12)]
+
+
+def test_worlds_with_different_models_draw_independently():
+    """A world's draws depend on its own key only: the same key in another batch, beside other
+    models and links, draws the same delays."""
+    keys = np.array([7, 8, 9], dtype=np.uint64)
+    ticks = np.array([0, 5, 2])
+    wide = uniforms(keys, 0, ticks, 50)
+    narrow = uniforms(keys[1:2], 0, ticks[1:2], 10)
+    np.testing.assert_array_equal(wide[1, :10], narrow[0])
+    assert 0.0 <= wide.min() and wide.max() < 1.0
+    assert abs(wide.mean() - 0.5) < 0.1
 
 
 @pytest.mark.parametrize(

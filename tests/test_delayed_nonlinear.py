@@ -113,8 +113,8 @@ def test_environment_integrates_the_model_and_reports_its_state():
     env.reset(seed=0)
     s = env.scenario
     zero = {a: np.zeros(3, dtype=np.float32) for a in env.agents}
-    before = env.world.state.copy()
+    before = env.world.physics.state.copy()
     env.step(zero)
-    expected = dn.step(before, np.zeros((1, s.n_followers, 3)), env.world.fleet.params)
-    np.testing.assert_array_equal(env.world.state, expected)
-    assert env.world.fleet.params.lag.tolist() == [1, 2, 3, 4]
+    expected = dn.step(before, np.zeros((1, s.n_followers, 3)), env.world.physics.fleet.params)
+    np.testing.assert_array_equal(env.world.physics.state, expected)
+    assert env.world.physics.fleet.params.lag.tolist() == [1, 2, 3, 4]

@@ -111,18 +111,16 @@ def neighbour_truth(env, history_index):
                                    "delayed_nonlinear"])
 def test_zero_delay_neighbour_fields_equal_the_true_current_states(model):
     env = afe.parallel_env("paper-homogeneous", **small(model, "acceleration"),
-                           delay={"kind": "none"})
+                           delay={"kind": "none"}, record=True)
     obs, _ = env.reset(seed=1)
     for _ in range(10):
         obs = env.step({a: 0.3 * np.ones(3) for a in env.agents})[0]
     truth = neighbour_truth(env, -1)
-    links = env.world.links
     for i, agent in enumerate(env.possible_agents):
         f = env.layout.decode(obs[agent])
-        for k, link in enumerate(env.world.slot_links[i]):
-            if link < 0:
+        for k, sender in enumerate(env.slot_senders()[i]):
+            if sender < 0:
                 continue
-            sender = links.senders[link]
             assert f["valid"][k] == 1 and f["age"][k] == 0
             np.testing.assert_allclose(f["relative_position"][k],
                                        truth[sender, 0:3] - truth[i + 1, 0:3], atol=1e-9)
@@ -131,7 +129,8 @@ def test_zero_delay_neighbour_fields_equal_the_true_current_states(model):
 
 @pytest.mark.parametrize("delay", [0.5, 0.23])
 def test_constant_delay_neighbour_fields_are_the_true_states_d_seconds_ago(delay):
-    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": delay})
+    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": delay},
+                           record=True)
     obs, _ = env.reset(seed=2)
     lag = int(np.ceil(delay / env.scenario.dt - 1e-9))
     rng = np.random.default_rng(0)
@@ -141,13 +140,12 @@ def test_constant_delay_neighbour_fields_are_the_true_states_d_seconds_ago(delay
                                                  if step >= lag else None)
         for i, agent in enumerate(env.possible_agents):
             f = env.layout.decode(obs[agent])
-            for k, link in enumerate(env.world.slot_links[i]):
-                if link < 0:
+            for k, sender in enumerate(env.slot_senders()[i]):
+                if sender < 0:
                     continue
                 if then is None:
                     assert f["valid"][k] == 0
                     continue
-                sender = env.world.links.senders[link]
                 assert f["age"][k] == pytest.approx(lag * env.scenario.dt)
                 np.testing.assert_allclose(f["relative_position"][k],
                                            then[sender, 0:3] - now[i + 1, 0:3], atol=1e-9)
@@ -157,7 +155,7 @@ def test_constant_delay_neighbour_fields_are_the_true_states_d_seconds_ago(delay
 
 
 def test_state_is_the_global_true_state():
-    env = afe.parallel_env("paper-homogeneous")
+    env = afe.parallel_env("paper-homogeneous", record=True)
     env.reset(seed=0)
     env.step({a: np.zeros(3) for a in env.agents})
     state = env.state()
@@ -281,17 +279,18 @@ def test_nearest_distance_tree_matches_pairwise(rng):
 
 def test_proximity_links_follow_the_vehicles():
     env = afe.parallel_env("paper-homogeneous", delay={"kind": "none"},
-                           topology={"kind": "proximity", "comm_range": 12.0})
+                           topology={"kind": "proximity", "comm_range": 12.0}, record=True)
     env.reset(seed=0)
     for _ in range(5):
         obs = env.step({a: np.zeros(3) for a in env.agents})[0]
     truth = neighbour_truth(env, -1)
-    links = env.world.links
     for i, agent in enumerate(env.possible_agents):
         f = env.layout.decode(obs[agent])
-        for k, link in enumerate(env.world.slot_links[i]):
-            distance = np.linalg.norm(truth[links.senders[link], 0:3] - truth[i + 1, 0:3])
-            assert (f["weight"][k] > 0) == (distance <= 12.0)
+        for k, sender in enumerate(env.slot_senders()[i]):
+            distance = np.linalg.norm(truth[sender, 0:3] - truth[i + 1, 0:3])
+            # zero delay: a fresh message arrives exactly while the link is in range
+            fresh = f["valid"][k] == 1 and f["age"][k] == 0
+            assert fresh == (distance <= 12.0)
 
 
 def test_random_switching_changes_the_weights_the_agents_see():
@@ -308,7 +307,7 @@ def test_random_switching_changes_the_weights_the_agents_see():
 def test_leader_as_an_agent(model):
     kwargs = small(model, "acceleration", leader="agent", delay={"kind": "none"})
     parallel_api_test(afe.parallel_env("paper-homogeneous", **kwargs), num_cycles=30)
-    env = afe.parallel_env("paper-homogeneous", **kwargs)
+    env = afe.parallel_env("paper-homogeneous", **kwargs, record=True)
     obs, _ = env.reset(seed=0)
     assert env.possible_agents[0] == "leader" and len(env.possible_agents) == 5
     obs, _, _, _, infos = env.step({a: np.zeros(3) for a in env.agents})
@@ -322,3 +321,37 @@ def test_leader_as_an_agent(model):
         np.testing.assert_allclose(f["relative_position"][k], truth[sender, 0:3] - truth[0, 0:3],
                                    atol=1e-9)
     assert env.state().shape == (10 + 9 * 5,)
+
+
+def test_slot_fields_come_from_the_message_not_from_the_current_state():
+    """Proximity links with a 1 s delay: a slot is all zeros until a message arrives; then every
+    field is what the message carried at its send time (the link's weight then, not now), even
+    while the link is out of range now."""
+    env = afe.parallel_env("paper-homogeneous", topology={"kind": "proximity",
+                                                          "comm_range": 15.0},
+                           delay={"kind": "constant", "tau": 1.0}, neighbour_slots=4,
+                           follower_spread=10.0, duration=8.0, record=True)
+    obs, _ = env.reset(seed=2)
+    rng = np.random.default_rng(1)
+    dt, stale_while_down, empty_while_up = env.scenario.dt, 0, 0
+    for step in range(1, 160):
+        obs = env.step({a: rng.uniform(-1, 1, 3) for a in env.agents})[0]
+        now = neighbour_truth(env, step)
+        for i, agent in enumerate(env.possible_agents):
+            f = env.layout.decode(obs[agent])
+            for k, sender in enumerate(env.slot_senders()[i]):
+                up_now = np.linalg.norm(now[sender, 0:3] - now[i + 1, 0:3]) <= 15.0
+                if not f["valid"][k]:
+                    slot = obs[agent][env.layout.own_size + k * env.layout.slot_size:][
+                        :env.layout.slot_size]
+                    assert not slot.any()
+                    empty_while_up += up_now
+                    continue
+                sent = step - round(f["age"][k] / dt)
+                then = neighbour_truth(env, sent)
+                np.testing.assert_allclose(f["relative_position"][k] + now[i + 1, 0:3],
+                                           then[sender, 0:3], atol=1e-9)
+                assert np.linalg.norm(then[sender, 0:3] - then[i + 1, 0:3]) <= 15.0
+                assert f["weight"][k] == 1.0
+                stale_while_down += not up_now
+    assert stale_while_down > 0 and empty_while_up > 0

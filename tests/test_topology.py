@@ -7,7 +7,7 @@ import pytest
 
 from auv_formation_env.comms import Topology
 from auv_formation_env.comms import generators as gen
-from auv_formation_env.comms.switching import ProximityLinks
+from auv_formation_env.comms.links import LinkPlan, LinkTable
 
 
 def characteristic_polynomial(matrix) -> list[Fraction]:
@@ -103,12 +103,12 @@ def test_knn_is_symmetric_and_each_node_has_k_neighbours(rng):
 
 
 def test_proximity_links_appear_and_disappear_at_the_range():
-    links = ProximityLinks(2, comm_range=100.0)
-    links.reset(np.random.default_rng(0), batch=1, horizon_ticks=10, dt=1.0)
+    table = LinkTable(1, 2)
+    table.load(0, LinkPlan.from_topologies((gen.complete(2),), np.arange(2), comm_range=100.0))
     for separation, expected in ((99.999, True), (100.0, True), (100.001, False), (50, True)):
         positions = np.array([[[0.0, 0.0, 0.0], [separation, 0.0, 0.0]]])
-        mask, _ = links.active(0, positions)
-        assert mask.all() == expected and mask.any() == expected
+        weights = table.weights(np.zeros(1, dtype=np.int64), table.distances(positions))
+        assert (weights > 0).all() == expected and (weights > 0).any() == expected
     topo = gen.proximity(np.array([[0.0, 0.0], [100.0, 0.0], [200.1, 0.0]]), 100.0)
     assert {(i, j) for i, j, _ in topo.edges} == {(0, 1), (1, 0)}
 

@@ -42,20 +42,26 @@ def test_auto_reset_with_terminal_observation_and_truncation_flag():
     for info in infos:
         assert info["TimeLimit.truncated"] is True
         assert info["terminal_observation"].shape == venv.observation_space.shape
-    assert venv.world.step_count == 0  # auto-reset happened
+    assert (venv.world.ticks == 0).all()  # auto-reset happened
     assert not np.array_equal(obs[0], infos[0]["terminal_observation"])
 
 
-def test_termination_is_not_reported_as_truncation():
+def test_termination_is_not_reported_as_truncation_and_only_that_world_resets():
     # Followers start up to ~14 m from the leader; with a 13 m region some worlds end at once.
     venv = make_vec_env("paper-homogeneous", n_envs=8, seed=3, region_radius=13.0)
     venv.reset()
     _, _, dones, infos = venv.step(np.zeros((venv.num_envs, 3)))
-    assert dones.all()
-    flags = np.array([info["TimeLimit.truncated"] for info in infos]).reshape(8, 4)
-    terminated_worlds = ~flags[:, 0]
-    assert terminated_worlds.any() and not terminated_worlds.all()
-    assert np.all(flags == flags[:, :1])  # a world's agents agree
+    worlds = dones.reshape(8, 4)
+    assert np.all(worlds == worlds[:, :1])  # a world's agents agree
+    ended = worlds[:, 0]
+    assert ended.any() and not ended.all()
+    for k, info in enumerate(infos):
+        if dones[k]:
+            assert info["TimeLimit.truncated"] is False and info["ended_by"] == "left_region"
+        else:
+            assert info == {}
+    ticks = venv.world.ticks
+    assert np.all(ticks[ended] == 0) and np.all(ticks[~ended] == 1)
 
 
 def test_get_attr_set_attr_env_method_env_is_wrapped():
@@ -64,7 +70,7 @@ def test_get_attr_set_attr_env_method_env_is_wrapped():
     assert venv.get_attr("n_agents", indices=[0, 3]) == [4, 4]
     venv.set_attr("custom_flag", 7)
     assert venv.get_attr("custom_flag", indices=1) == [7]
-    assert venv.env_method("seed", 3, indices=[0]) == [[3 + k for k in range(8)]]
+    assert venv.env_method("seed", 3, indices=[0]) == [[3 + k // 4 for k in range(8)]]
     assert venv.env_is_wrapped(VecMonitor) == [False] * 8
     assert venv.render_mode is None
 

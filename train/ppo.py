@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> Path:
                 self.next_eval += args.eval_every
             return True
 
-    tau_max = base.world.base_scenario.randomisation.tau_range[1]
+    tau_max = base.world.scenario.randomisation.tau_range[1]
     remaining = max(args.total_timesteps - model.num_timesteps, 0)
     started = time.perf_counter()
     model.learn(remaining, callback=CallbackList([Periodic()]), tb_log_name="ppo",
@@ -245,9 +245,9 @@ def _newest_checkpoint(folder: Path) -> Path | None:
 
 def _set_curriculum(base, tau_max: float, fraction: float) -> None:
     """Draw delays up to ``fraction * tau_max`` from the next batch reset on."""
-    scenario = base.world.base_scenario
+    scenario = base.world.scenario
     tau_range = (0.0, tau_max * fraction)
-    base.world.base_scenario = dataclasses.replace(
+    base.world.scenario = dataclasses.replace(
         scenario, randomisation=dataclasses.replace(scenario.randomisation, tau_range=tau_range))
 
 

@@ -15,7 +15,14 @@ import time
 
 import numpy as np
 
-from auv_formation_env.comms import BernoulliLoss, Channel, ChannelConfig, LinkSet, UniformDelay
+from auv_formation_env.comms import (
+    BernoulliLoss,
+    Channel,
+    ChannelConfig,
+    LinkSet,
+    UniformDelay,
+    ring_ticks,
+)
 from auv_formation_env.runtime import keep_freed_memory
 
 
@@ -29,15 +36,24 @@ def random_links(n_links: int, rng: np.random.Generator) -> LinkSet:
 def measure(n_links: int, batch: int = 1, repeats: int = 5, min_time: float = 0.3) -> dict:
     rng = np.random.default_rng(0)
     links = random_links(n_links, rng)
-    config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 1.0), loss=BernoulliLoss(0.1))
-    channel = Channel(config, links, batch, 6)
+    delay, loss = UniformDelay(0.0, 1.0), BernoulliLoss(0.1)
+    config = ChannelConfig(dt=0.1)
+    channel = Channel(config, batch, links.n_nodes, 6, ring_ticks(delay.max_delay, 0.1, 10**9),
+                      10**9)
+    channel.grow(n_links)
+    for world in range(batch):
+        channel.configure(world, delay.form(), loss.form(), np.uint64(1 + world),
+                          np.uint64(2 + world))
+    channel.restart(np.ones(batch, dtype=bool))
+    receivers = np.broadcast_to(links.receivers, (batch, n_links)).copy()
+    senders = np.broadcast_to(links.senders, (batch, n_links)).copy()
+    weights = np.ones((batch, n_links))
     payload = rng.normal(size=(batch, links.n_nodes, 6))
-    channel.reset(np.random.default_rng(1), np.random.default_rng(2), payload)
     steps = 1
     while True:
         start = time.perf_counter()
         for _ in range(steps):
-            channel.step(payload)
+            channel.step(payload, receivers, senders, weights)
         if time.perf_counter() - start > min_time / 4 or steps > 1 << 18:
             break
         steps *= 4
@@ -45,7 +61,7 @@ def measure(n_links: int, batch: int = 1, repeats: int = 5, min_time: float = 0.
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(steps):
-            channel.step(payload)
+            channel.step(payload, receivers, senders, weights)
         best = min(best, (time.perf_counter() - start) / steps)
     return {
         "links": n_links,

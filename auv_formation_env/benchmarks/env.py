@@ -72,7 +72,7 @@ def hybrid_rates(sizes=(48, 200, 1000), steps: int = 20) -> list[dict]:
                      initial_layout="around_slots", follower_spread=3.0)
         env = AUVFormationEnv("paper-homogeneous", **{**_scenario("kinematic", n), **extra})
         env.reset(seed=0)
-        links = env.world.links.size
+        links = env.world.episodes[0].plan.size
         rate = parallel_env_rate("kinematic", clusters * size, steps=steps, **extra)
         rows.append({"followers": clusters * size, "links": links, "env_steps_per_s": rate,
                      "us_per_agent_plus_link": 1e6 / rate / (clusters * size + links)})

@@ -1,27 +1,23 @@
-"""Communication: topologies, delay and loss models, and the timestamped channel.
+"""Communication: topologies, delay and loss models, link processes and the timestamped channel.
 
 What each vehicle knows of the others is what actually arrived over a slow, lossy acoustic link,
 and how old it is. See :mod:`.channel` for the tick grid and its rounding rule.
 """
 
-from .channel import Channel, ChannelConfig, ChannelView, delay_ticks
+from .channel import Channel, ChannelConfig, ChannelView, delay_ticks, ring_ticks
 from .delay import (
     AcousticDelay,
     BernoulliLoss,
     ConstantDelay,
+    DelayForm,
     GilbertElliottLoss,
+    LossForm,
     NoDelay,
     NoLoss,
     PerLinkDelay,
     UniformDelay,
 )
-from .switching import (
-    ProximityLinks,
-    RandomSwitching,
-    StaticLinks,
-    SwitchingLinks,
-    SwitchingSchedule,
-)
+from .links import LinkPlan, LinkTable
 from .topology import LinkSet, Topology
 
 __all__ = [
@@ -31,17 +27,17 @@ __all__ = [
     "ChannelConfig",
     "ChannelView",
     "ConstantDelay",
+    "DelayForm",
     "GilbertElliottLoss",
+    "LinkPlan",
     "LinkSet",
+    "LinkTable",
+    "LossForm",
     "NoDelay",
     "NoLoss",
     "PerLinkDelay",
-    "ProximityLinks",
-    "RandomSwitching",
-    "StaticLinks",
-    "SwitchingLinks",
-    "SwitchingSchedule",
     "Topology",
     "UniformDelay",
     "delay_ticks",
+    "ring_ticks",
 ]

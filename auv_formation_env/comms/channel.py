@@ -1,52 +1,63 @@
 """The timestamped channel: what each vehicle actually knows of its neighbours, and how old it is.
 
-Time runs on the control tick grid, t_k = k dt. On each of its send ticks a vehicle broadcasts a
-snapshot of its payload (its state), stamped with the send time (the paper's GPS clock, §2.3).
-Each directed link draws the message's delay and whether it is lost. A receiver holds, per link,
-the newest message delivered so far: its content (the sender's payload at the send time), its age
-(now minus the send time) and a validity flag (False until something arrives). It also gets its
-*own* payload at that send time, since the paper's Eq. 16 uses v_i(t - tau_ij).
+Each world of a batch has its own clock, t_k = k dt with k its own tick. On each of its send ticks
+a vehicle broadcasts a snapshot of its payload (its state), stamped with the send time (the
+paper's GPS clock, §2.3). Each directed link draws the message's delay and whether it is lost. A
+receiver holds, per link, the newest message delivered so far: its content (the sender's payload at
+the send time), the link's weight at the send time (what the message says of the link; never the
+link's weight now), its age (now minus the send time) and a validity flag (False until something
+arrives). It also gets its *own* payload at that send time, since the paper's Eq. 16 uses
+v_i(t - tau_ij).
 
 **Rounding rule.** A message sent at tick s with delay d becomes visible at tick
 ``s + ceil(d / dt - 1e-9)``: the first tick at or after s dt + d (the 1e-9 tolerance keeps a
 delay of exactly m dt from slipping to tick m + 1 through floating-point error). So it is
 invisible at every t < s dt + d and visible from the first grid time >= s dt + d. Zero delay means
-visible at the send tick itself.
+visible at the send tick itself. A message due after the episode's last tick is never delivered.
 
-**Order within a tick.** Record every vehicle's payload in the history; senders send (delays and
-drops drawn); everything due now is delivered; the view is returned. A delivered message older
-than (or as old as) the one already held on its link is discarded, so an out-of-order arrival
-never replaces newer information.
+**Order within a tick.** Record every vehicle's payload and every link's weight in the history;
+senders send (delays and drops drawn); everything due now is delivered; the view is returned. A
+delivered message older than (or as old as) the one already held on its link is discarded, so an
+out-of-order arrival never replaces newer information.
 
-**Memory** is bounded by the largest delay the delay model allows: both the in-flight schedule
-and the payload history are ring buffers of ``ceil(max_delay / dt) + 1`` ticks. Held contents are
-copied out of the history when they arrive, so a held message can grow arbitrarily old (when
-later ones are lost) without holding history alive. The per-tick cost is linear in
-``batch x links`` (plus ``batch x vehicles x payload`` for the history write); nothing loops over
-links, vehicles or worlds in Python.
+**Worlds are independent.** Each world has its own links (padded to the batch's capacity, see
+:mod:`.links`), its own delay and loss models (as :class:`~.delay.DelayForm` and
+:class:`~.delay.LossForm` parameters), its own keys for the counter-based draws (:mod:`.random`)
+and its own tick; :meth:`Channel.step` advances the worlds of a mask, so one world can restart
+while the others go on.
+
+**Memory** is bounded by the largest delay the batch allows and by the episode length: the in-flight
+schedule and the payload history are ring buffers of ``min(ceil(max_delay / dt), max_steps) + 1``
+ticks. Held contents are copied out of the history when they arrive. The per-tick cost is linear
+in ``worlds x links`` (plus ``worlds x vehicles x payload`` for the history write); nothing loops
+over links, vehicles or worlds in Python.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from .delay import DelayModel, LossModel, NoDelay, NoLoss
-from .topology import LinkSet
+from .delay import PER_LINK, DelayForm, DelayModel, LossForm, LossModel, NoDelay, NoLoss
+from .random import uniforms
 
 _EPS = 1e-9
+#: Streams of the counter-based draws.
+DELAY_STREAM, LINK_DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM, LOSS_START_STREAM = \
+    range(5)
 
 
 @dataclass(frozen=True)
 class ChannelConfig:
-    """How the acoustic channel behaves.
+    """How the acoustic channel behaves (the parts all worlds of a batch share).
 
     Attributes:
         dt: control tick (s), > 0.
-        delay: the delay model.
-        loss: the loss model.
+        delay: the default delay model (a world's episode may draw its own).
+        loss: the default loss model.
         period: communication period T_comm (s); None sends every tick. Must be a whole number of
             ticks (acoustic modems send seldom: several seconds is realistic).
         phase: per-vehicle send offset within the period: "none" (all send together), "tdma"
@@ -84,14 +95,14 @@ class ChannelConfig:
     def max_delay_ticks(self) -> int:
         return delay_ticks(self.delay.max_delay, self.dt)
 
-    def phase_ticks(self, n_agents: int) -> np.ndarray:
+    def phase_ticks(self, n_nodes: int) -> np.ndarray:
         if self.phase == "none":
-            return np.zeros(n_agents, dtype=np.int64)
+            return np.zeros(n_nodes, dtype=np.int64)
         if self.phase == "tdma":
-            return np.arange(n_agents, dtype=np.int64) % self.period_ticks
-        if len(self.phase) != n_agents:
+            return np.arange(n_nodes, dtype=np.int64) % self.period_ticks
+        if len(self.phase) != n_nodes:
             raise ValueError(f"phase: got {len(self.phase)} offsets; allowed: one per vehicle "
-                             f"({n_agents})")
+                             f"({n_nodes})")
         return np.asarray(self.phase, dtype=np.int64)
 
 
@@ -102,178 +113,234 @@ def delay_ticks(delay: np.ndarray | float, dt: float) -> np.ndarray | int:
     return int(ticks) if ticks.ndim == 0 else ticks
 
 
+def ring_ticks(max_delay: float, dt: float, max_steps: int) -> int:
+    """Length of the channel's ring buffers: the longest deliverable delay in ticks, plus one."""
+    return min(delay_ticks(max_delay, dt), max_steps) + 1
+
+
+def channel_bytes(ring: int, n_nodes: int, links: int, payload: int) -> int:
+    """Bytes one world's channel allocates (history, weight history and schedule rings)."""
+    return ring * 8 * (n_nodes * payload + 2 * links) + 8 * links * (2 * payload + 6)
+
+
 @dataclass(frozen=True)
 class ChannelView:
-    """What the receivers hold now, per ``(batch, link)``; read-only views, valid until the next
+    """What the receivers hold now, per ``(world, link)``; read-only views, valid until the next
     step.
 
     Attributes:
-        content: ``(batch, links, payload)``, the sender's payload at the message's send time.
-        own_at_send: ``(batch, links, payload)``, the receiver's own payload at that send time.
-        send_time: ``(batch, links)`` send time stamp (s); -inf where nothing is held.
-        age: ``(batch, links)`` now minus send time (s); +inf where nothing is held.
-        valid: ``(batch, links)`` True once a message has arrived on the link.
-        now: the current time (s).
+        content: ``(worlds, links, payload)``, the sender's payload at the message's send time.
+        own_at_send: ``(worlds, links, payload)``, the receiver's own payload at that send time.
+        weight: ``(worlds, links)`` the link's weight at the send time (0 where nothing is held).
+        send_time: ``(worlds, links)`` send time stamp (s); -inf where nothing is held.
+        age: ``(worlds, links)`` now minus send time (s); +inf where nothing is held.
+        valid: ``(worlds, links)`` True once a message has arrived on the link.
+        now: ``(worlds,)`` the current time of each world (s).
     """
 
     content: np.ndarray
     own_at_send: np.ndarray
+    weight: np.ndarray
     send_time: np.ndarray
     age: np.ndarray
     valid: np.ndarray
-    now: float
+    now: np.ndarray
 
 
 class Channel:
-    """Batched, timestamped message passing over a fixed set of directed links.
+    """Batched, timestamped message passing; see the module docstring.
 
-    Build it once per environment; :meth:`reset` starts an episode with the episode's delay and
-    loss generators (two separate streams) and :meth:`step` advances one tick.
+    Args:
+        config: the shared settings (dt, period, phase).
+        worlds: batch size.
+        n_nodes: vehicles per world (the graph's nodes).
+        payload_dim: numbers per message.
+        ring: ring-buffer length in ticks (:func:`ring_ticks`).
+        max_tick: the last tick of an episode; later arrivals are never delivered.
     """
 
-    def __init__(self, config: ChannelConfig, links: LinkSet, batch: int, payload_dim: int):
-        if batch < 1 or payload_dim < 1:
-            raise ValueError(f"batch, payload_dim: got {batch}, {payload_dim}; allowed: >= 1")
+    def __init__(self, config: ChannelConfig, worlds: int, n_nodes: int, payload_dim: int,
+                 ring: int, max_tick: int):
+        if worlds < 1 or payload_dim < 1 or n_nodes < 1 or ring < 1:
+            raise ValueError(f"worlds, n_nodes, payload_dim, ring: got {worlds}, {n_nodes}, "
+                             f"{payload_dim}, {ring}; allowed: >= 1")
         self.config = config
-        self.links = links
-        self.batch = batch
-        self.payload_dim = payload_dim
-        self.horizon = config.max_delay_ticks + 1
-        self.phase = config.phase_ticks(links.n_nodes)
-        shape = (batch, links.size)
-        self._history = np.zeros((self.horizon, batch, links.n_nodes, payload_dim))
-        self._pending = np.full((self.horizon, *shape), -1, dtype=np.int64)
-        self._held_tick = np.full(shape, -1, dtype=np.int64)
-        self._content = np.zeros((*shape, payload_dim))
-        self._own = np.zeros((*shape, payload_dim))
-        self._batch_index = np.arange(batch)[:, None]
-        self._tick = -1
-        self._delay_rng: np.random.Generator | None = None
-        self._loss_rng: np.random.Generator | None = None
-        self._delay_episode = None
-        self._loss_state = None
-        self.last_delays = np.zeros((batch, links.size))
-        self.sent = 0  # message attempts on existing, in-range links, this episode
-        self.dropped = 0  # of which lost
+        self.worlds, self.n_nodes, self.payload_dim = worlds, n_nodes, payload_dim
+        self.ring, self.max_tick = ring, max_tick
+        self.phase = config.phase_ticks(n_nodes)
+        self.ticks = np.full(worlds, -1, dtype=np.int64)
+        self._history = np.zeros((ring, worlds, n_nodes, payload_dim))
+        self._rows = np.arange(worlds)
+        # Per-world model parameters (DelayForm and LossForm as arrays).
+        self._fixed = np.zeros(worlds)
+        self._span = np.zeros(worlds)
+        self._per_link = np.zeros(worlds, dtype=bool)
+        self._inv_speed = np.zeros(worlds)
+        self._range = np.full(worlds, math.inf)
+        self._p_gb = np.zeros(worlds)
+        self._p_bg = np.ones(worlds)
+        self._loss_good = np.zeros(worlds)
+        self._loss_bad = np.zeros(worlds)
+        self._delay_keys = np.zeros(worlds, dtype=np.uint64)
+        self._loss_keys = np.zeros(worlds, dtype=np.uint64)
+        self.sent = np.zeros(worlds, dtype=np.int64)  # attempts on existing, in-range links
+        self.dropped = np.zeros(worlds, dtype=np.int64)  # of which lost
+        self._links_allocated(0)
+
+    #: Per-link arrays: (leading shape before the link axis, trailing shape, fill, dtype).
+    _PER_LINK: ClassVar[dict] = {
+        "_weight_history": ("ring", (), 0.0, float),
+        "_pending": ("ring", (), -1, np.int64),
+        "_held_tick": ("", (), -1, np.int64),
+        "_held_weight": ("", (), 0.0, float),
+        "_content": ("", ("payload",), 0.0, float),
+        "_own": ("", ("payload",), 0.0, float),
+        "_link_uniform": ("", (), 0.0, float),
+        "_loss_state": ("", (), False, bool),
+    }
+
+    def _links_allocated(self, capacity: int) -> None:
+        """(Re)allocate the per-link arrays for ``capacity`` links, keeping what they hold."""
+        sizes = {"ring": self.ring, "payload": self.payload_dim}
+        for name, (lead, trail, fill, dtype) in self._PER_LINK.items():
+            shape = ((sizes[lead],) if lead else ()) + (self.worlds, capacity) + tuple(
+                sizes[t] for t in trail)
+            array = np.full(shape, fill, dtype=dtype)
+            old = getattr(self, name, None)
+            if old is not None:
+                axis = 2 if lead else 1
+                index = [slice(None)] * array.ndim
+                index[axis] = slice(0, old.shape[axis])
+                array[tuple(index)] = old
+            setattr(self, name, array)
+        self.capacity = capacity
+        self.last_delays = np.zeros((self.worlds, capacity))
+
+    def grow(self, capacity: int) -> None:
+        """Make room for ``capacity`` links per world, keeping what every world holds."""
+        if capacity > self.capacity:
+            self._links_allocated(capacity)
+
+    def configure(self, world: int, delay: DelayForm, loss: LossForm,
+                  delay_key: np.uint64, loss_key: np.uint64) -> None:
+        """Set one world's delay and loss models and its draw keys (episode set-up)."""
+        self._fixed[world], self._span[world] = delay.fixed, delay.span
+        self._per_link[world] = delay.draw == PER_LINK
+        self._inv_speed[world], self._range[world] = delay.inv_speed, delay.range_limit
+        self._p_gb[world], self._p_bg[world] = loss.p_good_to_bad, loss.p_bad_to_good
+        self._loss_good[world], self._loss_bad[world] = loss.loss_good, loss.loss_bad
+        self._delay_keys[world], self._loss_keys[world] = delay_key, loss_key
 
     @property
-    def tick(self) -> int:
-        return self._tick
+    def needs_distance(self) -> bool:
+        return bool((self._inv_speed > 0).any() or np.isfinite(self._range).any())
 
-    @property
-    def now(self) -> float:
-        return self._tick * self.config.dt
+    def restart(self, rows: np.ndarray) -> None:
+        """Clear the worlds in ``rows`` (bool mask) before their first tick of a new episode."""
+        self.ticks[rows] = -1
+        self._pending[:, rows] = -1
+        self._held_tick[rows] = -1
+        self._held_weight[rows] = 0.0
+        self._content[rows] = 0.0
+        self._own[rows] = 0.0
+        self.sent[rows] = self.dropped[rows] = 0
+        capacity = self.capacity
+        index = np.nonzero(rows)[0]
+        self._link_uniform[index] = uniforms(self._delay_keys[index], LINK_DELAY_STREAM,
+                                             np.full(len(index), -1), capacity)
+        start = uniforms(self._loss_keys[index], LOSS_START_STREAM, np.full(len(index), -1),
+                         capacity)
+        p_gb, p_bg = self._p_gb[index, None], self._p_bg[index, None]
+        self._loss_state[index] = start < p_gb / (p_gb + p_bg)
 
-    def reset(
-        self,
-        delay_rng: np.random.Generator,
-        loss_rng: np.random.Generator,
-        payload: np.ndarray,
-        positions: np.ndarray | None = None,
-        active: np.ndarray | None = None,
-    ) -> ChannelView:
-        """Start an episode at t = 0 (tick 0, a send tick for vehicles with phase 0)."""
-        shape = (self.batch, self.links.size)
-        self._delay_rng, self._loss_rng = delay_rng, loss_rng
-        self._delay_episode = self.config.delay.draw_episode(delay_rng, shape)
-        self._loss_state = self.config.loss.initial_state(loss_rng, shape)
-        self._history[...] = 0.0
-        self._pending[...] = -1
-        self._held_tick[...] = -1
-        self._content[...] = 0.0
-        self._own[...] = 0.0
-        self._tick = -1
-        self.sent = self.dropped = 0
-        return self.step(payload, positions, active)
-
-    def step(
-        self,
-        payload: np.ndarray,
-        positions: np.ndarray | None = None,
-        active: np.ndarray | None = None,
-    ) -> ChannelView:
-        """Advance one tick with every vehicle's current payload ``(batch, vehicles, payload)``.
+    def step(self, payload: np.ndarray, receivers: np.ndarray, senders: np.ndarray,
+             weights: np.ndarray, distance: np.ndarray | None = None,
+             rows: np.ndarray | None = None) -> ChannelView:
+        """Advance the worlds in ``rows`` (all if None) by one tick.
 
         Args:
-            payload: what each vehicle would send now.
-            positions: ``(batch, vehicles, 3)`` NED positions (m), needed by distance-dependent
-                delay models (acoustic).
-            active: ``(batch, links)`` mask of links that exist now (switching or range-limited
-                topologies); None means all. A message already in flight still arrives.
+            payload: ``(worlds, nodes, payload)`` what each vehicle would send now.
+            receivers, senders: ``(worlds, links)`` node indices of every link slot.
+            weights: ``(worlds, links)`` each link's weight now (0: the link is down, or padding);
+                a message already in flight still arrives.
+            distance: ``(worlds, links)`` link lengths (m), needed by distance-dependent delays.
+            rows: ``(worlds,)`` bool mask of the worlds to advance.
         """
-        if self._delay_rng is None:
-            raise RuntimeError("Channel.step called before reset")
-        expected = (self.batch, self.links.n_nodes, self.payload_dim)
-        if payload.shape != expected:
-            raise ValueError(f"payload: got shape {payload.shape}; allowed: {expected}")
-        self._tick += 1
-        k = self._tick
-        slot = k % self.horizon
-        self._history[slot] = payload
+        w, cap = self.worlds, self.capacity
+        if payload.shape != (w, self.n_nodes, self.payload_dim):
+            raise ValueError(f"payload: got shape {payload.shape}; allowed: "
+                             f"{(w, self.n_nodes, self.payload_dim)}")
+        rows = np.ones(w, dtype=bool) if rows is None else rows
+        self.ticks[rows] += 1
+        ticks = self.ticks
+        slot = ticks % self.ring
+        advancing = np.nonzero(rows)[0]
+        self._history[slot[advancing], advancing] = payload[advancing]
+        self._weight_history[slot[advancing], advancing] = weights[advancing]
 
-        senders, receivers = self.links.senders, self.links.receivers
-        distance = self._distance(positions)
-        shape = (self.batch, self.links.size)
-        delays = self.config.delay.draw(self._delay_rng, self._delay_episode, distance)
-        self.last_delays = delays  # this tick's draws, every link; for diagnostics and tests
-        drops, self._loss_state = self.config.loss.draw(self._loss_rng, self._loss_state, shape)
+        if distance is None:
+            if self.needs_distance:
+                raise ValueError("distance: this channel's delay models need link lengths; "
+                                 "allowed: an array (worlds, links)")
+            distance = np.zeros((w, cap))
+        # Draws are counter-based, so skipping a stream that every world ignores (no spread of
+        # delays, no loss) changes no other draw and no result, bit for bit.
+        delays = self._fixed[:, None] + distance * self._inv_speed[:, None]
+        if self._span.any():
+            u = uniforms(self._delay_keys, DELAY_STREAM, ticks, cap)
+            u = np.where(self._per_link[:, None], self._link_uniform, u)
+            delays = (self._fixed[:, None] + self._span[:, None] * u
+                      + distance * self._inv_speed[:, None])
+        self.last_delays = delays  # this tick's delays, every link; diagnostics and tests
+        if self._p_gb.any() or self._loss_good.any():
+            switch = uniforms(self._loss_keys, LOSS_SWITCH_STREAM, ticks, cap)
+            drop_u = uniforms(self._loss_keys, LOSS_DROP_STREAM, ticks, cap)
+            state = self._loss_state
+            bad = np.where(state, switch >= self._p_bg[:, None], switch < self._p_gb[:, None])
+            drops = drop_u < np.where(bad, self._loss_bad[:, None], self._loss_good[:, None])
+            self._loss_state = np.where(rows[:, None], bad, state)
+        else:
+            drops = np.zeros((w, cap), dtype=bool)
 
-        sending = (k - self.phase[senders]) % self.config.period_ticks == 0
-        attempt = np.broadcast_to(sending[None, :], shape)
-        if active is not None:
-            attempt = attempt & active
-        limit = self.config.delay.range_limit
-        if limit is not None:
-            attempt = attempt & (distance <= limit)
+        sending = (ticks[:, None] - self.phase[senders]) % self.config.period_ticks == 0
+        attempt = sending & (weights > 0) & rows[:, None] & (distance <= self._range[:, None])
         send = attempt & ~drops
-        n_attempts = int(attempt.sum())
-        self.sent += n_attempts
-        self.dropped += n_attempts - int(send.sum())
+        arrive = ticks[:, None] + delay_ticks(delays, self.config.dt)
+        send &= arrive <= self.max_tick
+        self.sent += attempt.sum(axis=1)
+        self.dropped += (attempt & drops).sum(axis=1)
 
         b_idx, l_idx = np.nonzero(send)
         if len(b_idx):
-            arrive = k + delay_ticks(delays[b_idx, l_idx], self.config.dt)
-            arrive_slot = arrive % self.horizon
+            arrive_slot = arrive[b_idx, l_idx] % self.ring
             current = self._pending[arrive_slot, b_idx, l_idx]
-            self._pending[arrive_slot, b_idx, l_idx] = np.maximum(current, k)
+            self._pending[arrive_slot, b_idx, l_idx] = np.maximum(current, ticks[b_idx])
 
-        due = self._pending[slot]
-        newer = due > self._held_tick
+        due = self._pending[slot, self._rows]  # (worlds, links)
+        newer = (due > self._held_tick) & rows[:, None]
         b_idx, l_idx = np.nonzero(newer)
         if len(b_idx):
-            ticks = due[b_idx, l_idx]
-            hist_slot = ticks % self.horizon
-            self._held_tick[b_idx, l_idx] = ticks
-            self._content[b_idx, l_idx] = self._history[hist_slot, b_idx, senders[l_idx]]
-            self._own[b_idx, l_idx] = self._history[hist_slot, b_idx, receivers[l_idx]]
-        due[...] = -1
+            sent_at = due[b_idx, l_idx]
+            hist = sent_at % self.ring
+            self._held_tick[b_idx, l_idx] = sent_at
+            self._held_weight[b_idx, l_idx] = self._weight_history[hist, b_idx, l_idx]
+            self._content[b_idx, l_idx] = self._history[hist, b_idx, senders[b_idx, l_idx]]
+            self._own[b_idx, l_idx] = self._history[hist, b_idx, receivers[b_idx, l_idx]]
+        self._pending[slot[advancing], advancing] = -1
         return self.view()
+
+    @property
+    def now(self) -> np.ndarray:
+        return self.ticks * self.config.dt
 
     def view(self) -> ChannelView:
         valid = self._held_tick >= 0
-        send_time = np.where(valid, self._held_tick * self.config.dt, -np.inf)
-        age = np.where(valid, (self._tick - self._held_tick) * self.config.dt, np.inf)
-        return ChannelView(
-            content=_read_only(self._content),
-            own_at_send=_read_only(self._own),
-            send_time=send_time,
-            age=age,
-            valid=valid,
-            now=self.now,
-        )
-
-    def _distance(self, positions: np.ndarray | None) -> np.ndarray:
-        shape = (self.batch, self.links.size)
-        delay = self.config.delay
-        if not delay.needs_positions and delay.range_limit is None:
-            return np.zeros(shape)  # this delay model ignores where the vehicles are
-        if positions is None:
-            if self.config.delay.needs_positions:
-                raise ValueError(f"positions: {type(self.config.delay).__name__} needs vehicle "
-                                 "positions; allowed: an array (batch, vehicles, 3)")
-            return np.zeros(shape)
-        diff = positions[:, self.links.senders] - positions[:, self.links.receivers]
-        return np.sqrt(np.sum(diff * diff, axis=-1))
+        dt = self.config.dt
+        send_time = np.where(valid, self._held_tick * dt, -np.inf)
+        age = np.where(valid, (self.ticks[:, None] - self._held_tick) * dt, np.inf)
+        return ChannelView(content=_read_only(self._content), own_at_send=_read_only(self._own),
+                           weight=np.where(valid, self._held_weight, 0.0), send_time=send_time,
+                           age=age, valid=valid, now=self.now)
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

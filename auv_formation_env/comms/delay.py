@@ -1,9 +1,16 @@
 """Delay and loss models of acoustic links, drawn per directed link and per message.
 
-Each model is a frozen, validated dataclass. Delay models draw from the episode's *delay*
-generator and loss models from its *loss* generator, so changing one never changes the other's
-draws. Every model draws a full ``(batch, links)`` array on every tick, used or not, so the random
-stream does not depend on which vehicles happened to send.
+Each model is a frozen, validated dataclass that the batched channel reads through one small
+form, so that the worlds of one batch can run different models in one vectorised step:
+
+- a delay model gives a :class:`DelayForm`: ``d = fixed + span * U + distance / sound_speed``,
+  with U ~ U[0, 1) drawn per message or once per link and episode;
+- a loss model gives a :class:`LossForm`: a two-state Gilbert-Elliott chain per link. Bernoulli
+  loss is the chain that never leaves its good state.
+
+The draws are counter-based (:mod:`.random`): delays and losses come from separate streams, so
+changing one model never changes the other's draws, and a link's draws do not depend on whether
+it sent or on which other worlds share the batch.
 
 Units: seconds, metres, bits.
 """
@@ -13,11 +20,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
+#: How the uniform part of a delay is drawn.
+PER_MESSAGE, PER_LINK = "message", "link"
 
 
 def _finite_nonneg(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value) and value >= 0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
 
 
@@ -30,39 +39,61 @@ def _delay_bounds(owner: str, tau_min: float, tau_max: float) -> None:
 
 
 def _probability(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and 0.0 <= value <= 1.0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a probability in [0, 1]")
+
+
+@dataclass(frozen=True)
+class DelayForm:
+    """``delay = fixed + span * U + distance * inv_speed`` (s); messages to vehicles farther than
+    ``range_limit`` (m) are lost. ``draw`` is PER_MESSAGE or PER_LINK (U fixed per link and
+    episode)."""
+
+    fixed: float = 0.0
+    span: float = 0.0
+    draw: str = PER_MESSAGE
+    inv_speed: float = 0.0
+    range_limit: float = math.inf
+
+
+@dataclass(frozen=True)
+class LossForm:
+    """A Gilbert-Elliott chain per link: per-tick transition probabilities and the drop
+    probability in each state; the first state is drawn from the chain's stationary law."""
+
+    p_good_to_bad: float = 0.0
+    p_bad_to_good: float = 1.0
+    loss_good: float = 0.0
+    loss_bad: float = 0.0
+
+    @property
+    def stationary_bad(self) -> float:
+        return self.p_good_to_bad / (self.p_good_to_bad + self.p_bad_to_good)
 
 
 # --- delays -------------------------------------------------------------------------------
 
-class _IndependentOfDistance:
-    """Delay models that ignore where the vehicles are."""
-
-    needs_positions = False
-    range_limit: float | None = None
-
-
 @dataclass(frozen=True)
-class NoDelay(_IndependentOfDistance):
+class NoDelay:
     """Every message arrives at the tick it is sent."""
+
+    kind = "none"
 
     @property
     def max_delay(self) -> float:
         return 0.0
 
-    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
-
-    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
-        return np.zeros(distance.shape)
+    def form(self) -> DelayForm:
+        return DelayForm()
 
 
 @dataclass(frozen=True)
-class ConstantDelay(_IndependentOfDistance):
+class ConstantDelay:
     """Every message takes ``tau`` seconds (the paper's §4.1 uses tau = 0.5 s)."""
 
     tau: float
+    kind = "constant"
 
     def __post_init__(self) -> None:
         _finite_nonneg("ConstantDelay", "tau", self.tau)
@@ -71,15 +102,12 @@ class ConstantDelay(_IndependentOfDistance):
     def max_delay(self) -> float:
         return float(self.tau)
 
-    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
-
-    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
-        return np.full(distance.shape, float(self.tau))
+    def form(self) -> DelayForm:
+        return DelayForm(fixed=float(self.tau))
 
 
 @dataclass(frozen=True)
-class _BoundedDelay(_IndependentOfDistance):
+class _BoundedDelay:
     """Delays drawn from U[tau_min, tau_max] (s): validation and the bound they share."""
 
     tau_min: float
@@ -98,22 +126,21 @@ class UniformDelay(_BoundedDelay):
     """Bounded time-varying delay: each message draws tau ~ U[tau_min, tau_max] (the paper's
     assumption 0 < tau_ij(t) <= tau_0 of §3.1)."""
 
-    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
+    kind = "uniform"
 
-    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
-        return rng.uniform(self.tau_min, self.tau_max, size=distance.shape)
+    def form(self) -> DelayForm:
+        return DelayForm(fixed=float(self.tau_min), span=float(self.tau_max - self.tau_min))
 
 
 @dataclass(frozen=True)
 class PerLinkDelay(_BoundedDelay):
     """A constant delay per directed link, drawn once per episode from U[tau_min, tau_max]."""
 
-    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
-        return rng.uniform(self.tau_min, self.tau_max, size=shape)
+    kind = "per_link"
 
-    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(episode, distance.shape).copy()
+    def form(self) -> DelayForm:
+        return DelayForm(fixed=float(self.tau_min), span=float(self.tau_max - self.tau_min),
+                         draw=PER_LINK)
 
 
 @dataclass(frozen=True)
@@ -137,6 +164,7 @@ class AcousticDelay:
     bit_rate: float = 5400.0
     processing: float = 0.05
     max_range: float = 3000.0
+    kind = "acoustic"
 
     def __post_init__(self) -> None:
         for name in ("sound_speed", "bit_rate", "max_range"):
@@ -155,17 +183,9 @@ class AcousticDelay:
     def max_delay(self) -> float:
         return self.max_range / self.sound_speed + self.fixed_delay
 
-    def draw_episode(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
-
-    def draw(self, rng: np.random.Generator, episode, distance: np.ndarray) -> np.ndarray:
-        return distance / self.sound_speed + self.fixed_delay
-
-    needs_positions = True
-
-    @property
-    def range_limit(self) -> float:
-        return float(self.max_range)
+    def form(self) -> DelayForm:
+        return DelayForm(fixed=float(self.fixed_delay), inv_speed=1.0 / self.sound_speed,
+                         range_limit=float(self.max_range))
 
 
 DelayModel = NoDelay | ConstantDelay | UniformDelay | PerLinkDelay | AcousticDelay
@@ -177,11 +197,14 @@ DelayModel = NoDelay | ConstantDelay | UniformDelay | PerLinkDelay | AcousticDel
 class NoLoss:
     """Every message is delivered."""
 
-    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
+    kind = "none"
 
-    def draw(self, rng: np.random.Generator, state, shape) -> tuple[np.ndarray, None]:
-        return np.zeros(shape, dtype=bool), None
+    @property
+    def mean_loss(self) -> float:
+        return 0.0
+
+    def form(self) -> LossForm:
+        return LossForm()
 
 
 @dataclass(frozen=True)
@@ -189,15 +212,17 @@ class BernoulliLoss:
     """Each message is dropped independently with probability ``p``."""
 
     p: float
+    kind = "bernoulli"
 
     def __post_init__(self) -> None:
         _probability("BernoulliLoss", "p", self.p)
 
-    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> None:
-        return None
+    @property
+    def mean_loss(self) -> float:
+        return float(self.p)
 
-    def draw(self, rng: np.random.Generator, state, shape) -> tuple[np.ndarray, None]:
-        return rng.random(shape) < self.p, None
+    def form(self) -> LossForm:
+        return LossForm(loss_good=float(self.p), loss_bad=float(self.p))
 
 
 @dataclass(frozen=True)
@@ -219,6 +244,7 @@ class GilbertElliottLoss:
     p_bad_to_good: float
     loss_good: float = 0.0
     loss_bad: float = 1.0
+    kind = "gilbert_elliott"
 
     def __post_init__(self) -> None:
         for name in ("p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
@@ -236,14 +262,9 @@ class GilbertElliottLoss:
         bad = self.stationary_bad
         return bad * self.loss_bad + (1 - bad) * self.loss_good
 
-    def initial_state(self, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
-        return rng.random(shape) < self.stationary_bad
-
-    def draw(self, rng: np.random.Generator, state: np.ndarray, shape):
-        switch, drop_u = rng.random((2, *shape))
-        bad = np.where(state, switch >= self.p_bad_to_good, switch < self.p_good_to_bad)
-        drop = drop_u < np.where(bad, self.loss_bad, self.loss_good)
-        return drop, bad
+    def form(self) -> LossForm:
+        return LossForm(float(self.p_good_to_bad), float(self.p_bad_to_good),
+                        float(self.loss_good), float(self.loss_bad))
 
 
 LossModel = NoLoss | BernoulliLoss | GilbertElliottLoss

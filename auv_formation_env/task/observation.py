@@ -27,7 +27,8 @@ slot k (K times, 22 each):
   valid                        1     1 once a message has arrived on the link, else 0
   age                          1     now minus the message's send time (s); 0 when not valid
   is_leader                    1     1 if the sender is the (virtual) leader
-  weight                       1     the link's current weight a_ij(t) (0: the link is down now)
+  weight                       1     the link's weight a_ij at the send time, carried by the
+                                     message (never the link's weight now)
   relative_position            3     sender's position at send time minus own current position
   velocity                     3     sender's velocity at send time
   offset                       3     sender's formation offset (zero for the leader)
@@ -36,8 +37,9 @@ slot k (K times, 22 each):
   reference_velocity_at_send   3     f at the send time (the paper's f(t - tau_ij))
 =============================  ====  ===========================================================
 
-Empty slots (fewer neighbours than K, or nothing received yet) are all zeros with valid = 0.
-Slots are filled in increasing sender index, the leader (node 0) first.
+Empty slots (fewer neighbours than K, or nothing received yet) are all zeros with valid = 0:
+nothing in a slot, not even whether its link exists, is known before a message arrives. Slots are
+filled in increasing sender index, the leader (node 0) first.
 """
 
 from __future__ import annotations
@@ -133,68 +135,92 @@ class ObservationLayout:
         return fields
 
 
-def build_observation(
-    layout: ObservationLayout,
-    own_pv: np.ndarray,
-    own_attitude: np.ndarray,
-    own_offset: np.ndarray,
-    ref_velocity: np.ndarray,
-    ref_acceleration: np.ndarray,
-    slot_links: np.ndarray,
-    slot_is_leader: np.ndarray,
-    node_offsets: np.ndarray,
-    link_senders: np.ndarray,
-    view,
-    weights: np.ndarray,
-) -> np.ndarray:
-    """Observations ``(batch, agents, size)`` from the channel's view; vectorised, no loops.
+def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np.ndarray:
+    """Observations ``(worlds, agents, size)`` from a physics snapshot; vectorised, no loops.
 
-    Args:
-        own_pv: ``(batch, agents, 6)`` true current position and velocity of each agent.
-        own_attitude: ``(batch, agents, 6)``: cos psi, sin psi, theta, surge, r, q.
-        own_offset: ``(batch, agents, 3)`` NED offsets of the agents.
-        ref_velocity, ref_acceleration: ``(batch, 3)``.
-        slot_links: ``(agents, K)`` link index per slot, -1 for an empty slot.
-        slot_is_leader: ``(agents, K)``.
-        node_offsets: ``(batch, nodes, 3)`` NED offsets of every node (leader first, zero).
-        link_senders: ``(links,)`` sender node of each link.
-        view: the channel's :class:`ChannelView`.
-        weights: ``(batch, links)`` current link weights.
+    The own block is the agent's current state; every slot field comes from the message held on
+    the slot's link (content, send time, the link's weight at the send time) and is zero until a
+    message has arrived, so nothing in a slot is current information about another vehicle or
+    about the graph now.
     """
-    batch, agents = own_pv.shape[:2]
+    own_position, own_velocity = snapshot.agent_position, snapshot.agent_velocity
+    worlds, agents = own_position.shape[:2]
     k = layout.slots
-    out = np.zeros((batch, agents, layout.size))
+    out = np.zeros((worlds, agents, layout.size))
     own = layout.own
-    out[..., own["own_velocity"]] = own_pv[..., 3:6]
-    out[..., own["own_depth"]] = own_pv[..., 2:3]
-    out[..., layout.attitude] = own_attitude
-    out[..., own["own_offset"]] = own_offset
-    out[..., own["reference_velocity"]] = ref_velocity[:, None, :]
-    out[..., own["reference_acceleration"]] = ref_acceleration[:, None, :]
+    out[..., own["own_velocity"]] = own_velocity
+    out[..., own["own_depth"]] = own_position[..., 2:3]
+    out[..., layout.attitude] = snapshot.agent_attitude
+    out[..., own["own_offset"]] = snapshot.agent_offset
+    out[..., own["reference_velocity"]] = snapshot.reference_velocity[:, None, :]
+    out[..., own["reference_acceleration"]] = snapshot.reference_acceleration[:, None, :]
 
-    present = slot_links >= 0
-    links = np.where(present, slot_links, 0)
-    valid = view.valid[:, links] & present  # (batch, agents, K)
-    content = view.content[:, links]  # (batch, agents, K, payload)
-    own_then = view.own_at_send[:, links]
-    here = own_pv[:, :, None, 0:3]
-    # The slot fields are written straight into ``out`` (a view), not into a second buffer.
-    slot = out[..., layout.own_size:].reshape(batch, agents, k, layout.slot_size)
-    sl = layout.slot
-    slot[..., sl["valid"]] = valid[..., None]
-    slot[..., sl["age"]] = np.where(valid, view.age[:, links], 0.0)[..., None]
-    slot[..., sl["is_leader"]] = np.broadcast_to(slot_is_leader, valid.shape)[..., None]
-    slot[..., sl["weight"]] = np.where(present, weights[:, links], 0.0)[..., None]
+    view = snapshot.channel
+    capacity = view.valid.shape[1]
+    # One flat index per slot into the (worlds x links) message arrays: cheaper than per-world
+    # take_along_axis, and the same numbers.
+    flat = slots.links + capacity * np.arange(worlds)[:, None, None]
+    valid = view.valid.reshape(-1)[flat] & slots.present
     mask = valid[..., None]
+    content = view.content.reshape(-1, view.content.shape[-1])[flat]
+    own_then = view.own_at_send.reshape(-1, view.own_at_send.shape[-1])[flat]
+    here = own_position[:, :, None, :]
+    # The slot fields are written straight into ``out`` (a view), not into a second buffer.
+    slot = out[..., layout.own_size:].reshape(worlds, agents, k, layout.slot_size)
+    sl = layout.slot
+    slot[..., sl["valid"]] = mask
+    slot[..., sl["age"]] = np.where(valid, view.age.reshape(-1)[flat], 0.0)[..., None]
+    slot[..., sl["is_leader"]] = (valid & slots.from_leader)[..., None]
+    slot[..., sl["weight"]] = np.where(valid, view.weight.reshape(-1)[flat], 0.0)[..., None]
     slot[..., sl["relative_position"]] = np.where(mask, content[..., 0:3] - here, 0.0)
     slot[..., sl["velocity"]] = np.where(mask, content[..., 3:6], 0.0)
-    senders = link_senders[links]  # (agents, K)
-    sender_offset = np.take_along_axis(
-        node_offsets, np.broadcast_to(senders.reshape(1, -1, 1), (batch, senders.size, 3)), 1
-    ).reshape(batch, agents, k, 3)
-    slot[..., sl["offset"]] = np.where(present[None, ..., None], sender_offset, 0.0)
+    nodes = snapshot.node_offset.shape[1]
+    sender_offset = snapshot.node_offset.reshape(-1, 3)[
+        slots.senders + nodes * np.arange(worlds)[:, None, None]]
+    slot[..., sl["offset"]] = np.where(mask, sender_offset, 0.0)
     slot[..., sl["own_relative_position_at_send"]] = np.where(mask, own_then[..., 0:3] - here,
                                                               0.0)
     slot[..., sl["own_velocity_at_send"]] = np.where(mask, own_then[..., 3:6], 0.0)
     slot[..., sl["reference_velocity_at_send"]] = np.where(mask, content[..., 6:9], 0.0)
     return out
+
+
+@dataclass
+class SlotMap:
+    """Which link fills each neighbour slot, per world: agent i's slots hold its in-links in
+    increasing sender order (the leader, node 0, first).
+
+    Attributes:
+        links: ``(worlds, agents, K)`` link index in the world's link table (0 where empty).
+        present: ``(worlds, agents, K)`` the slot has a link this episode.
+        senders: ``(worlds, agents, K)`` sending node (0 where empty).
+        from_leader: ``(worlds, agents, K)`` the sender is node 0.
+    """
+
+    links: np.ndarray
+    present: np.ndarray
+    senders: np.ndarray
+    from_leader: np.ndarray
+
+    @classmethod
+    def empty(cls, worlds: int, agents: int, slots: int) -> SlotMap:
+        shape = (worlds, agents, slots)
+        return cls(np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool),
+                   np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool))
+
+    def fill(self, world: int, receivers: np.ndarray, senders: np.ndarray,
+             agent_nodes: np.ndarray) -> None:
+        """Map one world's links (sorted by receiver, then sender) onto its agents' slots."""
+        n_nodes = max(int(receivers.max(initial=0)), int(agent_nodes.max(initial=0))) + 1
+        agent_of_node = np.full(n_nodes, -1, dtype=np.int64)
+        agent_of_node[agent_nodes] = np.arange(len(agent_nodes))
+        agent = agent_of_node[receivers]
+        first = np.searchsorted(receivers, receivers, side="left")
+        rank = np.arange(len(receivers)) - first
+        keep = agent >= 0
+        for array in (self.links, self.present, self.senders, self.from_leader):
+            array[world] = 0
+        self.links[world, agent[keep], rank[keep]] = np.nonzero(keep)[0]
+        self.present[world, agent[keep], rank[keep]] = True
+        self.senders[world, agent[keep], rank[keep]] = senders[keep]
+        self.from_leader[world, agent[keep], rank[keep]] = senders[keep] == 0

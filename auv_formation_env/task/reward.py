@@ -23,36 +23,26 @@ class StepMetrics:
     distance_to_leader: np.ndarray  # m, to the reference point (the virtual leader)
 
 
-def step_metrics(
-    agent_pv: np.ndarray,
-    reference_pv: np.ndarray,
-    offsets: np.ndarray,
-    node_pv: np.ndarray,
-    node_offsets: np.ndarray,
-    agent_nodes: np.ndarray,
-    receivers: np.ndarray,
-    senders: np.ndarray,
-    weights: np.ndarray,
-) -> StepMetrics:
-    """Metrics from true positions and velocities.
+def step_metrics(snapshot, agent_nodes: np.ndarray) -> StepMetrics:
+    """Metrics from the true positions and velocities of a physics snapshot.
 
-    Args:
-        agent_pv: ``(batch, agents, 6)``; reference_pv: ``(batch, 6)``, the reference point.
-        offsets: ``(batch, agents, 3)`` NED formation offsets of the agents.
-        node_pv, node_offsets: ``(batch, nodes, 6)`` and ``(batch, nodes, 3)`` of every graph node.
-        agent_nodes: ``(agents,)`` graph node of each agent.
-        receivers, senders: ``(links,)`` node indices.
-        weights: ``(batch, links)`` current link weights; neighbours are links with weight > 0.
+    Neighbours are the links whose true weight is > 0 now (a reward may use the truth; the
+    observation never does). Per-world link sets are padded; padding links have weight 0.
     """
-    nodes = node_pv.shape[1]
-    pos = node_pv[..., 0:3]
-    slot = reference_pv[:, None, 0:3] + offsets
-    formation_error = np.linalg.norm(agent_pv[..., 0:3] - slot, axis=-1)
-    velocity_error = np.linalg.norm(agent_pv[..., 3:6] - reference_pv[:, None, 3:6], axis=-1)
+    pos = snapshot.node_position
+    nodes = pos.shape[1]
+    agent_position = snapshot.agent_position
+    reference_position = snapshot.reference_position[:, None, :]
+    slot = reference_position + snapshot.agent_offset
+    formation_error = np.linalg.norm(agent_position - slot, axis=-1)
+    velocity_error = np.linalg.norm(
+        snapshot.agent_velocity - snapshot.reference_velocity[:, None, :], axis=-1)
 
-    rel = (pos[:, receivers] - pos[:, senders]) - (node_offsets[:, receivers]
-                                                   - node_offsets[:, senders])
-    up = weights > 0
+    receivers, senders = snapshot.link_receivers, snapshot.link_senders
+    offsets = snapshot.node_offset
+    rel = (_gather(pos, receivers) - _gather(pos, senders)) - (
+        _gather(offsets, receivers) - _gather(offsets, senders))
+    up = snapshot.link_weights > 0
     link_error = np.linalg.norm(rel, axis=-1) * up
     total = per_receiver_sum(link_error, receivers, nodes)
     count = per_receiver_sum(up.astype(float), receivers, nodes)
@@ -62,16 +52,23 @@ def step_metrics(
         neighbour_error=neighbour_error,
         velocity_error=velocity_error,
         min_separation=nearest_distance(pos)[:, agent_nodes],
-        distance_to_leader=np.linalg.norm(agent_pv[..., 0:3] - reference_pv[:, None, 0:3],
-                                          axis=-1),
+        distance_to_leader=np.linalg.norm(agent_position - reference_position, axis=-1),
     )
+
+
+def _gather(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``values[w, index[w, l]]`` for ``values`` ``(worlds, nodes, d)``: ``(worlds, links, d)``
+    (one flat fancy index, cheaper than ``take_along_axis``)."""
+    worlds, nodes = values.shape[:2]
+    return values.reshape(worlds * nodes, -1)[index + nodes * np.arange(worlds)[:, None]]
 
 
 def per_receiver_sum(values: np.ndarray, receivers: np.ndarray, nodes: int) -> np.ndarray:
     """Sum ``(batch, links)`` values into their receiving nodes, ``(batch, nodes)``, with one
-    ``bincount`` over every world (linear in links; no dense link-by-node matrix)."""
+    ``bincount`` over every world (linear in links; no dense link-by-node matrix). ``receivers``
+    is ``(links,)`` or per world ``(batch, links)``."""
     batch = values.shape[0]
-    index = receivers[None, :] + nodes * np.arange(batch)[:, None]
+    index = np.broadcast_to(receivers, values.shape) + nodes * np.arange(batch)[:, None]
     return np.bincount(index.ravel(), weights=values.ravel(),
                        minlength=batch * nodes).reshape(batch, nodes)
 

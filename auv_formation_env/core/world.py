@@ -1,0 +1,149 @@
+"""``BatchedWorld``: ``batch`` independent worlds of one scenario, stepped together.
+
+``step`` composes, in order: the action adapter and the vehicle dynamics, the (virtual) leader on
+its reference path, the links and the channel (:class:`~.physics.Physics`), then the task:
+observation, reward terms, termination and truncation (:class:`~.task.Task`). The ParallelEnv is
+its batch-of-one view and the SB3 VecEnv its many-world view; nothing here makes per-agent dicts.
+
+Each world has its own episode seed, drawn conditions, graph, clock and end, and world w of a
+batch is, bit for bit, the episode its seed gives in a batch of one: every random draw of an
+episode comes from its own seed (:mod:`.episode`, and the counter-based channel draws), and no
+step mixes worlds. :meth:`reset_worlds` restarts some worlds while the others go on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fleet import check_actions
+from ..task.scenario import Scenario
+from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
+from .physics import Physics, Snapshot
+from .seeding import SEED_LIMIT, check_seed
+from .task import Task
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Arrays of one batched step; per-agent arrays are ``(batch, agents)``."""
+
+    observation: np.ndarray  # (batch, agents, obs_size)
+    reward: np.ndarray
+    terminated: np.ndarray  # (batch,) a world's team ends together
+    truncated: np.ndarray  # (batch,)
+    terms: dict[str, np.ndarray]
+    formation_error: np.ndarray
+    min_separation: np.ndarray
+    collision: np.ndarray
+    ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
+
+
+class BatchedWorld:
+    """``batch`` worlds of one scenario; see the module docstring."""
+
+    def __init__(self, scenario: Scenario, batch: int = 1):
+        if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
+            raise ValueError(f"batch: got {batch!r}; allowed: an integer >= 1")
+        self.scenario = scenario
+        self.batch = batch
+        self.lead_agent = scenario.leader == "agent"
+        self.n_agents = scenario.n_followers + int(self.lead_agent)
+        # Agent a is graph node a + 1 (followers) or a (when the leader is agent 0).
+        self.agent_nodes = np.arange(self.n_agents) + (0 if self.lead_agent else 1)
+        check_slots_for_every_draw(scenario, self.agent_nodes)
+        self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent)
+        self.task = Task(scenario, batch, self.agent_nodes)
+        self.layout = self.task.layout
+        self.episodes: list[EpisodeSetup | None] = [None] * batch
+        self._observation: np.ndarray | None = None
+
+    # -- episodes ------------------------------------------------------------------------------
+
+    def reset(self, seeds: int | Sequence[int] | None = None) -> np.ndarray:
+        """Start an episode in every world: ``seeds`` is one seed per world, or one seed s (world
+        w gets s + w), or None (fresh OS entropy per world). Returns ``(batch, agents, obs)``."""
+        if seeds is None:
+            root = np.random.SeedSequence()
+            seeds = [int(v) for v in root.generate_state(self.batch, np.uint64) >> np.uint64(1)]
+        elif isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+            start = check_seed(seeds)
+            seeds = [start + w for w in range(self.batch)]
+        return self.reset_worlds(np.arange(self.batch), seeds)
+
+    def reset_worlds(self, worlds: Sequence[int] | np.ndarray, seeds: Sequence[int]) -> np.ndarray:
+        """Start new episodes in the given worlds (indices, or a bool mask over the batch) with
+        the given seeds; the other worlds keep their state. Returns every world's observation."""
+        worlds = np.asarray(worlds)
+        rows = np.nonzero(worlds)[0] if worlds.dtype == bool else worlds.astype(np.int64)
+        seeds = [check_seed(s, "seeds") for s in seeds]
+        if len(seeds) != len(rows) or any(s is None for s in seeds):
+            raise ValueError(f"seeds: got {len(seeds)}; allowed: one integer seed in [0, "
+                             f"{SEED_LIMIT}) per world reset ({len(rows)})")
+        if len(rows) == 0:
+            return self.observation
+        setups = [setup_episode(self.scenario, s, self.agent_nodes, self.lead_agent)
+                  for s in seeds]
+        for world, setup in zip(rows, setups, strict=True):
+            self.episodes[int(world)] = setup
+        snapshot = self.physics.start(rows, setups)
+        self.task.start(rows, setups)
+        observation = self.task.observe(snapshot)
+        if self._observation is None:
+            self._observation = observation
+        else:  # a new array: a StepResult already handed out keeps its terminal observations
+            self._observation = self._observation.copy()
+            self._observation[rows] = observation[rows]
+        return self._observation
+
+    @property
+    def observation(self) -> np.ndarray:
+        if self._observation is None:
+            raise RuntimeError("observation read before reset()")
+        return self._observation
+
+    # -- one step ------------------------------------------------------------------------------
+
+    def step(self, actions: np.ndarray, agent_names: list[str] | None = None) -> StepResult:
+        """Advance every world one control step with ``actions`` ``(batch, agents, 3)``."""
+        expected = (self.batch, self.n_agents, 3)
+        actions = np.asarray(actions)
+        if actions.shape != expected:
+            raise ValueError(f"actions: got shape {actions.shape}; allowed: {expected}")
+        if actions.dtype.kind not in "biuf":
+            raise ValueError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
+        actions = check_actions(actions, agent_names)
+        snapshot = self.physics.step(actions)
+        outcome = self.task.outcome(snapshot, actions)
+        self._observation = self.task.observe(snapshot)
+        return StepResult(self._observation, outcome.reward, outcome.terminated,
+                          outcome.truncated, outcome.terms, outcome.metrics.formation_error,
+                          outcome.metrics.min_separation, outcome.collision, outcome.ended_by)
+
+    # -- what users read -----------------------------------------------------------------------
+
+    @property
+    def snapshot(self) -> Snapshot:
+        if self.physics.snapshot is None:
+            raise RuntimeError("snapshot read before reset()")
+        return self.physics.snapshot
+
+    @property
+    def ticks(self) -> np.ndarray:
+        """``(batch,)`` steps taken in each world's current episode."""
+        return self.physics.ticks
+
+    def episode_conditions(self) -> list[dict]:
+        """One dict per world: the current episode's seed and drawn conditions."""
+        if any(e is None for e in self.episodes):
+            raise RuntimeError("episode_conditions() called before reset()")
+        return [e.conditions() for e in self.episodes]
+
+    def global_state(self) -> np.ndarray:
+        return self.task.global_state(self.snapshot)
+
+    @property
+    def state_size(self) -> int:
+        return self.task.state_size

@@ -1,0 +1,144 @@
+"""Independent worlds: each world of a batch is its own episode, bit for bit the episode its seed
+gives alone; worlds end and reset on their own; Gymnasium's seeding in every API form."""
+
+import numpy as np
+import pytest
+
+import auv_formation_env as afe
+from auv_formation_env.core.world import BatchedWorld
+from auv_formation_env.task.scenario import PRESETS, get_scenario
+
+sb3 = pytest.importorskip("stable_baselines3")
+from auv_formation_env.vector import make_vec_env  # noqa: E402
+
+
+def short(preset):
+    return {"duration": 0.5 if preset == "remus-hybrid" else 1.0}
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_vec_world_w_is_the_parallel_env_seeded_s_plus_w_over_two_episodes(preset):
+    seed, worlds = 40, 3
+    venv = make_vec_env(preset, n_envs=worlds, seed=seed, **short(preset))
+    envs = [afe.parallel_env(preset, **short(preset)) for _ in range(worlds)]
+    n = venv.n_agents
+    venv.reset()
+    observations = [env.reset(seed=seed + w)[0] for w, env in enumerate(envs)]
+    rng = np.random.default_rng(0)
+    ends = 0
+    while ends < 2 * worlds:
+        live = venv.world.observation  # float64, before the float32 cast
+        for w, env in enumerate(envs):
+            expected = np.stack([observations[w][a] for a in env.possible_agents])
+            np.testing.assert_array_equal(live[w], expected)
+        actions = rng.uniform(-1, 1, (worlds, n, 3)).astype(np.float32)
+        _, rewards, dones, infos = venv.step(actions.reshape(-1, 3))
+        for w, env in enumerate(envs):
+            obs, reward, term, trunc, info = env.step(
+                {a: actions[w, i] for i, a in enumerate(env.possible_agents)})
+            np.testing.assert_array_equal(rewards[w * n:(w + 1) * n],
+                                          np.float32([reward[a] for a in env.possible_agents]))
+            done = any(term.values()) or any(trunc.values())
+            assert bool(dones[w * n]) == done
+            if done:
+                ends += 1
+                k = w * n
+                np.testing.assert_array_equal(
+                    infos[k]["terminal_observation"],
+                    obs[env.possible_agents[0]].astype(np.float32))
+                assert infos[k]["ended_by"] == info[env.possible_agents[0]]["ended_by"]
+                obs, _ = env.reset()  # unseeded: the stream's next episode
+            observations[w] = obs
+    conditions = venv.episode_conditions()
+    assert [c["seed"] for c in conditions] == [e.episode_conditions()["seed"] for e in envs]
+
+
+def test_one_world_ends_and_the_others_keep_going():
+    world = BatchedWorld(get_scenario("paper-homogeneous", region_radius=13.0), batch=8)
+    world.reset(3)
+    before = world.snapshot.agent_position.copy()
+    result = world.step(np.zeros((8, 4, 3)))
+    ended = result.terminated | result.truncated
+    assert ended.any() and not ended.all()
+    assert set(result.ended_by[ended]) == {"left_region"} and set(result.ended_by[~ended]) == {""}
+    moved = world.snapshot.agent_position.copy()
+    world.reset_worlds(np.nonzero(ended)[0], [100 + w for w in np.nonzero(ended)[0]])
+    after = world.snapshot.agent_position
+    np.testing.assert_array_equal(after[~ended], moved[~ended])  # untouched
+    assert not np.array_equal(after[ended], before[ended])  # new episodes
+    assert np.all(world.ticks[ended] == 0) and np.all(world.ticks[~ended] == 1)
+    # the reset worlds are exactly their seeds' episodes run alone
+    for w in np.nonzero(ended)[0]:
+        alone = BatchedWorld(get_scenario("paper-homogeneous", region_radius=13.0), batch=1)
+        np.testing.assert_array_equal(alone.reset([100 + int(w)])[0], world.observation[w])
+
+
+def _parallel_trace(env, episodes=3, steps=5):
+    out = []
+    env.reset(seed=9)
+    for _ in range(episodes):
+        for _ in range(steps):
+            obs = env.step({a: np.full(3, 0.1) for a in env.agents})[0]
+            out.append(np.stack(list(obs.values())))
+        env.reset()
+    return np.array(out)
+
+
+def test_unseeded_reset_is_reproducible_in_the_parallel_env():
+    a = _parallel_trace(afe.parallel_env("paper-random-delay"))
+    b = _parallel_trace(afe.parallel_env("paper-random-delay"))
+    np.testing.assert_array_equal(a, b)
+    env = afe.parallel_env("paper-random-delay")
+    env.reset(seed=9)
+    first = env.episode_conditions()["seed"]
+    env.reset()
+    assert env.episode_conditions()["seed"] != first
+
+
+def test_unseeded_reset_is_reproducible_in_the_aec_env():
+    def trace():
+        env = afe.env("paper-random-delay")
+        env.reset(seed=9)
+        out = []
+        for _ in range(3):
+            for _ in range(8):
+                out.append(env.observe(env.agent_selection).copy())
+                env.step(np.full(3, 0.1, dtype=np.float32))
+            env.reset()
+        return np.array(out)
+
+    np.testing.assert_array_equal(trace(), trace())
+
+
+def test_unseeded_reset_is_reproducible_in_the_vec_env():
+    def trace():
+        venv = make_vec_env("paper-random-delay", n_envs=2, seed=5, duration=0.5)
+        out = [venv.reset()]
+        for _ in range(25):  # 10 steps per episode: two automatic resets, then a manual one
+            out.append(venv.step(np.full((8, 3), 0.1))[0])
+        out.append(venv.reset())
+        return np.array(out), venv.episode_conditions()
+
+    (a, ca), (b, cb) = trace(), trace()
+    np.testing.assert_array_equal(a, b)
+    assert ca == cb
+
+
+@pytest.mark.parametrize("preset, key", [("paper-random-delay", "delay"),
+                                         ("random-topology", "topology")])
+def test_randomised_conditions_differ_across_worlds_and_follow_each_worlds_seed(preset, key):
+    world = BatchedWorld(get_scenario(preset), batch=8)
+    world.reset(20)
+    conditions = world.episode_conditions()
+    assert len({repr(c[key]) for c in conditions}) > 1
+    for w, c in enumerate(conditions):
+        alone = BatchedWorld(get_scenario(preset), batch=1)
+        alone.reset([20 + w])
+        assert alone.episode_conditions()[0] == c
+        assert c["seed"] == 20 + w and set(c) >= {"seed", "topology", "delay", "loss"}
+        assert {"kind", "adjacency"} <= set(c["topology"]) and "kind" in c["delay"]
+
+
+def test_neighbour_slots_smaller_than_a_drawable_in_degree_is_refused():
+    with pytest.raises(ValueError, match="neighbour_slots: got 2; allowed: at least"):
+        BatchedWorld(get_scenario("random-topology", neighbour_slots=2))
