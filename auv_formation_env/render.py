@@ -12,10 +12,17 @@ import numpy as np
 _figures: dict = {}
 
 
-def _plt():
+def _plt(mode: str = "rgb_array"):
+    """pyplot with a backend for the mode: off-screen (Agg) for frames, matplotlib's own choice of
+    window for "human" where a display exists (it falls back to Agg without one)."""
+    import os
+
     import matplotlib
 
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+                       or os.name == "nt" or os.uname().sysname == "Darwin")
+    if not (mode == "human" and has_display) and matplotlib.get_backend().lower() not in (
+            "agg", "module://matplotlib_inline.backend_inline"):
         try:
             matplotlib.use("Agg")
         except Exception:  # pragma: no cover - a GUI backend already in use
@@ -82,8 +89,34 @@ def draw_3d_view(ax, env) -> None:
     ax.legend(loc="upper left", fontsize=7)
 
 
-def render_frame(env, mode: str):
+def world_frame(snapshot, world: int, links: int, title: str) -> np.ndarray:
+    """An RGB frame of one world of a batch now (no trajectories: a batch keeps no history):
+    vehicles, formation slots and links coloured by the age of what they hold."""
     plt = _plt()
+    fig, ax = plt.subplots(figsize=(4, 4), dpi=60)
+    nodes = snapshot.node_position[world]
+    slots = snapshot.reference_position[world][None] + snapshot.agent_offset[world]
+    ax.scatter(slots[:, 1], slots[:, 0], marker="x", color="0.3", s=30)
+    ax.scatter(nodes[1:, 1], nodes[1:, 0], color="tab:blue", s=25)
+    ax.scatter([nodes[0, 1]], [nodes[0, 0]], marker="^", color="tab:red", s=60)
+    ages = snapshot.channel.age[world, :links]
+    finite = np.isfinite(ages)
+    top = max(float(ages[finite].max()) if finite.any() else 1.0, 1e-6)
+    cmap = plt.get_cmap("viridis")
+    for link in range(links):
+        i, j = snapshot.link_receivers[world, link], snapshot.link_senders[world, link]
+        color = cmap(min(ages[link] / top, 1.0)) if finite[link] else (0.8, 0.8, 0.8, 1.0)
+        ax.plot(nodes[[i, j], 1], nodes[[i, j], 0], color=color, lw=0.8, alpha=0.8)
+    ax.set_title(f"{title}  t = {snapshot.time[world]:.1f} s", fontsize=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    fig.canvas.draw()
+    frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return frame
+
+
+def render_frame(env, mode: str):
+    plt = _plt(mode)
     view = getattr(env, "render_view", "top")
     key = (id(env), view)
     if key not in _figures:

@@ -110,8 +110,18 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int]) -> list[Episode]:
     batch, agents = len(seeds), world.n_agents
     names = (["leader"] if world.lead_agent else []) + [
         f"follower_{i}" for i in range(scenario.n_followers)]
-    log: dict[str, list] = {"frames": [[_frame(world.snapshot, w)] for w in range(batch)],
-                            "actions": [], "errors": [], "separations": [], "rewards": []}
+    log: dict[str, list] = {k: [] for k in ("time", "nodes", "reference", "offsets", "actions",
+                                            "errors", "separations", "rewards")}
+
+    def record_frame(snapshot) -> None:  # the whole batch at once; sliced per world at the end
+        log["time"].append(snapshot.time.copy())
+        log["nodes"].append(np.concatenate((snapshot.node_position, snapshot.node_velocity),
+                                           axis=-1))
+        log["reference"].append(np.concatenate((snapshot.reference_position,
+                                                snapshot.reference_velocity), axis=-1))
+        log["offsets"].append(snapshot.node_offset[:, 1:].copy())
+
+    record_frame(world.snapshot)
     ends: list[tuple | None] = [None] * batch
     running = np.ones(batch, dtype=bool)
     memory, start = None, np.ones(batch * agents, dtype=bool)
@@ -122,14 +132,13 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int]) -> list[Episode]:
         actions = np.asarray(actions).reshape(batch, agents, 3)
         result = world.step(actions, agent_names=names)
         snapshot = world.snapshot
+        record_frame(snapshot)
         log["actions"].append(np.clip(actions.astype(float), -1, 1))
         log["errors"].append(result.formation_error.copy())
         log["separations"].append(result.min_separation.copy())
         log["rewards"].append(result.reward.copy())
-        for w in np.nonzero(running)[0]:
-            log["frames"][w].append(_frame(snapshot, w))
         ended = np.nonzero(running & (result.terminated | result.truncated))[0]
-        for w in ended:
+        for w in ended:  # once per episode end, not per step
             how = str(result.ended_by[w])
             detail = (collision_pair(snapshot, w, world.agent_nodes, names)
                       if how == "collision" else
@@ -142,14 +151,17 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int]) -> list[Episode]:
             start = np.repeat(~running, agents)
         else:
             obs = result.observation
-    stacked = {k: np.stack(v) for k, v in log.items() if k != "frames"}
+    log = {k: np.stack(v) for k, v in log.items()}
     out = []
     for w in range(batch):
         how, end_time, steps, detail = ends[w]
-        out.append(_episode(log["frames"][w], stacked["actions"][:steps, w],
-                            stacked["errors"][:steps, w], stacked["separations"][:steps, w],
-                            stacked["rewards"][:steps, w], names, scenario.max_acceleration,
-                            how, end_time, steps, detail, conditions[w]))
+        frames = list(zip(log["time"][:steps + 1, w], log["nodes"][:steps + 1, w, 0],
+                          log["nodes"][:steps + 1, w, 1:], log["reference"][:steps + 1, w],
+                          log["offsets"][:steps + 1, w], strict=True))
+        out.append(_episode(frames, log["actions"][:steps, w], log["errors"][:steps, w],
+                            log["separations"][:steps, w], log["rewards"][:steps, w], names,
+                            scenario.max_acceleration, how, end_time, steps, detail,
+                            conditions[w]))
     return out
 
 
@@ -160,7 +172,9 @@ def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:
     (m) to the end (None if it never does); ``converged``: settled, and the error over the last
     quarter never exceeded the threshold; ``control_energy``: sum over agents and steps of
     |u|^2 dt with u the commanded acceleration (m^2/s^3); ``rms_last_quarter``: RMS formation error
-    over the last quarter of the episode.
+    over the last quarter of the steps that ran. ``ended_by``, ``end_time`` and ``steps`` say how
+    and when the episode ended; ``converged`` is defined only for an episode that reached the
+    horizon, and is None (JSON null) for one that ended early (``ended_by`` says why).
     """
     error = episode.formation_error.mean(axis=1)
     t = episode.time[1:]
@@ -178,17 +192,34 @@ def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:
         "max_formation_error": float(error.max()),
         "rms_last_quarter": float(np.sqrt(np.mean(quarter**2))),
         "settling_time": settling,
-        "converged": bool(settling is not None and quarter.max() < threshold),
+        "converged": (bool(settling is not None and quarter.max() < threshold)
+                      if episode.ended_by == "horizon" else None),
+        "ended_by": episode.ended_by,
+        "end_time": episode.end_time,
+        "steps": episode.steps,
+        "end_detail": list(episode.end_detail),
         "control_energy": float(np.sum(episode.accelerations**2) * dt),
         "min_separation": float(episode.min_separation.min()),
         "return_mean": float(episode.rewards.sum(axis=0).mean()),
     }
 
 
+def end_summary(episode: Episode) -> str:
+    """One line on how the episode ended: ``ended_by=horizon end_time=60 s steps=1200`` and, for
+    an early end, who was involved."""
+    text = f"ended_by={episode.ended_by} end_time={episode.end_time:g} s steps={episode.steps}"
+    if episode.ended_by == "collision":
+        text += f" (collision between {' and '.join(episode.end_detail)})"
+    elif episode.ended_by == "left_region":
+        text += f" ({', '.join(episode.end_detail)} left the region)"
+    return text
+
+
 def write_trajectories(episode: Episode, path: Path) -> None:
-    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z.
-    """
+    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z,
+    after one comment line saying how the episode ended (:func:`end_summary`)."""
     buffer = io.StringIO()
+    buffer.write(f"# {end_summary(episode)}\n")
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["t", "vehicle", "x", "y", "z", "vx", "vy", "vz", "slot_x", "slot_y",
                      "slot_z"])

@@ -74,7 +74,8 @@ class AUVFormationVecEnv(VecEnv):
         return self._flat(observation)
 
     def _flat(self, observation: np.ndarray) -> np.ndarray:
-        flat = observation.reshape(self.num_envs, -1).astype(np.float32)
+        with np.errstate(over="ignore"):  # an overflow is caught on the next line
+            flat = observation.reshape(self.num_envs, -1).astype(np.float32)
         if not np.isfinite(flat).all():  # only a state beyond float32's range gets here
             flat = np.clip(observation.reshape(self.num_envs, -1), -FLOAT32_LIMIT,
                            FLOAT32_LIMIT).astype(np.float32)
@@ -152,7 +153,17 @@ class AUVFormationVecEnv(VecEnv):
         return [False for _ in self._indices(indices)]
 
     def get_images(self):
-        return [None for _ in range(self.num_envs)]
+        """One RGB frame per sub-environment (agents of a world share their world's frame), for
+        SB3's ``render()`` and ``VecVideoRecorder``; needs ``render_mode="rgb_array"``."""
+        if self.render_mode != "rgb_array":
+            raise ValueError(f"render_mode: got {self.render_mode!r}; allowed: 'rgb_array' for "
+                             "get_images()")
+        from .render import world_frame
+
+        snapshot = self.world.snapshot
+        frames = [world_frame(snapshot, w, self.world.episodes[w].plan.size,
+                              self.scenario.name) for w in range(self.n_worlds)]
+        return [frames[k // self.n_agents] for k in range(self.num_envs)]
 
 
 def make_vec_env(scenario: str | Scenario = "paper-homogeneous", n_envs: int = 8,

@@ -142,3 +142,29 @@ def test_randomised_conditions_differ_across_worlds_and_follow_each_worlds_seed(
 def test_neighbour_slots_smaller_than_a_drawable_in_degree_is_refused():
     with pytest.raises(ValueError, match="neighbour_slots: got 2; allowed: at least"):
         BatchedWorld(get_scenario("random-topology", neighbour_slots=2))
+
+
+@pytest.mark.parametrize("policy", ["paper-heterogeneous:symmetric", "random", "predictor"])
+def test_batched_episodes_equal_single_runs_bit_for_bit_including_early_ends(policy):
+    from auv_formation_env.environment import AUVFormationEnv
+    from auv_formation_env.policies import resolve_policy
+    from auv_formation_env.simulation import run_episode, run_episodes
+
+    preset = "paper-heterogeneous" if policy.startswith("paper-het") else "paper-random-delay"
+    scenario = get_scenario(preset, duration=3.0, region_radius=13.0)
+    seeds = [3, 4, 5, 6, 7, 8]
+
+    def make():
+        return resolve_policy(policy, scenario.neighbour_slots, scenario.max_acceleration,
+                              scenario)
+
+    batch = run_episodes(scenario, make(), seeds)
+    alone = [run_episode(AUVFormationEnv(scenario), make(), s) for s in seeds]
+    assert {e.ended_by for e in batch} == {"left_region", "horizon"}  # some end early
+    for a, b in zip(batch, alone, strict=True):
+        assert (a.ended_by, a.end_time, a.steps, a.end_detail) == (
+            b.ended_by, b.end_time, b.steps, b.end_detail)
+        for field in ("time", "leader", "followers", "reference", "offsets", "accelerations",
+                      "formation_error", "min_separation", "rewards"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+        assert a.conditions == b.conditions
