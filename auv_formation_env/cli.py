@@ -54,10 +54,14 @@ def _write_csv(path: Path, header: Sequence[str], rows) -> None:
 # --- maneuver ------------------------------------------------------------------------------
 
 def _cmd_maneuver(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from .dynamics.maneuver import MANEUVER_COLUMNS, run_maneuver
     from .dynamics.vehicles import get_vehicle
 
     spec = get_vehicle(args.vehicle)
+    if args.crossflow is not None:
+        spec = dataclasses.replace(spec, crossflow=args.crossflow)
     result = run_maneuver(
         spec, args.rpm, args.rudder, args.stern, args.duration, args.dt,
         current_ned=(args.current_north, args.current_east, 0.0),
@@ -66,7 +70,8 @@ def _cmd_maneuver(args: argparse.Namespace) -> int:
         _write_csv(Path(args.csv), MANEUVER_COLUMNS, result.table)
     summary = {
         "vehicle": spec.name, "rpm": args.rpm, "rudder_deg": args.rudder,
-        "stern_deg": args.stern, "duration": args.duration, "dt": args.dt, **result.metrics,
+        "stern_deg": args.stern, "crossflow": spec.crossflow, "duration": args.duration,
+        "dt": args.dt, **result.metrics,
     }
     if args.json:
         print(json.dumps(summary))
@@ -381,6 +386,9 @@ def build_parser() -> argparse.ArgumentParser:
     man.add_argument("--dt", type=_finite_float, default=0.02, help="RK4 step (s)")
     man.add_argument("--current-north", type=_finite_float, default=0.0, help="current (m/s)")
     man.add_argument("--current-east", type=_finite_float, default=0.0, help="current (m/s)")
+    man.add_argument("--crossflow", choices=["exact", "strips"], default=None,
+                     help="cross-flow drag: exact integral or the 21-strip sum of Fossen's "
+                          "remus100 file (default: the vehicle's own, exact)")
     man.add_argument("--csv", help="write the time series here (angles in deg, rates deg/s)")
     man.add_argument("--json", action="store_true", help="print one JSON object")
     man.set_defaults(func=_cmd_maneuver)

@@ -15,8 +15,17 @@ from auv_formation_env.dynamics.vehicles import (
     get_vehicle,
 )
 
+import dataclasses
+
+from auv_formation_env.dynamics.maneuver import run_maneuver
+
 from conftest import read_only
-from reference_fossen import reference_derivative
+from reference_fossen import (
+    REMUS100_HANDBOOK,
+    handbook_inputs,
+    reference_derivative,
+    reference_turn,
+)
 
 S = f.STATE
 
@@ -38,10 +47,21 @@ def simulate(state, command, params, duration, dt=0.05):
     return state
 
 
+def test_the_remus100_spec_holds_the_handbook_inputs():
+    """The reference takes its REMUS 100 inputs from the handbook, not from the spec."""
+    inputs = handbook_inputs(REMUS100)
+    assert inputs.keys() == REMUS100_HANDBOOK.keys()
+    for key, value in REMUS100_HANDBOOK.items():
+        np.testing.assert_allclose(inputs[key], value, rtol=1e-12, err_msg=key)
+
+
 @pytest.mark.parametrize("spec", [REMUS100, REMUS600_SCALED], ids=lambda s: s.name)
 @pytest.mark.parametrize("current", [(0, 0, 0), (0.4, -0.3, 0.1)])
-def test_derivative_matches_the_matrix_form(spec, current, rng):
+@pytest.mark.parametrize("crossflow", ["exact", "strips"])
+def test_derivative_matches_the_matrix_form(spec, current, crossflow, rng):
     n = 40
+    spec = dataclasses.replace(spec, crossflow=crossflow)
+    inputs = REMUS100_HANDBOOK if spec.name == "remus100" else handbook_inputs(spec)
     states = random_state(rng, n)
     states[:5, S.index("v")] = 0.0  # include pure-surge and near-crossing cases
     states[:5, S.index("r")] = 1e-3
@@ -49,8 +69,86 @@ def test_derivative_matches_the_matrix_form(spec, current, rng):
     params = f.Fossen6DofParams.from_specs([spec] * n, current=current)
     batched = f.derivative(read_only(states[None]), read_only(commands[None]), params)[0]
     for i in range(n):
-        expected = reference_derivative(spec, states[i], commands[i], np.array(current, float))
+        expected = reference_derivative(inputs, states[i], commands[i], np.array(current, float),
+                                        crossflow=crossflow)
         np.testing.assert_allclose(batched[i], expected, rtol=1e-5, atol=1e-6)
+
+
+def test_a_mixed_crossflow_fleet_equals_its_members(rng):
+    specs = [dataclasses.replace(REMUS100, crossflow=c) for c in ("exact", "strips", "exact")]
+    states = random_state(rng, 3)[None]
+    commands = rng.uniform([-0.3, -0.3, 0], [0.3, 0.3, 1500], size=(1, 3, 3))
+    mixed = f.derivative(states, commands, f.Fossen6DofParams.from_specs(specs))
+    for i, spec in enumerate(specs):
+        one = f.derivative(states[:, i:i + 1], commands[:, i:i + 1],
+                           f.Fossen6DofParams.from_specs([spec]))
+        np.testing.assert_allclose(mixed[0, i], one[0, 0], rtol=1e-13, atol=1e-13)
+
+
+def test_strip_sum_is_fossens_21_nodes():
+    """Pure sway: 21/20 of the integral; pure yaw rate: sum |x_k|^3 dx against L^4 / 32."""
+    length = np.array([1.6])
+    f_sway, _ = f.cross_flow_strips(np.array([0.3]), np.array([0.0]), length)
+    assert float(f_sway[0]) == pytest.approx(21 / 20 * 0.3**2 * 1.6, rel=1e-12)
+    _, n_yaw = f.cross_flow_strips(np.array([0.0]), np.array([0.5]), length)
+    nodes = 1.6 * (np.arange(21) / 20 - 0.5)
+    assert float(n_yaw[0]) == pytest.approx(0.25 * 0.08 * np.sum(np.abs(nodes) ** 3), rel=1e-12)
+    _, n_exact = f.cross_flow_integrals(np.array([0.0]), np.array([0.5]), length)
+    assert float(n_yaw[0] / np.ravel(n_exact)[0]) == pytest.approx(1.21, abs=0.001)
+
+
+def test_crossflow_is_validated():
+    with pytest.raises(ValueError, match="crossflow.*'simpson'.*exact, strips"):
+        dataclasses.replace(REMUS100, crossflow="simpson")
+
+
+#: Golden manoeuvres of the REMUS 100 from the independent reference (reference_turn, RK4,
+#: dt = 0.05 s, 120 s from rest; test_golden_values_are_the_references below re-derives two):
+#: (rpm, rudder deg, stern deg, crossflow) -> (yaw rate deg/s, turning radius m, dive m/s).
+GOLDEN = {
+    (1525, 15, 0, "exact"): (8.3416, 17.169, 0.0378),
+    (1525, 15, 0, "strips"): (7.7671, 18.461, 0.0335),
+    (1525, 0, 5, "exact"): (0.0, None, 0.8818),
+}
+#: Fossen's remus100 file at 1525 rpm and 15 deg rudder (its own Euler integration): 18.5 m,
+#: 7.77 deg/s (issue #12, item 5).
+FOSSEN_FILE_TURN = (7.77, 18.5)
+
+
+@pytest.mark.parametrize("case", list(GOLDEN), ids=str)
+def test_manoeuvres_match_the_golden_values(case):
+    """1 % tolerance, so a 5 % change in turning radius, yaw rate or dive rate fails."""
+    rpm, rudder, stern, crossflow = case
+    yaw, radius, dive = GOLDEN[case]
+    m = run_maneuver(dataclasses.replace(REMUS100, crossflow=crossflow), rpm, rudder, stern,
+                     120.0, 0.05).metrics
+    assert m["steady_yaw_rate"] == pytest.approx(yaw, rel=0.01, abs=1e-6)
+    assert m["steady_dive_rate"] == pytest.approx(dive, rel=0.01)
+    if radius is not None:
+        assert m["turning_radius"] == pytest.approx(radius, rel=0.01)
+
+
+def test_strips_match_fossens_file_within_3_percent():
+    m = run_maneuver(dataclasses.replace(REMUS100, crossflow="strips"), 1525, 15, 0, 120.0,
+                     0.05).metrics
+    assert m["steady_yaw_rate"] == pytest.approx(FOSSEN_FILE_TURN[0], rel=0.03)
+    assert m["turning_radius"] == pytest.approx(FOSSEN_FILE_TURN[1], rel=0.03)
+    assert m["steady_roll"] > 2.0  # positive yaw rate (to starboard), heel to starboard: inward
+
+
+@pytest.mark.parametrize("case", [(1525, 15, 0, "strips"), (1525, 0, 5, "exact")], ids=str)
+def test_golden_values_are_the_references(case):
+    """The golden figures are the reference's own (Fossen's file has no vertical cross-flow; with
+    it dropped the strips turn is the same to 0.01 %)."""
+    rpm, rudder, stern, crossflow = case
+    yaw, radius, dive = GOLDEN[case]
+    dt = 0.05
+    states = reference_turn(REMUS100_HANDBOOK, rpm, rudder, stern, 120.0, dt, crossflow=crossflow)
+    tail = slice(int(0.9 * len(states)), None)
+    assert np.degrees(np.mean(states[tail, S.index("r")])) == pytest.approx(yaw, rel=2e-4,
+                                                                            abs=1e-9)
+    zdot = np.diff(states[:, S.index("z")]) / dt
+    assert np.mean(zdot[int(0.9 * len(zdot)):]) == pytest.approx(dive, rel=2e-3)
 
 
 def test_cross_flow_integrals_match_quadrature(rng):

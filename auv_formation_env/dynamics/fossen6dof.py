@@ -90,6 +90,7 @@ class Fossen6DofParams:
     induced_drag_factor: np.ndarray
     cross_flow_factor: np.ndarray
     hull_length: np.ndarray
+    crossflow_strips: np.ndarray  # (agents,) bool: Fossen's 21-node sum instead of the integral
     rudder_factor: np.ndarray
     rudder_x: np.ndarray
     stern_factor: np.ndarray
@@ -147,6 +148,7 @@ class Fossen6DofParams:
             induced_drag_factor=stack("induced_drag_factor"),
             cross_flow_factor=stack("cross_flow_factor"),
             hull_length=np.array([spec.length for spec in specs], dtype=float),
+            crossflow_strips=np.array([spec.crossflow == "strips" for spec in specs]),
             rudder_factor=stack("rudder_factor"),
             rudder_x=stack("rudder_x"),
             stern_factor=stack("stern_factor"),
@@ -178,6 +180,13 @@ class Fossen6DofParams:
     def has_current(self) -> bool:
         """Whether any current is set; computed once, since the derivative asks every call."""
         return bool(np.any(self.current != 0))
+
+    @cached_property
+    def crossflow_mode(self) -> str:
+        """"exact", "strips" or "mixed" over the agents; computed once."""
+        if self.crossflow_strips.all():
+            return "strips"
+        return "mixed" if self.crossflow_strips.any() else "exact"
 
     @property
     def n_agents(self) -> int:
@@ -214,6 +223,42 @@ def cross_flow_integrals(
     f_cross = dg / r_safe
     n_cross = (dh - v * dg) / (r_safe * r_safe)
     return np.where(crossing, f_cross, f_plain), np.where(crossing, n_cross, n_plain)
+
+
+#: Fossen's strip sum: 21 nodes from -L/2 to L/2 in steps of L/20, each weighted L/20.
+STRIP_NODES = np.linspace(-0.5, 0.5, 21)
+STRIP_WEIGHT = 1.0 / 20.0
+
+
+def cross_flow_strips(
+    v: np.ndarray, r: np.ndarray, length: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The strip sums of Fossen's remus100 file (``crossFlowDrag``, 20 strips, 21 nodes):
+    ``F = dx sum |s_k| s_k`` and ``N = dx sum x_k |s_k| s_k`` with s_k = v + x_k r,
+    x_k = -L/2 + k dx, dx = L/20, k = 0..20.
+
+    Both end nodes are weighted in full, so against :func:`cross_flow_integrals` the sum gives
+    5 % more sway force for a pure sway velocity (21/20) and 21 % more yaw moment for a pure yaw
+    rate (sum |x_k|^3 dx = 0.0378 L^4 against the integral's L^4 / 32).
+    """
+    x = length[:, None] * STRIP_NODES  # (agents, 21)
+    s = v[..., None] + x * r[..., None]
+    f = np.abs(s) * s
+    dx = length * STRIP_WEIGHT
+    return dx * f.sum(axis=-1), dx * (x * f).sum(axis=-1)
+
+
+def cross_flow(v: np.ndarray, r: np.ndarray, params: Fossen6DofParams):
+    """The cross-flow integrals ``(F, N)`` of each agent by its ``crossflow`` choice."""
+    mode = params.crossflow_mode
+    if mode == "exact":
+        return cross_flow_integrals(v, r, params.hull_length)
+    strips = cross_flow_strips(v, r, params.hull_length)
+    if mode == "strips":
+        return strips
+    exact = cross_flow_integrals(v, r, params.hull_length)
+    pick = params.crossflow_strips
+    return np.where(pick, strips[0], exact[0]), np.where(pick, strips[1], exact[1])
 
 
 def _nonzero_entries(matrices: np.ndarray) -> tuple[tuple[int, int], ...]:
@@ -298,9 +343,10 @@ def derivative(state: np.ndarray, command: np.ndarray, params: Fossen6DofParams)
     x_hull = -ca * drag + sa * lift
     z_hull = -sa * drag - ca * lift
 
-    # Cross-flow drag by strip theory, horizontal and vertical planes, integrated in closed form.
-    y_cf, n_cf = cross_flow_integrals(vr, r, p_.hull_length)
-    z_cf, m_cf = cross_flow_integrals(wr, -q, p_.hull_length)
+    # Cross-flow drag by strip theory, horizontal and vertical planes, integrated in closed form
+    # (or summed over Fossen's 21 strips, the vehicle's ``crossflow`` choice).
+    y_cf, n_cf = cross_flow(vr, r, p_)
+    z_cf, m_cf = cross_flow(wr, -q, p_)
     y_cf, n_cf = -p_.cross_flow_factor * y_cf, -p_.cross_flow_factor * n_cf
     z_cf, m_cf = -p_.cross_flow_factor * z_cf, p_.cross_flow_factor * m_cf
 

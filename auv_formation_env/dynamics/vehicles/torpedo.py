@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+#: Cross-flow summation choices of :class:`TorpedoSpec` (see its ``crossflow`` attribute).
+CROSSFLOW_KINDS = ("exact", "strips")
 #: Gravitational acceleration (m/s^2), standard value.
 GRAVITY = 9.81
 
@@ -110,6 +112,10 @@ class TorpedoSpec:
             since quadratic drag dominates at speed.
         rudder, stern: control surfaces.
         propeller: the screw.
+        crossflow: how the cross-flow drag is summed along the hull: "exact" (the closed-form
+            strip-theory integral) or "strips" (the 21-node sum of Fossen's remus100 file and
+            ``crossFlowDrag``: nodes x_k = -L/2 + k L/20, k = 0..20, each weighted L/20, so the
+            end strips count in full and the hull is effectively 21/20 L long).
     """
 
     name: str
@@ -134,8 +140,12 @@ class TorpedoSpec:
     rudder: FinSpec = field(default_factory=FinSpec)
     stern: FinSpec = field(default_factory=lambda: FinSpec(lift_slope=0.7))  # C_L = 0.7 (§8.4.2)
     propeller: PropellerSpec = field(default_factory=PropellerSpec)
+    crossflow: str = "exact"
 
     def __post_init__(self) -> None:
+        if self.crossflow not in CROSSFLOW_KINDS:
+            raise ValueError(f"{self.name}.crossflow: got {self.crossflow!r}; allowed: "
+                             f"{', '.join(CROSSFLOW_KINDS)}")
         positive = (
             "length", "diameter", "density", "axial_drag_coefficient", "lift_area_fraction",
             "oswald_efficiency", "surge_time_constant", "sway_time_constant",
