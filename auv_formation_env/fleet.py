@@ -3,15 +3,17 @@
 A fleet turns normalised actions ``(batch, followers, 3)`` in [-1, 1] into vehicle commands at the
 scenario's action level, integrates its model over one control step, and reports what the rest of
 the environment needs: each vehicle's broadcast position and NED velocity, and its full state.
-Actions outside [-1, 1] are clipped; a NaN or infinite action is an error naming the agent.
+Actions outside [-1, 1] are clipped; a NaN or infinite action is an error naming the agent, and
+so is a state beyond the model's physical bounds (each model's ``BOUNDS``, ``dynamics.integrate``).
 
 Action scaling (documented in the README):
 
 - ``acceleration``: ``a = action * max_acceleration`` (m/s^2, NED axes). The double integrator
   takes it as is; the kinematic model takes it as the hand-point acceleration of Eq. 13-14
-  (evaluated in every RK4 stage); the Eq. 29 model takes it as its input u_i; the 6-DoF vehicle
-  realises it through its autopilots, tracking the velocity ``v + a * lead_time`` (speed,
-  heading and heave-rate set-points).
+  (evaluated in every RK4 stage, its commands saturated at max_speed, 0 m/s, max_yaw_rate_deg
+  and max_heave_rate unless the scenario's ``limits`` is "none"); the Eq. 29 model takes it as
+  its input u_i; the 6-DoF vehicle realises it through its autopilots, tracking the velocity
+  ``v + a * lead_time`` (speed, heading and heave-rate set-points).
 - ``velocity``: surge speed ``(action_0 + 1) / 2 * max_speed`` (m/s), yaw rate
   ``action_1 * max_yaw_rate`` and heave rate ``action_2 * max_heave_rate``; the double integrator
   and the Eq. 29 model, which have no heading, take ``action * max_speed`` as an NED velocity
@@ -148,7 +150,8 @@ class DoubleIntegratorFleet(Fleet):
     def step(self, state, actions, pv):
         s = self.scenario
         accel = point_command(actions, state[..., 3:6], s)
-        return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps)
+        return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps,
+                        bound=double_integrator.BOUNDS)
 
     def position_velocity(self, state):
         return state
@@ -159,9 +162,14 @@ class KinematicFleet(Fleet):
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
+        limits = {}
+        if scenario.limits == "saturate":
+            limits = {"max_speed": scenario.max_speed, "min_speed": 0.0,
+                      "max_yaw_rate": np.radians(scenario.max_yaw_rate_deg),
+                      "max_heave_rate": scenario.max_heave_rate}
         self.params = kinematic.KinematicParams(
             self.per_vehicle("lambda_v"), self.per_vehicle("lambda_r"),
-            self.per_vehicle("lambda_z"), self.per_vehicle("hand_distance"),
+            self.per_vehicle("lambda_z"), self.per_vehicle("hand_distance"), **limits,
         )
 
     def initial_state(self, positions, heading, speed):
@@ -180,9 +188,9 @@ class KinematicFleet(Fleet):
         s = self.scenario
         if s.action_level == "acceleration":
             return rk4_step(kinematic.hand_point_derivative, state, actions * s.max_acceleration,
-                            self.params, s.dt, s.substeps)
+                            self.params, s.dt, s.substeps, bound=kinematic.BOUNDS)
         return rk4_step(kinematic.derivative, state, velocity_setpoint(actions, s), self.params,
-                        s.dt, s.substeps)
+                        s.dt, s.substeps, bound=kinematic.BOUNDS)
 
     def position_velocity(self, state):
         return kinematic.hand_point(state, self.params)
@@ -232,7 +240,7 @@ class Fossen6DofFleet(Fleet):
             command, integrators = autopilot_command(setpoint, vehicle, integrators,
                                                      self.params, self.gains, s.dt)
         vehicle = rk4_step(fossen6dof.derivative, vehicle, command, self.params, s.dt,
-                           s.substeps, fossen6dof.normalise)
+                           s.substeps, fossen6dof.normalise, fossen6dof.BOUNDS)
         return np.concatenate((vehicle, integrators), axis=-1)
 
     def _setpoint(self, vehicle, actions, velocity):

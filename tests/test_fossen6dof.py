@@ -1,12 +1,15 @@
 """The 6-DoF model against an independent implementation, physics it must respect, and the
 published REMUS 100 figures."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from auv_formation_env.dynamics import fossen6dof as f
 from auv_formation_env.dynamics.frames import quaternion_from_euler
 from auv_formation_env.dynamics.integrate import rk4_step
+from auv_formation_env.dynamics.maneuver import run_maneuver
 from auv_formation_env.dynamics.vehicles import (
     REMUS100,
     REMUS600_SCALED,
@@ -14,10 +17,6 @@ from auv_formation_env.dynamics.vehicles import (
     derive_coefficients,
     get_vehicle,
 )
-
-import dataclasses
-
-from auv_formation_env.dynamics.maneuver import run_maneuver
 
 from conftest import read_only
 from reference_fossen import (
@@ -98,7 +97,7 @@ def test_strip_sum_is_fossens_21_nodes():
 
 
 def test_crossflow_is_validated():
-    with pytest.raises(ValueError, match="crossflow.*'simpson'.*exact, strips"):
+    with pytest.raises(ValueError, match=r"crossflow.*'simpson'.*exact, strips"):
         dataclasses.replace(REMUS100, crossflow="simpson")
 
 
@@ -141,7 +140,7 @@ def test_golden_values_are_the_references(case):
     """The golden figures are the reference's own (Fossen's file has no vertical cross-flow; with
     it dropped the strips turn is the same to 0.01 %)."""
     rpm, rudder, stern, crossflow = case
-    yaw, radius, dive = GOLDEN[case]
+    yaw, _, dive = GOLDEN[case]
     dt = 0.05
     states = reference_turn(REMUS100_HANDBOOK, rpm, rudder, stern, 120.0, dt, crossflow=crossflow)
     tail = slice(int(0.9 * len(states)), None)

@@ -59,3 +59,14 @@ def test_a_blow_up_is_an_error_naming_the_vehicle():
     with pytest.raises(FloatingPointError, match=r"\(0, 1\)"):
         with np.errstate(over="ignore", invalid="ignore"):
             rk4_step(explode, state, None, None, dt=1.0)
+
+
+def test_a_state_beyond_its_bound_is_an_error_naming_the_index():
+    def grow(state, command, params):
+        return np.where(np.arange(state.shape[-1]) == 1, 1e6, 0.0) * np.ones_like(state)
+
+    state = np.zeros((2, 3, 2))
+    bound = np.array([10.0, 10.0])
+    np.testing.assert_array_equal(rk4_step(grow, state, None, None, 1e-6, bound=bound)[..., 0], 0)
+    with pytest.raises(FloatingPointError, match=r"physical bounds.*\(0, 0\), \(0, 1\)"):
+        rk4_step(grow, state, None, None, 1.0, bound=bound)

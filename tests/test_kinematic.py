@@ -99,3 +99,89 @@ def test_params_reject_non_positive_values(field, bad):
     values[field] = [bad]
     with pytest.raises(ValueError, match=field):
         kinematic.KinematicParams(**values)
+
+
+def test_commands_saturate_at_the_limits_and_the_state_stays_within_them():
+    params = kinematic.KinematicParams.uniform(1)
+    limited = kinematic.KinematicParams(params.lambda_v, params.lambda_r, params.lambda_z,
+                                        params.hand_distance, max_speed=3.0, min_speed=0.0,
+                                        max_yaw_rate=0.2, max_heave_rate=0.5)
+    end = run(make_state(v=1.0), np.array([[[10.0, -2.0, 4.0]]]), limited, 20.0)
+    assert end[0, 0, S.index("v")] == pytest.approx(3.0, abs=1e-6)
+    assert end[0, 0, S.index("r")] == pytest.approx(-0.2, abs=1e-6)
+    assert end[0, 0, S.index("vz")] == pytest.approx(0.5, abs=1e-6)
+    end = run(make_state(v=1.0), np.array([[[-5.0, 0.0, 0.0]]]), limited, 20.0)
+    assert 0.0 <= end[0, 0, S.index("v")] < 1e-6  # no reversing
+    free = run(make_state(v=1.0), np.array([[[10.0, -2.0, 4.0]]]), params, 20.0)
+    assert free[0, 0, S.index("v")] > 9.9  # the default is the paper's unlimited model
+
+
+def test_limits_are_validated():
+    base = dict(lambda_v=[1.0], lambda_r=[1.0], lambda_z=[1.0], hand_distance=[1.0])
+    for name in ("max_speed", "max_yaw_rate", "max_heave_rate"):
+        with pytest.raises(ValueError, match=name):
+            kinematic.KinematicParams(**base, **{name: 0.0})
+    with pytest.raises(ValueError, match="min_speed"):
+        kinematic.KinematicParams(**base, max_speed=2.0, min_speed=2.0)
+
+
+def _fleet_run(limits, actions_at, steps):
+    """The kinematic fleet of paper-homogeneous for ``steps`` control steps; returns the peak
+    |state| entries, or the FloatingPointError."""
+    from auv_formation_env.fleet import make_fleet
+    from auv_formation_env.task.scenario import get_scenario
+
+    scenario = get_scenario("paper-homogeneous", limits=limits)
+    first = actions_at(0)
+    fleet = make_fleet(scenario, first.shape[0])
+    positions = np.zeros((first.shape[0], fleet.n, 3))
+    positions[..., 1] = 5.0 * np.arange(fleet.n)
+    state = fleet.initial_state(positions, 0.0, scenario.initial_speed)
+    low, high = state.min(axis=(0, 1)), state.max(axis=(0, 1))
+    for k in range(steps):
+        state = fleet.step(state, actions_at(k), fleet.position_velocity(state))
+        low, high = np.minimum(low, state.min(axis=(0, 1))), np.maximum(high,
+                                                                        state.max(axis=(0, 1)))
+    assert np.all(np.isfinite(state))
+    return scenario, low, high
+
+
+def test_the_limited_fleet_stays_finite_and_within_its_limits_for_10000_steps():
+    """Constant actions (every corner of the action box, and the issue's +-0.2) and random
+    actions, 10,000 steps (500 s) each, in one batch of worlds."""
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                       float)
+    constant = np.concatenate((corners, [[0.2, 0.2, 0.2], [-0.2, 0.2, -0.2]]))
+    rng = np.random.default_rng(7)
+    n = 4
+
+    def actions_at(k):
+        random = rng.uniform(-1, 1, size=(2, n, 3))
+        return np.concatenate((np.broadcast_to(constant[:, None], (len(constant), n, 3)),
+                               random))
+
+    scenario, low, high = _fleet_run("saturate", actions_at, 10_000)
+    tol = 1e-9
+    assert low[S.index("v")] >= -tol and high[S.index("v")] <= scenario.max_speed + tol
+    yaw = np.radians(scenario.max_yaw_rate_deg)
+    assert -yaw - tol <= low[S.index("r")] and high[S.index("r")] <= yaw + tol
+    assert -scenario.max_heave_rate - tol <= low[S.index("vz")]
+    assert high[S.index("vz")] <= scenario.max_heave_rate + tol
+    reach = scenario.max_speed * 10_000 * scenario.dt + 50.0
+    for name in ("x", "y"):
+        assert max(-low[S.index(name)], high[S.index(name)]) <= reach
+
+
+def test_the_unlimited_model_runs_away_and_the_guard_names_it():
+    """limits = "none" is the paper's Eq. 11: under a constant 0.2 action the speed grows, then
+    r' ~ r^2 runs away; the guard stops it at the physical bound, naming the vehicles."""
+    actions = np.full((1, 4, 3), 0.2)
+    with pytest.raises(FloatingPointError, match=r"physical bounds.*\(0, 0\)"):
+        _fleet_run("none", lambda k: actions, 10_000)
+
+
+def test_scenario_limits_field_is_validated():
+    from auv_formation_env.task.scenario import get_scenario
+
+    with pytest.raises(ValueError, match=r"limits: got 'off'; allowed: saturate, none"):
+        get_scenario("paper-homogeneous", limits="off")

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrate import check_finite
+from .integrate import POSITION_BOUND, SPEED_BOUND, check_finite
 
 #: Speed that scales the tanh nonlinearity (m/s); a choice, the paper gives no f_i.
 SPEED_SCALE = 1.0
@@ -128,7 +128,8 @@ def step(state: np.ndarray, command: np.ndarray, params: DelayedNonlinearParams,
          substeps: int = 1) -> np.ndarray:
     """Advance by ``substeps`` RK4 steps of ``params.step`` with the command held; a new array.
 
-    Raises ``FloatingPointError`` naming the vehicles if the new state is not finite."""
+    Raises ``FloatingPointError`` naming the vehicles if the new state is not finite or beyond
+    the physical bounds (|position| <= 2e7 m, |velocity| <= 1500 m/s, see :mod:`.integrate`)."""
     h = params.step
     lead = state.shape[:-1]
     x = state
@@ -147,5 +148,7 @@ def step(state: np.ndarray, command: np.ndarray, params: DelayedNonlinearParams,
         p_new = p + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
         v_new = v + (h / 6.0) * (k1v + 2.0 * (k2v + k3v) + k4v)
         x = np.concatenate((p_new, v_new, history[..., :-1, :].reshape(*lead, -1)), axis=-1)
-    check_finite(x, "state")
+    bound = np.full(x.shape[-1], SPEED_BOUND)
+    bound[0:3] = POSITION_BOUND
+    check_finite(x, "state", bound)
     return x

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .integrate import POSITION_BOUND, SPEED_BOUND
 from .layout import Layout
 
 STATE = Layout(
@@ -18,6 +19,8 @@ STATE = Layout(
 )
 COMMAND = Layout(fields=("ax", "ay", "az"), units={"ax": "m/s^2", "ay": "m/s^2", "az": "m/s^2"})
 _POS, _VEL = STATE.slice("position"), STATE.slice("velocity")
+#: Physical bounds on |state| for the integrator's guard (see :mod:`.integrate`).
+BOUNDS = np.array([POSITION_BOUND] * 3 + [SPEED_BOUND] * 3)
 
 
 def derivative(state: np.ndarray, command: np.ndarray, params: object = None) -> np.ndarray:

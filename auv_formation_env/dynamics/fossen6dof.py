@@ -32,6 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from .frames import quaternion_from_euler, quaternion_to_euler
+from .integrate import POSITION_BOUND, RATE_BOUND, SPEED_BOUND
 from .layout import Layout
 from .vehicles import TorpedoSpec, derive_coefficients
 
@@ -58,6 +59,10 @@ COMMAND = Layout(
     fields=("rudder", "stern", "rpm"), units={"rudder": "rad", "stern": "rad", "rpm": "rpm"}
 )
 _QUAT = STATE.slice("quaternion")
+#: Physical bounds on |state| for the integrator's guard (see :mod:`.integrate`): positions,
+#: a unit quaternion (1 + slack), speeds, rates, fin angles (rad) and 1e5 rpm.
+BOUNDS = np.array([POSITION_BOUND] * 3 + [1.5] * 4 + [SPEED_BOUND] * 3 + [RATE_BOUND] * 3
+                  + [np.pi, np.pi, 1.0e5])
 (_X, _Y, _Z, _QW, _QX, _QY, _QZ, _U, _V, _W, _P, _Q, _R, _RUDDER, _STERN, _RPM) = (
     STATE.index(name) for name in STATE.fields
 )

@@ -38,6 +38,8 @@ MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 ACTION_LEVELS = ("acceleration", "velocity", "actuator")
 DELAY_KINDS = ("none", "constant", "uniform", "per_link", "acoustic")
 LOSS_KINDS = ("none", "bernoulli", "gilbert_elliott")
+#: Values of Scenario.limits: the kinematic model's saturation, or the paper's unlimited model.
+LIMITS = ("saturate", "none")
 #: Fields that take one value for every follower or one per follower.
 PER_FOLLOWER = ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
                 "state_delay")
@@ -278,7 +280,17 @@ class Scenario:
         initial_depth: added to every initial z (m).
         initial_speed: initial speed along the initial heading (m/s); the paper's 5 m/s.
         max_acceleration: acceleration-level action scale (m/s^2 per unit action).
-        max_speed, max_yaw_rate_deg, max_heave_rate: velocity-level scales.
+        max_speed, max_yaw_rate_deg, max_heave_rate: velocity-level scales, and with
+            ``limits = "saturate"`` the kinematic model's speed, yaw-rate and heave-rate limits.
+            Defaults 8 m/s (1.6 times the paper's 5 m/s, room to close the initial spread),
+            30 deg/s (a 9.5 m radius at 5 m/s; the REMUS 100 model turns at 8.3 deg/s at full
+            rudder, the paper's own run reaches 45 deg/s) and 1 m/s (the REMUS 100 model dives
+            at 0.88 m/s at 21 deg pitch).
+        limits: "saturate" (the kinematic model's commands are saturated at max_speed, 0 m/s
+            below, max_yaw_rate_deg and max_heave_rate inside Eq. 13-14) or "none" (the
+            paper-exact unlimited Eq. 11). The double integrator and the Eq. 29 model are the
+            paper's idealisations and are not saturated either way; every model's state is
+            guarded against values beyond physical bounds (``dynamics.integrate``).
         neighbour_slots: K, the neighbour slots in each observation; >= the largest in-degree.
         collision_distance, near_miss_distance: separations (m).
         terminate_on_collision: end the episode on a collision (else it is only penalised and
@@ -318,6 +330,7 @@ class Scenario:
     max_speed: float = 8.0
     max_yaw_rate_deg: float = 30.0
     max_heave_rate: float = 1.0
+    limits: str = "saturate"
     neighbour_slots: int = 4
     collision_distance: float = 0.5
     near_miss_distance: float = 1.5
@@ -341,6 +354,7 @@ class Scenario:
                              "1..10000")
         _choice("scenario", "model", self.model, MODELS)
         _choice("scenario", "action_level", self.action_level, ACTION_LEVELS)
+        _choice("scenario", "limits", self.limits, LIMITS)
         if self.action_level == "actuator" and self.model != "fossen6dof":
             raise ValueError(f"action_level: got 'actuator' with model {self.model!r}; allowed: "
                              "actuator only with fossen6dof")
