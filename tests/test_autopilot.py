@@ -47,3 +47,23 @@ def test_integrators_do_not_wind_up_while_saturated():
 def test_gains_are_validated():
     with pytest.raises(ValueError, match="speed_kp"):
         AutopilotGains(speed_kp=-1.0)
+
+
+def test_the_predictor_forms_paper_remus():
+    """The §4.1 setting on four REMUS 100s (6-DoF through the autopilots), tau = 0.5 s: the
+    predictor holds the formation within 0.2 m after 60 s (measured: 0.07-0.09 m at 120 s)."""
+    from auv_formation_env.environment import AUVFormationEnv
+    from auv_formation_env.policies import resolve_policy
+    from auv_formation_env.simulation import episode_metrics, run_episode
+    from auv_formation_env.task.scenario import get_scenario
+
+    scenario = get_scenario("paper-remus", duration=60.0)
+    assert (scenario.model, scenario.topology.kind, scenario.delay.tau) == ("fossen6dof",
+                                                                           "paper", 0.5)
+    policy = resolve_policy("predictor", scenario.neighbour_slots, scenario.max_acceleration,
+                            scenario)
+    episode = run_episode(AUVFormationEnv(scenario), policy, seed=0)
+    metrics = episode_metrics(episode, scenario.dt, scenario.success_threshold)
+    assert metrics["converged"]
+    assert metrics["final_formation_error"] < 0.2
+    assert metrics["min_separation"] > scenario.collision_distance

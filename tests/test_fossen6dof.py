@@ -286,3 +286,19 @@ def test_derived_mass_matches_the_handbook():
     assert c.weight == pytest.approx(c.buoyancy)
     np.testing.assert_allclose(c.mass_matrix, c.mass_matrix.T)
     assert np.all(np.linalg.eigvalsh(c.mass_matrix) > 0)
+
+
+def test_maneuver_cli_takes_the_crossflow(capsys):
+    import json
+
+    from auv_formation_env.cli import main
+
+    runs = {}
+    for crossflow in ("exact", "strips"):
+        assert main(["maneuver", "--rudder", "15", "--duration", "100", "--dt", "0.05",
+                     "--crossflow", crossflow, "--json"]) == 0
+        runs[crossflow] = json.loads(capsys.readouterr().out)
+        assert runs[crossflow]["crossflow"] == crossflow
+    assert runs["strips"]["turning_radius"] == pytest.approx(18.46, rel=0.01)
+    assert runs["exact"]["turning_radius"] == pytest.approx(17.17, rel=0.01)
+    assert main(["maneuver", "--crossflow", "simpson"]) == 2

@@ -603,6 +603,30 @@ PRESETS: dict[str, Scenario] = {
                               switching_pool=("ring", "line", "star", "complete"),
                               mean_dwell=10.0),
     ),
+    "paper-remus": replace(
+        PAPER_HOMOGENEOUS,
+        name="paper-remus",
+        description="The §4.1 graph, line abreast and tau = 0.5 s on four REMUS 100 vehicles "
+                    "(6-DoF, acceleration level through the autopilots) at 1.5 m/s and 20 m "
+                    "depth, spacing 10 m",
+        model="fossen6dof",
+        vehicles=("remus100",),
+        duration=120.0,
+        initial_depth=20.0,  # m, clear of the surface for a 1.6 m hull
+        initial_speed=1.5,  # m/s, REMUS 100 cruise (top speed 2.5 m/s at 1525 rpm)
+        leader_spread=2.0,  # m; followers start within follower_spread of their slots
+        follower_spread=5.0,
+        initial_layout="around_slots",
+        max_acceleration=0.3,  # m/s^2 per unit action, as remus-hybrid
+        max_speed=2.5,  # m/s, the REMUS 100's top speed (Allen, Vorus & Prestero 2000)
+        max_yaw_rate_deg=8.0,  # deg/s, the REMUS 100 model at full rudder (8.3 deg/s)
+        max_heave_rate=0.5,  # m/s, the depth autopilot's limit
+        collision_distance=1.6,  # m, one hull length: closer, two hulls can touch
+        near_miss_distance=5.0,  # m, about three hull lengths
+        success_threshold=2.0,  # m, 20 % of the spacing, 1.25 hull lengths
+        formation=FormationSpec(shape="line_abreast", spacing=10.0),
+        reference=ReferencePath(kind="straight", speed=1.5, heading_deg=0.0),
+    ),
     "remus-hybrid": Scenario(
         name="remus-hybrid",
         description="48 REMUS 100 vehicles in 4 clusters of 12 under the hybrid topology of §2.3, "
