@@ -16,8 +16,15 @@ C_A removed, as the handbook does since no quadratic rotational damping balances
 damping (surge and sway fading with speed); hull lift and drag as a low-aspect wing in the
 vertical plane; cross-flow drag by strip theory in both the horizontal and the vertical plane
 (the handbook's file integrates the horizontal plane only; the hull is a body of revolution, so
-this model integrates both); rudder and stern-plane lift and induced drag; propeller thrust and
-torque from shaft speed and advance number; restoring forces of weight and buoyancy.
+this model integrates both), exactly or, per vehicle (``TorpedoSpec.crossflow = "strips"``), by
+the file's 21-node sum; rudder and stern-plane lift and induced drag; propeller thrust and
+torque from shaft speed and advance number; restoring forces of weight and buoyancy. The current
+is a full 3-D NED vector, rotated into body axes by the whole attitude (the file's is horizontal
+and rotated by the heading alone).
+
+Simplifications shared with the file: the propeller's advance speed comes from the ground speed,
+not the speed through the water (wrong in a current); fin lift ignores the local flow angle at
+the fin (v + x r); the Munk moments of C_A are removed.
 
 Sign conventions (Fossen 2021): positive rudder gives a positive yaw rate; positive stern plane
 pitches the nose down (so a vehicle under way dives).
