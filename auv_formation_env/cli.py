@@ -310,19 +310,30 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .evaluation import Sweep, evaluate
 
-    defaults = Sweep()
-    seeds = tuple(args.seed_list) if args.seed_list else tuple(range(args.seeds))
-    sweep = Sweep(
-        policies=tuple(args.policies or defaults.policies),
-        scenarios=tuple(args.scenarios or defaults.scenarios),
-        delays=tuple(args.delays if args.delays is not None else defaults.delays),
-        topologies=tuple(args.topologies or defaults.topologies),
-        seeds=seeds, duration=args.duration,
-        overrides={"action_level": args.action_level} if args.action_level else {},
-    )
     out = Path(args.out)
-    path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
-                    progress=not args.no_progress, backend=args.backend)
+    try:
+        defaults = Sweep()
+        if args.seeds is not None and args.seeds < 1:
+            raise ValueError(f"seeds: got {args.seeds}; allowed: --seeds N with N >= 1 "
+                             "(seeds 0..N-1), or --seed-list")
+        if args.seed_list is not None:
+            seeds = tuple(args.seed_list)
+        else:
+            seeds = tuple(range(args.seeds if args.seeds is not None else 20))
+        sweep = Sweep(
+            policies=tuple(args.policies or defaults.policies),
+            scenarios=tuple(args.scenarios or defaults.scenarios),
+            delays=tuple(args.delays if args.delays is not None else defaults.delays),
+            topologies=tuple(args.topologies or defaults.topologies),
+            seeds=seeds, duration=args.duration,
+            overrides={"action_level": args.action_level} if args.action_level else {},
+        )
+        path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
+                        progress=not args.no_progress, backend=args.backend)
+    except KeyboardInterrupt:
+        print(f"auv-formation evaluate: interrupted; finished episodes are kept in {out}, and "
+              "the same command with --resume continues", file=sys.stderr)
+        return 130
     print(f"wrote {path}, {out / 'report.md'} and {out / 'robustness.png'}")
     return 0
 
@@ -454,12 +465,21 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring star")
     ev.add_argument("--action-level", choices=ACTION_LEVELS,
                     help="override the scenarios' (baselines are composed for it)")
-    ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
-    ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")
+    seeds = ev.add_mutually_exclusive_group()
+    seeds.add_argument("--seeds", type=int, help="seeds 0..N-1 (default 20)")
+    seeds.add_argument("--seed-list", nargs="+", type=int,
+                       help="explicit seeds instead: distinct integers >= 0")
     ev.add_argument("--duration", type=_finite_float, default=20.0, help="episode length (s)")
     ev.add_argument("--out", default="evaluation", help="output folder (default evaluation)")
-    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    ev.add_argument("--resume", action="store_true", help="skip episodes already in the CSV")
+    from .evaluation import WORKERS_PER_CORE, max_workers
+
+    ev.add_argument("--workers", type=int, default=2,
+                    help=f"worker processes, 1 to {max_workers()} ({WORKERS_PER_CORE} per core "
+                    "here); each runs one sweep cell (a policy, scenario, delay and graph, all "
+                    "its seeds) at a time (default 2)")
+    ev.add_argument("--resume", action="store_true",
+                    help="continue the sweep in --out: keeps its whole rows, runs the rest; "
+                    "refused if its manifest.json records other settings")
     ev.add_argument("--backend", choices=["process", "ray"], default="process",
                     help="local processes, or Ray tasks (the ray extra)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -33,18 +33,20 @@ def test_a_killed_sweep_resumes_to_the_same_rows(tmp_path, capsys):
             "--out", str(target)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    csv_path = target / "episodes.csv"
+    working = target / "episodes.partial.csv"  # rows are appended here while the sweep runs
     deadline = time.time() + 120
     while time.time() < deadline:
-        if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 4:
+        if working.exists() and len(working.read_text().splitlines()) >= 4:
             break
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    partial = len(csv_path.read_text().splitlines())
+    partial = len(working.read_text().splitlines())
     assert 4 <= partial < 1 + 18  # killed midway, with whole rows only
+    assert not (target / "episodes.csv").exists()  # written once, at the end
     assert main(["evaluate", *SMALL, "--out", str(target), "--resume"]) == 0
-    assert csv_path.read_bytes() == (reference / "episodes.csv").read_bytes()
+    assert (target / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
+    assert not working.exists()
 
 
 @pytest.mark.parametrize("extra, fragment", [
