@@ -154,6 +154,21 @@ def cells(jobs: list[dict]) -> list[list[dict]]:
     return list(groups.values())
 
 
+def work_units(todo: list[list[dict]], workers: int) -> list[list[dict]]:
+    """The lists of jobs handed to workers: whole cells, or, when there are fewer cells than
+    workers, each cell cut into near-equal consecutive parts so that every worker has one. Every
+    unit still shares one cell, so a batched core can run it as the worlds of one batch."""
+    if not todo or len(todo) >= workers:
+        return todo
+    parts = math.ceil(workers / len(todo))
+    units = []
+    for cell in todo:
+        count = min(parts, len(cell))  # near-equal consecutive parts
+        bounds = [k * len(cell) // count for k in range(count + 1)]
+        units += [cell[a:b] for a, b in itertools.pairwise(bounds)]
+    return units
+
+
 def _scenario_for(scenario: str, topology: str, delay, duration: float, overrides: dict):
     """The scenario one cell runs: the sweep's graph and delay setting over the preset."""
     from .task.scenario import get_scenario
@@ -502,12 +517,13 @@ def _run_cells(todo: list[list[dict]], sweep: Sweep, workers: int,
                backend: str) -> Iterator[list[dict]]:
     """Yield each cell's rows as it finishes."""
     if backend == "ray":
-        yield from _run_cells_on_ray(todo, sweep, workers)
-    elif workers == 1 or len(todo) <= 1:
+        yield from _run_cells_on_ray(work_units(todo, workers), sweep, workers)
+    elif workers == 1 or sum(len(cell) for cell in todo) <= 1:
         for cell in todo:
             yield run_cell(cell, sweep.duration, sweep.overrides)
     else:
-        yield from _run_cells_in_processes(todo, sweep, min(workers, len(todo)))
+        units = work_units(todo, workers)
+        yield from _run_cells_in_processes(units, sweep, min(workers, len(units)))
 
 
 def _run_cells_in_processes(todo: list[list[dict]], sweep: Sweep,

@@ -260,6 +260,19 @@ def test_the_unit_of_work_is_a_cell(tmp_path, monkeypatch):
         run_cell(sweep.jobs()[:3], 1.0, {})  # seeds x policies: two policies, two cells
 
 
+def test_fewer_cells_than_workers_are_cut_into_parts_of_one_cell():
+    sweep = Sweep(policies=("zero",), delays=(0.0,), topologies=("paper",), seeds=tuple(range(5)))
+    todo = evaluation.cells(sweep.jobs())
+    assert evaluation.work_units(todo, 1) == todo
+    units = evaluation.work_units(todo, 2)
+    assert [[job["seed"] for job in unit] for unit in units] == [[0, 1], [2, 3, 4]]
+    two = Sweep(policies=("zero", "random"), delays=(0.0,), topologies=("paper",),
+                seeds=tuple(range(5)))
+    units = evaluation.work_units(evaluation.cells(two.jobs()), 8)
+    assert len(units) == 2 * 4 and all(len({cell_key(j) for j in u}) == 1 for u in units)
+    assert sorted(j["job"] for u in units for j in u) == sorted(j["job"] for j in two.jobs())
+
+
 # --- bad input: one line, exit status 2, nothing written ------------------------------------
 
 @pytest.mark.parametrize("extra, fragment", [
