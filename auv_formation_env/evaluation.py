@@ -197,17 +197,17 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     from .policies import resolve_policy
 
     policies = {name: resolve_policy(name, 4, 2.0) for name in sweep.policies}
-    lengths: dict[tuple[str, str], int] = {}
-    for name, topology in itertools.product(sweep.scenarios, sweep.topologies):
-        for delay in sweep.delays:
-            scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
-        lengths[name, topology] = _observation_length(scenario)
+    lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
+    for name, topology, delay in itertools.product(sweep.scenarios, sweep.topologies,
+                                                   sweep.delays):
+        scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
+        lengths[name, topology, _delay_label(delay)] = _observation_length(scenario)
     for policy_name, policy in policies.items():
         model = getattr(policy, "model", None)  # a trained model knows what it observes
         space = getattr(model, "observation_space", None)
         if space is None or space.shape is None:
             continue
-        for (name, topology), length in lengths.items():
+        for (name, topology, _), length in lengths.items():
             if space.shape[-1] != length:
                 raise ValueError(
                     f"policies: {policy_name} observes {space.shape[-1]} values, but scenario "
