@@ -828,7 +828,8 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
 def robustness_figure(table: list[dict], margins: dict[str, float]):
     """Formation error (top) and success rate (bottom) against constant delay, one column per
     graph, one colour per policy throughout, with the exact margin dashed and one legend for
-    every panel. Error bars: the intervals of :func:`aggregate`; policies are dodged sideways by
+    every panel. Error bars: the intervals of :func:`aggregate` (one reaching zero runs off the
+    bottom of the log axis); policies are dodged sideways by
     0.6 % of the largest delay so that their bars do not hide one another."""
     import matplotlib
 
@@ -844,6 +845,9 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
     dodge = 0.006 * (max(constant, default=0.0) or 1.0)
     for col, topology in enumerate(topologies):
         top, bottom = axes[0, col], axes[1, col]
+        positive = [v for e in table if e["topology"] == topology and e["delay"] != SCENARIO_DELAY
+                    for v in e["formation_error"][:2] if v > 0]  # NaN compares False
+        floor = 0.5 * min(positive, default=1.0)  # the bottom of the log axis (m)
         for policy in policies:
             entries = sorted((e for e in table if e["topology"] == topology
                               and e["policy"] == policy and e["delay"] != SCENARIO_DELAY),
@@ -855,9 +859,10 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
             delays = [e["delay"] + shift for e in entries]
             for ax, metric in ((top, "formation_error"), (bottom, "success")):
                 mean, low, high = (np.array([e[metric][k] for e in entries]) for k in range(3))
+                if metric == "formation_error":
+                    # A log axis cannot show zero: an interval reaching it runs off the bottom.
+                    low = np.where(low > 0, low, floor * 1e-3)
                 below = np.nan_to_num(mean - low)
-                if metric == "formation_error":  # a log axis cannot show a bar through zero
-                    below = np.minimum(below, 0.9 * mean)
                 yerr = np.vstack([below, np.nan_to_num(high - mean)])
                 ax.errorbar(delays, mean, yerr=yerr, marker="o", ms=3, capsize=2,
                             color=colours[policy], label=policy)
@@ -865,6 +870,7 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
             ax.axvline(margins[topology], color="k", ls="--", lw=1, label="exact margin")
             ax.grid(alpha=0.3)
         top.set_yscale("log")
+        top.set_ylim(bottom=floor)
         top.set_title(f"{topology} graph: exact margin {margins[topology]:.3f} s")
         top.set_ylabel("formation error (m)")
         bottom.set_ylabel("success rate")
