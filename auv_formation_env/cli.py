@@ -319,7 +319,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         if args.seed_list is not None:
             seeds = tuple(args.seed_list)
         else:
-            seeds = tuple(range(args.seeds if args.seeds is not None else 20))
+            seeds = tuple(range(args.seeds)) if args.seeds is not None else defaults.seeds
         sweep = Sweep(
             policies=tuple(args.policies or defaults.policies),
             scenarios=tuple(args.scenarios or defaults.scenarios),
@@ -475,8 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev.add_argument("--workers", type=int, default=2,
                     help=f"worker processes, 1 to {max_workers()} ({WORKERS_PER_CORE} per core "
-                    "here); each runs one sweep cell (a policy, scenario, delay and graph, all "
-                    "its seeds) at a time (default 2)")
+                    "here); each runs seeds of one sweep cell (a policy, scenario, delay and "
+                    "graph) at a time (default 2)")
     ev.add_argument("--resume", action="store_true",
                     help="continue the sweep in --out: keeps its whole rows, runs the rest; "
                     "refused if its manifest.json records other settings")
