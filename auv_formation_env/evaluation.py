@@ -35,8 +35,12 @@ from .atomic import atomic_write_text
 COLUMNS = (
     "job", "policy", "scenario", "delay", "topology", "seed", "formation_error",
     "final_formation_error", "max_formation_error", "settling_time", "success",
-    "control_energy", "min_separation", "collision_steps",
+    "control_energy", "min_separation", "collision_steps", "ended_by", "end_time", "steps",
+    "delay_kind", "delay_bound", "loss_rate", "graph", "margin",
 )
+#: How an episode ended, as the CSV says it (see ``ended_by``); only "horizon" episodes enter the
+#: cell means of the formation error, settling time and energy, the others are counted apart.
+ENDINGS = ("horizon", "collision", "left_region")
 METRICS = ("formation_error", "settling_time", "success", "control_energy", "min_separation",
            "collision_steps")
 
@@ -223,36 +227,77 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
                                  "another --out")
 
 
+def episode_row(job: dict, episode, scenario) -> dict:
+    """An episode's CSV row (no wall-clock fields, so runs compare bit for bit): its metrics, how
+    and when it ended, the conditions it drew, and the exact delay margin of its graph."""
+    from .simulation import episode_metrics
+
+    m = episode_metrics(episode, scenario.dt, scenario.success_threshold)
+    # Steps during which some agent was closer than the collision distance to another vehicle.
+    collision_steps = int(np.sum(np.any(episode.min_separation < scenario.collision_distance,
+                                        axis=1)))
+    conditions = episode.conditions
+    return {**job, "formation_error": m["rms_last_quarter"],
+            "final_formation_error": m["final_formation_error"],
+            "max_formation_error": m["max_formation_error"],
+            "settling_time": m["settling_time"], "success": int(bool(m["converged"])),
+            "control_energy": m["control_energy"], "min_separation": m["min_separation"],
+            "collision_steps": collision_steps, "ended_by": episode.ended_by,
+            "end_time": episode.end_time, "steps": episode.steps,
+            "delay_kind": conditions["delay"]["kind"],
+            "delay_bound": float(conditions["delay"]["max_delay"]),
+            "loss_rate": float(conditions["loss"]["mean_loss"]),
+            "graph": conditions["topology"]["name"],
+            "margin": graph_margin(conditions["topology"]["adjacency"])}
+
+
+_MARGINS: dict[bytes, float] = {}
+
+
+def graph_margin(adjacency) -> float:
+    """Exact delay margin (s) of Eq. 16 with gamma = 2 on the double integrator, for the loop the
+    environment simulates (the leader exact), cached per graph."""
+    from .analysis import exact_margin_sweep
+
+    a = np.asarray(adjacency, dtype=float)
+    key = a.tobytes()
+    if key not in _MARGINS:
+        _MARGINS[key] = float(exact_margin_sweep(a, 2.0, "eq16"))
+    return _MARGINS[key]
+
+
 def run_job(job: dict, duration: float, overrides: dict) -> dict:
-    """One episode; returns its CSV row (no wall-clock fields, so runs compare bit for bit)."""
+    """One episode on its own (the reference that :func:`run_cell` equals, bit for bit)."""
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
-    from .simulation import episode_metrics, run_episode
+    from .simulation import run_episode
 
     scenario = _scenario_for(job["scenario"], job["topology"], job["delay"], duration, overrides)
     policy = resolve_policy(job["policy"], scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     episode = run_episode(AUVFormationEnv(scenario), policy, int(job["seed"]))
-    m = episode_metrics(episode, scenario.dt, scenario.success_threshold)
-    # Steps during which some agent was closer than the collision distance to another vehicle.
-    collision_steps = int(np.sum(np.any(episode.min_separation < scenario.collision_distance,
-                                        axis=1)))
-    return {**job, "formation_error": m["rms_last_quarter"],
-            "final_formation_error": m["final_formation_error"],
-            "max_formation_error": m["max_formation_error"],
-            "settling_time": m["settling_time"], "success": int(m["converged"]),
-            "control_energy": m["control_energy"], "min_separation": m["min_separation"],
-            "collision_steps": collision_steps}
+    return episode_row(job, episode, scenario)
 
 
 def run_cell(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
     """The unit of work: the jobs of one sweep cell (one policy, scenario, delay setting and
-    topology; the seeds differ), returning their rows in the order given. Each episode runs on its
-    own for now; a cell's seeds are what a batched core can run as the worlds of one batch."""
+    topology; the seeds differ), run as the worlds of one batch, returning their rows in the
+    order given. Each row equals :func:`run_job`'s for that job, byte for byte (worlds are
+    independent, and policies keep their memory per row; tested)."""
+    from .policies import resolve_policy
+    from .simulation import run_episodes
+
     if len({cell_key(job) for job in jobs}) > 1:
         raise ValueError(f"jobs: got jobs of {len({cell_key(j) for j in jobs})} cells; "
                          "allowed: the jobs of one cell (see cells())")
-    return [run_job(job, duration, overrides) for job in jobs]
+    first = jobs[0]
+    scenario = _scenario_for(first["scenario"], first["topology"], first["delay"], duration,
+                             overrides)
+    policy = resolve_policy(first["policy"], scenario.neighbour_slots, scenario.max_acceleration,
+                            scenario)
+    episodes = run_episodes(scenario, policy, [int(job["seed"]) for job in jobs])
+    return [episode_row(job, episode, scenario)
+            for job, episode in zip(jobs, episodes, strict=True)]
 
 
 def _init_worker() -> None:
@@ -309,12 +354,20 @@ def _row_problem(row: dict, jobs: dict[str, dict]) -> str | None:
             float(row[column])
         if row["settling_time"] != "":
             float(row["settling_time"])
+        for column in ("end_time", "delay_bound", "loss_rate", "margin"):
+            float(row[column])
         if int(row["collision_steps"]) < 0:
             return f"collision_steps {row['collision_steps']!r} is negative"
+        if int(row["steps"]) < 1:
+            return f"steps {row['steps']!r} is not a positive count"
     except ValueError as exc:
         return f"not a number ({exc})"
     if row["success"] not in ("0", "1"):
         return f"success {row['success']!r} is not 0 or 1"
+    if row["ended_by"] not in ENDINGS:
+        return f"ended_by {row['ended_by']!r} is not one of {', '.join(ENDINGS)}"
+    if not row["graph"] or not row["delay_kind"]:
+        return "graph or delay_kind is empty"
     return None
 
 
@@ -661,9 +714,14 @@ def aggregate(rows: dict[str, dict]) -> list[dict]:
                                                                key=lambda kv: _sort_key(kv[0])):
         entry = {"policy": policy, "scenario": scenario, "topology": topology, "delay": delay,
                  "episodes": len(members)}
-        for metric in ("formation_error", "settling_time", "control_energy", "min_separation"):
-            entry[metric] = mean_interval(_values(members, metric))
-        entry["settled"] = int(np.isfinite(_values(members, "settling_time")).sum())
+        full = [r for r in members if r["ended_by"] == "horizon"]
+        for ending in ENDINGS[1:]:
+            entry[ending] = sum(r["ended_by"] == ending for r in members)
+        entry["full"] = len(full)
+        for metric in ("formation_error", "settling_time", "control_energy"):
+            entry[metric] = mean_interval(_values(full, metric))
+        entry["min_separation"] = mean_interval(_values(members, "min_separation"))
+        entry["settled"] = int(np.isfinite(_values(full, "settling_time")).sum())
         successes = int(_values(members, "success").sum())
         entry["successes"] = successes
         entry["success"] = (successes / len(members), *proportion_interval(successes,
@@ -709,7 +767,8 @@ def summary(rows: dict[str, dict], margins: dict[str, float]) -> list[dict]:
         ranked = []
         for policy, members in pools[key].items():
             successes = int(_values(members, "success").sum())
-            error = mean_interval(_values(members, "formation_error"))
+            error = mean_interval(_values([r for r in members if r["ended_by"] == "horizon"],
+                                          "formation_error"))
             rate = successes / len(members)
             ranked.append({"policy": policy, "successes": successes, "episodes": len(members),
                            "success": (rate, *proportion_interval(successes, len(members))),
@@ -759,14 +818,9 @@ def _seeds_text(seeds: tuple[int, ...]) -> str:
 
 
 def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
-    from .analysis import exact_margin_sweep
-    from .comms.generators import from_kind
-
     table = aggregate(rows)
-    margins = {}
-    for topology in sweep.topologies:
-        topo, _ = from_kind(topology, n=5, rng=np.random.default_rng(0))
-        margins[topology] = exact_margin_sweep(topo.adjacency, 2.0, "eq16")
+    spans = graph_margins(rows)
+    margins = {topology: low for topology, (low, _) in spans.items()}
     several = len(sweep.scenarios) > 1
     lines = [
         "# Evaluation report", "",
@@ -777,8 +831,16 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
         f"{', '.join(sweep.topologies)}; seeds {_seeds_text(sweep.seeds)}; "
         f"{sweep.duration:g} s episodes. Every policy meets identical conditions for a given "
         "seed.", "",
-        "Exact delay margins of Eq. 16 with gamma = 2 on the double integrator: "
-        + ", ".join(f"{k} {v:.4f} s" for k, v in margins.items()) + ".", "",
+        "Exact delay margins of Eq. 16 with gamma = 2 on the double integrator, for the loop "
+        "the environment simulates (the leader exact), over the graphs the episodes drew (a "
+        "range where they differ; bands and dashed lines use the smallest): "
+        + ", ".join(f"{k} {lo:.4f} s" if lo == hi else f"{k} {lo:.4f}-{hi:.4f} s"
+                    for k, (lo, hi) in spans.items()) + ".", "",
+        "Episodes that ended early (a collision, where the scenario terminates on one, or a "
+        "vehicle leaving the region) count as failures in the success rate, and are counted "
+        "apart in the 'ended early' column; the formation error, settling time and energy of a "
+        "cell are means over the episodes that reached the horizon only, so that every mean is "
+        "over the same window.", "",
         "## Summary", "",
         "Best policy per graph and delay band (bands relative to the graph's exact margin): the "
         "highest success rate over the band's episodes, ties broken by the lower formation "
@@ -809,8 +871,8 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
         "seeds; settling time over the episodes that settled.", "",
         "| topology | delay (s) | policy | formation error (m) | success | "
         "settling (s, settled) | control energy | min separation (m) | collision steps "
-        "(episodes) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "(episodes) | ended early (collision, left region) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in table:
         lines.append(
@@ -818,11 +880,77 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
             f"{_interval(e['formation_error'], 2)} | {_range(e['success'], 2)} | "
             f"{_interval(e['settling_time'], 1)} ({e['settled']}/{e['episodes']}) | "
             f"{_interval(e['control_energy'], 0)} | {_interval(e['min_separation'], 2)} | "
-            f"{_range(e['collision_steps'], 1)} ({e['collided']}/{e['episodes']}) |")
+            f"{_range(e['collision_steps'], 1)} ({e['collided']}/{e['episodes']}) | "
+            f"{e['collision'] + e['left_region']} ({e['collision']}, {e['left_region']}) |")
     lines += ["", "![robustness](robustness.png)", ""]
+    drawn = [r for r in rows.values() if r["delay"] == SCENARIO_DELAY]
+    if drawn:
+        lines += ["Under each scenario's own (drawn) delays: every episode's formation error "
+                  "against the delay bound it drew.", "", "![drawn delays](drawn_delays.png)",
+                  ""]
+        _save_figure(drawn_delay_figure(drawn, margins), out / "drawn_delays.png")
     atomic_write_text(out / "report.md", "\n".join(lines))
     _robustness_plot(table, margins, out / "robustness.png")
     return out / "report.md"
+
+
+def graph_margins(rows: dict[str, dict]) -> dict[str, tuple[float, float]]:
+    """Per topology kind, the smallest and largest exact margin of the graphs its episodes drew."""
+    out: dict[str, list[float]] = {}
+    for row in rows.values():
+        out.setdefault(row["topology"], []).append(float(row["margin"]))
+    return {k: (min(v), max(v)) for k, v in out.items()}
+
+
+def drawn_delay_figure(rows: list[dict], margins: dict[str, float]):
+    """Formation error of every episode under drawn conditions against its drawn delay bound, one
+    panel per graph, one colour per policy; crosses mark episodes that ended early."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    topologies = sorted({r["topology"] for r in rows})
+    policies = sorted({r["policy"] for r in rows})
+    colours = {p: plt.get_cmap("tab10")(k % 10) for k, p in enumerate(policies)}
+    fig, axes = plt.subplots(1, len(topologies), figsize=(4.2 * len(topologies) + 2.4, 3.6),
+                             squeeze=False, layout="constrained")
+    for col, topology in enumerate(topologies):
+        ax = axes[0, col]
+        for policy in policies:
+            members = [r for r in rows if r["topology"] == topology and r["policy"] == policy]
+            for full, marker in ((True, "o"), (False, "x")):
+                part = [r for r in members if (r["ended_by"] == "horizon") == full]
+                if part:
+                    ax.scatter([float(r["delay_bound"]) for r in part],
+                               [float(r["formation_error"]) for r in part], s=12,
+                               marker=marker, color=colours[policy],
+                               label=policy if full else None)
+        ax.axvline(margins[topology], color="k", ls="--", lw=1, label="exact margin")
+        ax.set_yscale("log")
+        ax.set_xlabel("drawn delay bound (s)")
+        ax.set_title(f"{topology} graph")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("formation error (m)")
+    handles, labels = [], []
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            if label not in labels:
+                handles.append(handle)
+                labels.append(label)
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8)
+    return fig
+
+
+def _save_figure(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from .atomic import atomic_write_bytes
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 def robustness_figure(table: list[dict], margins: dict[str, float]):
@@ -892,12 +1020,4 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
 
 
 def _robustness_plot(table: list[dict], margins: dict[str, float], path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    from .atomic import atomic_write_bytes
-
-    fig = robustness_figure(table, margins)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    _save_figure(robustness_figure(table, margins), path)

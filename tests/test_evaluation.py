@@ -119,3 +119,27 @@ def test_action_level_override_composes_the_baselines(tmp_path, capsys):
     # The same law through the velocity level's heading loop: formed both times (< 1 m).
     assert float(rows["velocity"]["formation_error"]) < 1.0
     assert float(rows["acceleration"]["formation_error"]) < 1.0
+
+
+def test_batched_cells_give_the_csv_bytes_of_one_episode_at_a_time(tmp_path, monkeypatch):
+    """A cell's seeds run as the worlds of one batch; the CSV equals, byte for byte, the one
+    written running every episode alone, for a stateful law, a random policy and a trained model,
+    under drawn conditions, with episodes that end early among them."""
+    from auv_formation_env import evaluation
+    from auv_formation_env.evaluation import Sweep, evaluate
+
+    sweep = Sweep(policies=("paper-heterogeneous", "random", "ppo-paper"),
+                  scenarios=("paper-random-delay",), delays=(0.2, "scenario"),
+                  topologies=("paper", "random"), seeds=(0, 1, 2), duration=1.0,
+                  overrides={"region_radius": 11.5})
+    evaluate(sweep, tmp_path / "batched", workers=1, progress=False)
+    monkeypatch.setattr(evaluation, "run_cell", lambda jobs, duration, overrides: [
+        evaluation.run_job(job, duration, overrides) for job in jobs])
+    evaluate(sweep, tmp_path / "alone", workers=1, progress=False)
+    batched = (tmp_path / "batched" / "episodes.csv").read_bytes()
+    assert batched == (tmp_path / "alone" / "episodes.csv").read_bytes()
+    text = batched.decode()
+    assert "left_region" in text and "horizon" in text  # early ends are among them
+    report = (tmp_path / "batched" / "report.md").read_text()
+    assert "ended early (collision, left region)" in report
+    assert (tmp_path / "batched" / "drawn_delays.png").exists()

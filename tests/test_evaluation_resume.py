@@ -136,7 +136,8 @@ def test_a_malformed_last_row_is_run_again(tmp_path, capsys, monkeypatch, refere
 
 @pytest.mark.parametrize("damage, problem", [
     (lambda line: line.replace(line.split(",")[6], "abc", 1), "not a number"),
-    (lambda line: line.rsplit(",", 2)[0] + "\n", "expected 14 fields, got 12"),
+    (lambda line: line.rsplit(",", 2)[0] + "\n",
+     f"expected {len(evaluation.COLUMNS)} fields, got {len(evaluation.COLUMNS) - 2}"),
     (lambda line: re.sub(r"seed=\d+", "seed=9", line), "is not in this sweep"),
 ])
 def test_a_malformed_row_before_the_last_is_an_error_naming_file_and_line(
@@ -330,10 +331,10 @@ def test_a_ppo_model_trained_on_another_k_is_refused_before_work(tmp_path, capsy
 
 
 def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
-    sweep = Sweep(policies=("ppo-paper",), delays=(0.0,), topologies=("paper",), seeds=(0,),
+    sweep = Sweep(policies=("ppo-paper",), delays=(0.0,), topologies=("ring",), seeds=(0,),
                   duration=1.0, overrides={"neighbour_slots": 2})
     with pytest.raises(ValueError, match="ppo-paper observes 107 values, but scenario "
-                                         "paper-homogeneous on the paper graph gives 63"):
+                                         "paper-homogeneous on the ring graph gives 63"):
         evaluate(sweep, tmp_path / "x", workers=1, progress=False)
     assert not (tmp_path / "x").exists()
 
@@ -400,7 +401,11 @@ def _synthetic_rows(cells: dict[tuple[str, float], list[tuple[int, float]]],
                          "formation_error": repr(error), "final_formation_error": repr(error),
                          "max_formation_error": repr(error), "settling_time": "1.0",
                          "success": str(success), "control_energy": "1.0",
-                         "min_separation": "5.0", "collision_steps": str(int(seed % 3 == 0))}
+                         "min_separation": "5.0", "collision_steps": str(int(seed % 3 == 0)),
+                         "ended_by": "horizon", "end_time": "20.0", "steps": "400",
+                         "delay_kind": "constant", "delay_bound": repr(float(delay)),
+                         "loss_rate": "0.0", "graph": topology,
+                         "margin": {"paper": "0.139", "ring": "0.12", "star": "0.32"}[topology]}
     return rows
 
 
@@ -435,7 +440,7 @@ def test_report_summary_names_the_best_policy_per_band(tmp_path):
     assert "1.00 ± 0.00" not in text
     # Collision steps 1 in seeds 0, 3, ..., 18 (7 of 20): mean 0.35, interval within [0, 1].
     cell = re.search(r"\| paper \| 0 \| paper-consensus \|.*\| ([\d.]+) \[([\d.]+), "
-                     r"([\d.]+)\] \(7/20\) \|$", text, re.MULTILINE)
+                     r"([\d.]+)\] \(7/20\) \| 0 \(0, 0\) \|$", text, re.MULTILINE)
     assert cell is not None
     low, high = float(cell.group(2)), float(cell.group(3))
     assert 0.0 <= low < 0.35 < high <= 1.0
