@@ -93,7 +93,10 @@ def test_eq16_as_printed_keeps_a_steady_offset_proportional_to_the_delay(tau):
     ("predictor", 0.5, 30.0, 0.1),
 ])
 def test_paper_homogeneous_formation_forms_within_a_stated_time(name, tau, limit_s, tolerance):
-    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": tau})
+    # The paper-exact model: under the default 30 deg/s yaw-rate limit the symmetric form at
+    # 0.2 s holds 0.16 m, not 0.1 m (README, Vehicle models).
+    env = afe.parallel_env("paper-homogeneous", delay={"kind": "constant", "tau": tau},
+                           limits="none")
     policy = make_policy(name, env.scenario.neighbour_slots, env.scenario.max_acceleration)
     errors = run_episode(env, policy, seed=1)
     after = int(limit_s / env.scenario.dt)
