@@ -51,7 +51,7 @@ def test_gains_are_validated():
 
 def test_the_predictor_forms_paper_remus():
     """The §4.1 setting on four REMUS 100s (6-DoF through the autopilots), tau = 0.5 s: the
-    predictor holds the formation within 0.2 m after 60 s (measured: 0.07-0.09 m at 120 s)."""
+    predictor holds the formation within 0.2 m after 60 s (measured: 0.07-0.12 m at 120 s)."""
     from auv_formation_env.environment import AUVFormationEnv
     from auv_formation_env.policies import resolve_policy
     from auv_formation_env.simulation import episode_metrics, run_episode

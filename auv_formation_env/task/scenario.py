@@ -615,7 +615,7 @@ PRESETS: dict[str, Scenario] = {
         initial_depth=20.0,  # m, clear of the surface for a 1.6 m hull
         initial_speed=1.5,  # m/s, REMUS 100 cruise (top speed 2.5 m/s at 1525 rpm)
         leader_spread=2.0,  # m; followers start within follower_spread of their slots
-        follower_spread=5.0,
+        follower_spread=4.0,  # m per axis around the slot: 10 - 2 * 4 = 2 m > collision_distance
         initial_layout="around_slots",
         max_acceleration=0.3,  # m/s^2 per unit action, as remus-hybrid
         max_speed=2.5,  # m/s, the REMUS 100's top speed (Allen, Vorus & Prestero 2000)
