@@ -5,6 +5,7 @@ Pure functions: they compute, return named terms, and keep nothing between calls
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,8 +86,12 @@ def nearest_distance(positions: np.ndarray) -> np.ndarray:
     """Distance from each vehicle to the nearest other vehicle of its world, ``(batch, n)``.
 
     Small worlds use all pairwise distances. Large ones use one k-d tree over every world at
-    once, the worlds shifted apart along x by more than their extent, so no Python loop runs over
-    worlds and the cost grows as n log n.
+    once, so no Python loop runs over worlds and the cost grows as n log n: each world is lifted
+    along a fourth axis by ``world * lift``, with ``lift`` longer than any world's diameter, so a
+    point of another world is always farther than every point of the vehicle's own. The three
+    coordinates are not moved, and the distance returned is recomputed from the positions of the
+    pair found with the pairwise formula, so a world's result does not depend on the other worlds
+    of the batch and equals the pairwise result bit for bit.
     """
     batch, n = positions.shape[:2]
     if n < 2:
@@ -99,12 +104,20 @@ def nearest_distance(positions: np.ndarray) -> np.ndarray:
         return dist.min(axis=2)
     from scipy.spatial import cKDTree
 
-    centred = positions - positions.mean(axis=1, keepdims=True)
-    extent = float(np.abs(centred).max()) + 1.0
-    shifted = centred.copy()
-    shifted[..., 0] += (4.0 * extent) * np.arange(batch)[:, None]
-    distance, _ = cKDTree(shifted.reshape(-1, 3)).query(shifted.reshape(-1, 3), k=2)
-    return distance[:, 1].reshape(batch, n)
+    # A world's diameter is at most sqrt(3) times its largest per-axis span; twice that plus 1 m
+    # is a lift no in-world nearest neighbour can reach.
+    span = float((positions.max(axis=1) - positions.min(axis=1)).max())
+    lift = 2.0 * math.sqrt(3.0) * span + 1.0
+    lifted = np.empty((batch, n, 4))
+    lifted[..., 0:3] = positions
+    lifted[..., 3] = lift * np.arange(batch)[:, None]
+    points = lifted.reshape(-1, 4)
+    _, index = cKDTree(points).query(points, k=2)
+    # The second hit is the nearest other point; where points coincide it may be the point
+    # itself (its twin came first), and the distance is 0 either way.
+    flat = positions.reshape(-1, 3)
+    diff = flat - flat[index[:, 1]]
+    return np.sqrt(np.sum(diff * diff, axis=-1)).reshape(batch, n)
 
 
 def reward_terms(
