@@ -11,6 +11,7 @@ import csv
 import io
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -43,6 +44,36 @@ def _delay_setting(text: str):
     return text if text == "scenario" else _finite_float(text)
 
 
+def _check_output_file(flag: str, path: Path, overwrite: bool) -> None:
+    """Before any work: ``path`` can be written, and does not exist unless ``--overwrite``."""
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: {path} is a directory; allowed: a file "
+                       "path")
+    if not parent.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: folder {parent} does not exist; allowed: "
+                       "a file in an existing folder")
+    if not os.access(parent, os.W_OK):
+        raise CliError(f"auv-formation: error: {flag}: folder {parent} is not writable")
+    if path.exists() and not overwrite:
+        raise CliError(f"auv-formation: error: {flag}: {path} exists; allowed: --overwrite to "
+                       f"replace it, or another {flag}")
+
+
+def _check_output_dir(flag: str, out: Path, files: Sequence[str], overwrite: bool) -> None:
+    """Before any work: the folder ``out`` can be made or written, and holds none of ``files``
+    (what the command writes) unless ``--overwrite``."""
+    if out.exists() and not out.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: {out} is a file; allowed: a folder")
+    existing = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
+    if not os.access(existing, os.W_OK):
+        raise CliError(f"auv-formation: error: {flag}: folder {existing} is not writable")
+    found = [name for name in files if (out / name).exists()]
+    if found and not overwrite:
+        raise CliError(f"auv-formation: error: {flag}: {out / found[0]} exists; allowed: "
+                       f"--overwrite to replace the files in {out}, or another {flag}")
+
+
 def _write_csv(path: Path, header: Sequence[str], rows) -> None:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -54,10 +85,18 @@ def _write_csv(path: Path, header: Sequence[str], rows) -> None:
 # --- maneuver ------------------------------------------------------------------------------
 
 def _cmd_maneuver(args: argparse.Namespace) -> int:
-    from .dynamics.maneuver import MANEUVER_COLUMNS, run_maneuver
+    from .dynamics.maneuver import MANEUVER_COLUMNS, MAX_CURRENT, run_maneuver
     from .dynamics.vehicles import get_vehicle
 
     spec = get_vehicle(args.vehicle)
+    for flag, value in (("--current-north", args.current_north),
+                        ("--current-east", args.current_east)):
+        if abs(value) > MAX_CURRENT:
+            raise CliError(f"auv-formation maneuver: error: {flag}: got {value:g} m/s; allowed: "
+                           f"-{MAX_CURRENT:g} to {MAX_CURRENT:g} m/s (the speed of the current "
+                           f"at most {MAX_CURRENT:g} m/s)")
+    if args.csv:
+        _check_output_file("--csv", Path(args.csv), args.overwrite)
     result = run_maneuver(
         spec, args.rpm, args.rudder, args.stern, args.duration, args.dt,
         current_ned=(args.current_north, args.current_east, 0.0),
@@ -105,6 +144,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .dynamics.maneuver import ManeuverCase, run_maneuvers
     from .dynamics.vehicles import VEHICLES
 
+    if args.out:
+        _check_output_dir("--out", Path(args.out), ["validation.json"], args.overwrite)
     print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
     print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
           "integration)\n")
@@ -186,12 +227,22 @@ def _cmd_topology(args: argparse.Namespace) -> int:
 
     from .comms.generators import circle_layout, from_kind
 
+    if args.n is not None and (args.adjacency or args.kind in ("paper", "hybrid")):
+        source = "--adjacency" if args.adjacency else f"--kind {args.kind}"
+        sizes = {"paper": "a 5-node graph", "hybrid": "1 + clusters * cluster_size nodes"}
+        what = "the file's size" if args.adjacency else sizes[args.kind]
+        raise CliError(f"auv-formation topology: error: --n: got {args.n} with {source} "
+                       f"({what}); allowed: --n only with line, ring, star, complete, knn, "
+                       "random or proximity")
+    if args.plot:
+        _check_output_file("--plot", Path(args.plot), args.overwrite)
     if args.adjacency:
         topo = _load_adjacency(args.adjacency)
         positions = circle_layout(topo.n)
     else:
         topo, positions = from_kind(
-            args.kind, n=args.n, rng=np.random.default_rng(args.seed), k=args.k, p=args.p,
+            args.kind, n=5 if args.n is None else args.n, rng=np.random.default_rng(args.seed),
+            k=args.k, p=args.p,
             comm_range=args.range, area=args.area, clusters=args.clusters,
             cluster_size=args.cluster_size, member_links=args.member_links,
         )
@@ -255,6 +306,11 @@ def _cmd_margin(args: argparse.Namespace) -> int:
 
 # --- simulate -------------------------------------------------------------------------------
 
+#: What ``simulate --out`` writes (simulation.write_outputs and plots.episode_figures).
+SIMULATE_FILES = ("trajectories.csv", "metrics.json", "top_view.png", "view_3d.png",
+                  "states.png", "formation_error.png")
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
@@ -274,6 +330,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         overrides["action_level"] = args.action_level
     base = load_toml(args.scenario) if args.scenario.endswith(".toml") else args.scenario
     scenario = get_scenario(base, **overrides)
+    if args.out:
+        _check_output_dir("--out", Path(args.out), SIMULATE_FILES, args.overwrite)
     policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     env = AUVFormationEnv(scenario)
@@ -299,6 +357,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     out = Path(args.out)
+    _check_output_dir("--out", out, ["reproduction.json", "reproduction.md"], args.overwrite)
     reproduce(out, seed=args.seed)
     print((out / "reproduction.md").read_text())
     print(f"figures and metrics in {out}/run*/")
@@ -362,14 +421,41 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 # --- entry point ----------------------------------------------------------------------------
 
+def _names_epilog() -> str:
+    """The scenario presets and policy names, for ``--help``."""
+    import textwrap
+
+    from baselines import POLICIES
+
+    from .policies import SHIPPED
+    from .task.scenario import PRESETS
+
+    def block(title: str, names: Sequence[str]) -> str:
+        return f"{title}:\n" + textwrap.fill(", ".join(names), width=96, initial_indent="  ",
+                                             subsequent_indent="  ", break_on_hyphens=False)
+
+    return "\n".join((
+        block("scenarios (--scenario, --scenarios; or a TOML file)", list(PRESETS)),
+        block("policies (--policy, --policies)", [*POLICIES, *SHIPPED, "ppo:PATH"]),
+        "outputs: simulate, demo, maneuver --csv, topology --plot and reproduce-paper refuse to "
+        "replace\nearlier outputs unless --overwrite is given; evaluate continues one with "
+        "--resume.",
+    ))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="auv-formation", description="AUV formation control environment")
+    from . import __version__
+
+    parser = _Parser(prog="auv-formation", description="AUV formation control environment",
+                     epilog=_names_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="validation manoeuvres of the vehicle models")
     demo.add_argument("--duration", type=_finite_float, default=200.0, help="s (default 200)")
     demo.add_argument("--dt", type=_finite_float, default=0.05, help="step, s (default 0.05)")
     demo.add_argument("--out", help="folder for validation.json")
+    demo.add_argument("--overwrite", action="store_true", help="replace an earlier validation.json")
     demo.set_defaults(func=_cmd_demo)
 
     man = sub.add_parser("maneuver", help="one open-loop manoeuvre under constant commands")
@@ -379,9 +465,12 @@ def build_parser() -> argparse.ArgumentParser:
     man.add_argument("--stern", type=_finite_float, default=0.0, help="stern-plane angle (deg)")
     man.add_argument("--duration", type=_finite_float, default=300.0, help="run length (s)")
     man.add_argument("--dt", type=_finite_float, default=0.02, help="RK4 step (s)")
-    man.add_argument("--current-north", type=_finite_float, default=0.0, help="current (m/s)")
-    man.add_argument("--current-east", type=_finite_float, default=0.0, help="current (m/s)")
+    man.add_argument("--current-north", type=_finite_float, default=0.0,
+                     help="current (m/s, speed at most 5)")
+    man.add_argument("--current-east", type=_finite_float, default=0.0,
+                     help="current (m/s, speed at most 5)")
     man.add_argument("--csv", help="write the time series here (angles in deg, rates deg/s)")
+    man.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
     man.add_argument("--json", action="store_true", help="print one JSON object")
     man.set_defaults(func=_cmd_maneuver)
 
@@ -399,7 +488,8 @@ def build_parser() -> argparse.ArgumentParser:
     topo = sub.add_parser("topology", help="build and inspect a communication graph")
     topo.add_argument("--kind", choices=KINDS, default="paper")
     topo.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
-    topo.add_argument("--n", type=int, default=5, help="nodes (line, ring, star, ...)")
+    topo.add_argument("--n", type=int, help="nodes (line, ring, star, complete, knn, random, "
+                      "proximity; default 5, at most 10001)")
     topo.add_argument("--clusters", type=int, default=4, help="hybrid: clusters m")
     topo.add_argument("--cluster-size", type=int, default=12,
                       help="hybrid: vehicles per cluster, its pilot included")
@@ -410,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
     topo.add_argument("--seed", type=int, default=0)
     topo.add_argument("--plot", help="write a picture of the graph (PNG)")
+    topo.add_argument("--overwrite", action="store_true", help="replace an existing --plot file")
     topo.add_argument("--json", action="store_true")
     topo.set_defaults(func=_cmd_topology)
 
@@ -428,20 +519,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="one episode of a policy: CSV, metrics, figures")
     sim.add_argument("--scenario", default="paper-homogeneous",
-                     help="a preset name, or a scenario TOML file (save_toml writes one)")
+                     help="a preset name (listed in auv-formation --help), or a scenario TOML "
+                     "file (save_toml writes one)")
     sim.add_argument("--action-level", choices=ACTION_LEVELS,
                      help="override the scenario's; baselines are composed for it")
-    sim.add_argument("--policy", default="paper-consensus")
+    sim.add_argument("--policy", default="paper-consensus",
+                     help="a policy name (listed in auv-formation --help) or ppo:PATH")
     sim.add_argument("--delay", type=_finite_float, help="constant delay tau (s)")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--duration", type=_finite_float, help="episode length (s)")
     sim.add_argument("--out", help="folder for trajectories.csv, metrics.json and figures")
+    sim.add_argument("--overwrite", action="store_true", help="replace earlier outputs in --out")
     sim.add_argument("--json", action="store_true")
     sim.set_defaults(func=_cmd_simulate)
 
     rep = sub.add_parser("reproduce-paper", help="the paper's §4 runs, with contrasts")
     rep.add_argument("--out", default="paper-reproduction", help="output folder")
     rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument("--overwrite", action="store_true", help="replace an earlier reproduction")
     rep.set_defaults(func=_cmd_reproduce)
 
     ev = sub.add_parser("evaluate", help="policies x delays x topologies x seeds, with a report")

@@ -19,9 +19,27 @@ PAPER_ADJACENCY = np.array([
 ], dtype=float)
 
 
-def _check_n(n: int, minimum: int, kind: str) -> None:
-    if not (isinstance(n, (int, np.integer)) and n >= minimum):
-        raise ValueError(f"n: got {n!r}; allowed: an integer >= {minimum} for a {kind} graph")
+#: Most nodes of a generated graph. The generators and :class:`Topology` hold dense (n, n)
+#: float64 matrices (adjacency, Laplacian, pairwise distances), 8 n^2 bytes each: 0.75 GiB at
+#: this bound, 74.5 GiB at 100,000 nodes. It admits the largest scenario (10,000 followers and
+#: the leader).
+MAX_NODES = 10_001
+
+
+def dense_gib(n: int) -> float:
+    """Memory (GiB) of one dense (n, n) float64 matrix."""
+    return 8.0 * n * n / 2**30
+
+
+def _check_n(n: int, minimum: int, kind: str, name: str = "n") -> None:
+    ok = isinstance(n, (int, np.integer)) and not isinstance(n, (bool, np.bool_))
+    if not (ok and n >= minimum):
+        raise ValueError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
+                         "graph")
+    if n > MAX_NODES:
+        raise ValueError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
+                         f"graph (its dense (n, n) matrices would need {dense_gib(n):.1f} GiB "
+                         "each)")
 
 
 def paper() -> Topology:
@@ -134,6 +152,17 @@ def _components(a: np.ndarray) -> np.ndarray:
     return labels
 
 
+def _check_hybrid(clusters: int, cluster_size: int) -> None:
+    if not (isinstance(clusters, (int, np.integer)) and not isinstance(clusters, bool)
+            and clusters >= 1):
+        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
+    if not (isinstance(cluster_size, (int, np.integer)) and not isinstance(cluster_size, bool)
+            and cluster_size >= 1):
+        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
+                         "(the pilot counts)")
+    _check_n(1 + clusters * cluster_size, 2, "hybrid", name="1 + clusters * cluster_size")
+
+
 def hybrid(
     clusters: int,
     cluster_size: int,
@@ -151,11 +180,7 @@ def hybrid(
     (within ``comm_range`` metres at ``positions``); optionally ``pilot_links`` between pilots
     (a ring), the inter-group exchange the paper also mentions. The leader reaches every node.
     """
-    if not (isinstance(clusters, (int, np.integer)) and clusters >= 1):
-        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
-    if not (isinstance(cluster_size, (int, np.integer)) and cluster_size >= 1):
-        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
-                         "(the pilot counts)")
+    _check_hybrid(clusters, cluster_size)
     if member_links not in ("none", "all", "range"):
         raise ValueError(f"member_links: got {member_links!r}; allowed: none, all, range")
     n = 1 + clusters * cluster_size
@@ -229,6 +254,7 @@ def from_kind(
     if kind == "paper":
         return paper(), circle_layout(5)
     if kind == "hybrid":
+        _check_hybrid(clusters, cluster_size)  # before the positions are drawn
         positions = clustered_positions(clusters, cluster_size, area, rng)
         topo = hybrid(clusters, cluster_size, member_links=member_links,
                       positions=positions, comm_range=comm_range)

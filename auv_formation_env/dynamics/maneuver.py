@@ -63,6 +63,23 @@ def validate_maneuver(
         raise ValueError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
 
 
+#: Largest current speed a manoeuvre accepts (m/s). The Gulf Stream's core runs at about
+#: 2.5 m/s, and only a few tidal narrows run faster; 5 m/s is also twice a REMUS 100's top speed
+#: (about 2.5 m/s), beyond which the vehicle only drifts and the hull model is outside its data.
+MAX_CURRENT = 5.0
+
+
+def validate_current(current_ned: tuple[float, float, float]) -> None:
+    """Raise ``ValueError`` unless the current (north, east, down; m/s) is finite and its speed is
+    at most :data:`MAX_CURRENT`."""
+    values = tuple(float(v) for v in current_ned)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values) or (
+        math.hypot(*values) > MAX_CURRENT
+    ):
+        raise ValueError(f"current: got {current_ned!r} m/s (north, east, down); allowed: a "
+                         f"finite current of speed at most {MAX_CURRENT:g} m/s")
+
+
 @dataclass(frozen=True)
 class ManeuverCase:
     """One open-loop manoeuvre: a vehicle and its constant commands (angles in degrees)."""
@@ -97,6 +114,7 @@ def run_maneuvers(
     """Several manoeuvres at once, one vehicle each, batched along the agent axis."""
     for case in cases:
         validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
+    validate_current(current_ned)
     params = fossen6dof.Fossen6DofParams.from_specs([c.spec for c in cases], current=current_ned)
     command = np.array(
         [[[math.radians(c.rudder_deg), math.radians(c.stern_deg), c.rpm] for c in cases]]
@@ -161,6 +179,10 @@ def fit_circle_radius(xy: np.ndarray) -> float:
 
 # --- closed-loop step responses of the autopilots -------------------------------------------
 
+#: Longest step test (s): the loops settle within a minute or two, and the test integrates
+#: step by step in Python (about 72,000 steps at dt = 0.05 s).
+MAX_STEP_DURATION = 3600.0
+
 STEP_TESTS = {
     # name: (initial speed m/s, set-point description, step size, unit)
     "surge_speed": (1.5, 0.5, "m/s"),
@@ -185,6 +207,9 @@ def step_response(
     """
     if loop not in STEP_TESTS:
         raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
+    if not (math.isfinite(duration) and dt <= duration <= MAX_STEP_DURATION):
+        raise ValueError(f"duration: got {duration:g} s; allowed: {dt:g} to "
+                         f"{MAX_STEP_DURATION:g} s (at least one step of {dt:g} s)")
     gains = gains or AutopilotGains()
     speed0, step, unit = STEP_TESTS[loop]
     params = fossen6dof.Fossen6DofParams.from_specs([spec])

@@ -29,6 +29,7 @@ from ..comms import (
     UniformDelay,
 )
 from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..comms.generators import MAX_NODES
 from ..dynamics.delayed_nonlinear import check_state_delay
 from ..dynamics.vehicles import VEHICLES
 from .formation import SHAPES, formation_offsets
@@ -38,6 +39,12 @@ MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 ACTION_LEVELS = ("acceleration", "velocity", "actuator")
 DELAY_KINDS = ("none", "constant", "uniform", "per_link", "acoustic")
 LOSS_KINDS = ("none", "bernoulli", "gilbert_elliott")
+#: Largest fleet: the graph generators hold dense (n, n) matrices of n_followers + 1 nodes.
+MAX_FOLLOWERS = MAX_NODES - 1
+#: Longest episode, in steps (duration / dt).
+MAX_STEPS = 10_000_000
+#: Most memory one world's channel may keep (bytes); see :attr:`Scenario.channel_bytes`.
+CHANNEL_MEMORY_LIMIT = 2 * 2**30
 #: Fields that take one value for every follower or one per follower.
 PER_FOLLOWER = ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
                 "state_delay")
@@ -48,14 +55,36 @@ def _choice(owner: str, name: str, value: str, allowed: tuple[str, ...]) -> None
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: {', '.join(allowed)}")
 
 
+def _is_number(value: Any) -> bool:
+    """A real number; ``True`` and ``False`` are not (Python counts bools as ints)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _integer(owner: str, name: str, value: Any, low: int, high: int | None = None) -> int:
+    """An integer in ``low..high`` (numpy integers accepted; bools and floats are not)."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if not (ok and value >= low and (high is None or value <= high)):
+        allowed = f"an integer in {low}..{high}" if high is not None else f"an integer >= {low}"
+        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: {allowed}")
+    return int(value)
+
+
 def _positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    if not (_is_number(value) and math.isfinite(value) and value > 0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number > 0")
 
 
 def _nonneg(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+    if not (_is_number(value) and math.isfinite(value) and value >= 0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
+
+
+def _no_bools(owner: str, spec: Any) -> None:
+    """Numeric fields of a section must be numbers, not ``true``/``false``."""
+    for f in fields(spec):
+        value = getattr(spec, f.name)
+        if isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{owner}.{f.name}: got {value!r}; allowed: a number")
 
 
 @dataclass(frozen=True)
@@ -77,6 +106,7 @@ class DelaySpec:
 
     def __post_init__(self) -> None:
         _choice("delay", "kind", self.kind, DELAY_KINDS)
+        _no_bools("delay", self)
         self.build()  # the models validate their own numbers
 
     def build(self):
@@ -106,6 +136,7 @@ class LossSpec:
 
     def __post_init__(self) -> None:
         _choice("loss", "kind", self.kind, LOSS_KINDS)
+        _no_bools("loss", self)
         self.build()
 
     def build(self):
@@ -158,6 +189,11 @@ class TopologySpec:
                              "'none' (proximity links already change with the positions)")
         _positive("topology", "comm_range", self.comm_range)
         _positive("topology", "mean_dwell", self.mean_dwell)
+        for name in ("k", "clusters", "cluster_size"):
+            object.__setattr__(self, name, _integer("topology", name, getattr(self, name), 1))
+        if isinstance(self.p, (bool, np.bool_)):
+            raise ValueError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
+                             "(0, 1]")
 
 
 @dataclass(frozen=True)
@@ -336,9 +372,8 @@ class Scenario:
     randomisation: Randomisation = field(default_factory=Randomisation)
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n_followers, int) and 1 <= self.n_followers <= 10_000):
-            raise ValueError(f"n_followers: got {self.n_followers!r}; allowed: an integer in "
-                             "1..10000")
+        object.__setattr__(self, "n_followers",
+                           _integer("scenario", "n_followers", self.n_followers, 1, MAX_FOLLOWERS))
         _choice("scenario", "model", self.model, MODELS)
         _choice("scenario", "action_level", self.action_level, ACTION_LEVELS)
         if self.action_level == "actuator" and self.model != "fossen6dof":
@@ -350,15 +385,25 @@ class Scenario:
             _positive("scenario", name, getattr(self, name))
         for name in ("leader_spread", "follower_spread", "initial_speed"):
             _nonneg("scenario", name, getattr(self, name))
-        if not math.isfinite(self.initial_depth):
+        if not (_is_number(self.initial_depth) and math.isfinite(self.initial_depth)):
             raise ValueError(f"initial_depth: got {self.initial_depth!r}; allowed: finite (m)")
-        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
-            raise ValueError(f"substeps: got {self.substeps!r}; allowed: an integer in 1..100")
-        if self.duration / self.dt > 1e7:
-            raise ValueError(f"duration: {self.duration} s at dt {self.dt} s is over 1e7 steps")
-        if not (isinstance(self.neighbour_slots, int) and self.neighbour_slots >= 1):
-            raise ValueError(f"neighbour_slots: got {self.neighbour_slots!r}; allowed: an "
-                             "integer >= 1")
+        object.__setattr__(self, "substeps",
+                           _integer("scenario", "substeps", self.substeps, 1, 100))
+        if self.dt > self.duration:
+            raise ValueError(f"scenario.dt: got {self.dt:g} s with duration {self.duration:g} s; "
+                             "allowed: dt <= duration (an episode of at least one step)")
+        if self.duration / self.dt > MAX_STEPS:
+            raise ValueError(f"scenario.duration: got {self.duration:g} s at dt {self.dt:g} s, "
+                             f"{self.duration / self.dt:.3g} steps; allowed: at most "
+                             f"{MAX_STEPS:.0e} steps (duration / dt)")
+        # A slot holds one in-link, and a follower hears at most the n_followers other nodes.
+        k = self.neighbour_slots
+        if not (isinstance(k, (int, np.integer)) and not isinstance(k, (bool, np.bool_))
+                and 1 <= k <= self.n_followers):
+            raise ValueError(f"scenario.neighbour_slots: got {k!r}; allowed: an integer in "
+                             f"1..{self.n_followers} (a follower hears at most the "
+                             f"n_followers = {self.n_followers} other nodes)")
+        object.__setattr__(self, "neighbour_slots", int(k))
         for name in PER_FOLLOWER:
             values = getattr(self, name)
             if isinstance(values, (int, float)) and not isinstance(values, bool):
@@ -370,13 +415,13 @@ class Scenario:
                                  f"one per follower ({self.n_followers})")
             object.__setattr__(self, name, values)
             if len(values) not in (1, self.n_followers) or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values
+                _is_number(v) and math.isfinite(v) and v > 0 for v in values
             ):
                 raise ValueError(f"{name}: got {values!r}; allowed: one value > 0 or one per "
                                  f"follower ({self.n_followers})")
         for name in ("nonlinear_gain", "delayed_nonlinear_gain"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            if not (_is_number(value) and math.isfinite(value)):
                 raise ValueError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
         if self.model == "delayed_nonlinear":
             check_state_delay(self.state_delay, self.dt / self.substeps)
@@ -405,6 +450,7 @@ class Scenario:
         if self.topology.kind == "paper" and self.n_followers != 4:
             raise ValueError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
                              f"{self.n_followers}; allowed: 4")
+        _check_channel_memory(self)
 
     @property
     def n_nodes(self) -> int:
@@ -414,6 +460,24 @@ class Scenario:
     def max_steps(self) -> int:
         return round(self.duration / self.dt)
 
+    @property
+    def max_delay(self) -> float:
+        """The largest delay (s) any message can take: the delay model's bound, or the
+        randomisation's ``tau_range`` high end when delay kinds are drawn and it is larger."""
+        bound = float(self.delay.build().max_delay)
+        if self.randomisation.delay_kinds:
+            bound = max(bound, float(self.randomisation.tau_range[1]))
+        return bound
+
+    @property
+    def channel_bytes(self) -> int:
+        """Memory (bytes) of one world's channel ring buffers: ``H`` ticks of
+        ``n_nodes * 9 * 8`` (the payload history, 9 float64 per node) plus ``max_links * 8 * 2``
+        (pending and held ticks, int64 per link), where ``H = min(ceil(max_delay / dt),
+        max_steps) + 1`` (a message due after the episode's end never arrives) and
+        ``max_links = n_nodes * min(neighbour_slots, n_nodes - 1)``."""
+        return channel_ticks(self) * channel_bytes_per_tick(self)
+
     def per_follower(self, name: str) -> np.ndarray:
         values = np.asarray(getattr(self, name), dtype=float)
         return np.broadcast_to(values, (self.n_followers,)).copy()
@@ -421,6 +485,63 @@ class Scenario:
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with fields replaced; sections accept dicts (``delay={"kind": "constant"}``)."""
         return scenario_from_dict(_merge(scenario_to_dict(self), overrides))
+
+
+def channel_ticks(scenario: Scenario) -> int:
+    """``H``, the ticks the channel keeps: the delay bound in ticks, capped by the episode."""
+    delay_ticks = math.ceil(scenario.max_delay / scenario.dt - 1e-9)
+    return min(max(delay_ticks, 0), scenario.max_steps) + 1
+
+
+def channel_bytes_per_tick(scenario: Scenario) -> int:
+    """Bytes per kept tick of one world's channel (see :attr:`Scenario.channel_bytes`)."""
+    n = scenario.n_nodes
+    max_links = n * min(scenario.neighbour_slots, n - 1)
+    return n * 9 * 8 + max_links * 8 * 2
+
+
+def _delay_field(scenario: Scenario) -> tuple[str, float]:
+    """The field that sets the delay bound, and its value."""
+    d = scenario.delay
+    model_bound = float(d.build().max_delay)
+    if scenario.randomisation.delay_kinds and scenario.randomisation.tau_range[1] > model_bound:
+        return "randomisation.tau_range", float(scenario.randomisation.tau_range[1])
+    if d.kind == "constant":
+        return "delay.tau", float(d.tau)
+    if d.kind in ("uniform", "per_link"):
+        return "delay.tau_max", float(d.tau_max)
+    return "delay.max_range", float(d.max_range)
+
+
+def _check_channel_memory(scenario: Scenario) -> None:
+    """Refuse a scenario whose channel would need more than CHANNEL_MEMORY_LIMIT per world,
+    naming the field that makes it so and the memory it would need."""
+    per_tick = channel_bytes_per_tick(scenario)
+    ticks = channel_ticks(scenario)
+    need = ticks * per_tick
+    if need <= CHANNEL_MEMORY_LIMIT:
+        return
+    gib = need / 2**30
+    limit = f"{CHANNEL_MEMORY_LIMIT / 2**30:g} GiB"
+    most_ticks = CHANNEL_MEMORY_LIMIT // per_tick - 1  # the longest kept history that fits
+    if most_ticks < 1:
+        raise ValueError(
+            f"scenario.neighbour_slots: got {scenario.neighbour_slots} with n_followers "
+            f"{scenario.n_followers}: the channel would need {gib:.1f} GiB per world; allowed: "
+            f"at most {limit} (fewer slots or followers)")
+    delay_ticks = math.ceil(scenario.max_delay / scenario.dt - 1e-9)
+    if delay_ticks < scenario.max_steps:
+        name, value = _delay_field(scenario)
+        unit = "m" if name == "delay.max_range" else "s"
+        raise ValueError(
+            f"{name}: got {value:g} {unit}: a delay bound of {scenario.max_delay:g} s keeps "
+            f"{ticks} ticks of {scenario.dt:g} s in the channel, {gib:.1f} GiB per world; "
+            f"allowed: at most {limit} (a delay bound under {most_ticks * scenario.dt:g} s here)")
+    raise ValueError(
+        f"scenario.duration: got {scenario.duration:g} s: with a delay bound of "
+        f"{scenario.max_delay:g} s the channel keeps {ticks} ticks of {scenario.dt:g} s, "
+        f"{gib:.1f} GiB per world; allowed: at most {limit} (a duration under "
+        f"{most_ticks * scenario.dt:g} s here, or a shorter delay)")
 
 
 # --- dict and TOML round trips --------------------------------------------------------------
