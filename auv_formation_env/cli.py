@@ -93,8 +93,8 @@ def _cmd_maneuver(args: argparse.Namespace) -> int:
                         ("--current-east", args.current_east)):
         if abs(value) > MAX_CURRENT:
             raise CliError(f"auv-formation maneuver: error: {flag}: got {value:g} m/s; allowed: "
-                           f"-{MAX_CURRENT:g} to {MAX_CURRENT:g} m/s (the speed of the current "
-                           f"at most {MAX_CURRENT:g} m/s)")
+                           f"-{MAX_CURRENT:g} to {MAX_CURRENT:g} m/s (and a current speed of at "
+                           f"most {MAX_CURRENT:g} m/s)")
     if args.csv:
         _check_output_file("--csv", Path(args.csv), args.overwrite)
     result = run_maneuver(

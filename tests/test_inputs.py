@@ -6,10 +6,16 @@ line naming the field, exit status 2, and no file in the working folder changed.
 
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from auv_formation_env.cli import main
 from auv_formation_env.task.reward import PAIRWISE_LIMIT, nearest_distance
+from auv_formation_env.task.scenario import CHANNEL_MEMORY_LIMIT, channel_ticks, get_scenario
 
 # --- nearest_distance: the batched k-d tree against brute force ---------------------------
 
@@ -80,3 +86,314 @@ def test_nearest_distance_of_a_world_does_not_depend_on_the_batch():
         alone = nearest_distance(positions[b : b + 1])[0]
         np.testing.assert_array_equal(together[b], alone)  # bit for bit
         np.testing.assert_array_equal(shuffled[np.flatnonzero(order == b)[0]], alone)
+
+
+# --- the bad-input catalogue: command lines, one line each, exit status 2, nothing changed -----
+
+
+
+CATALOGUE = Path(__file__).resolve().parent.parent / "docs" / "bad-inputs.md"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: what a user types, the files already there, and a fragment of the reply."""
+
+    what: str
+    argv: tuple[str, ...]
+    expect: str
+    files: tuple[tuple[str, str], ...] = ()  # (path, content) present before the command
+
+
+CASES = (
+    Case("a delay bound whose history outgrows the memory bound",
+         ("simulate", "--delay", "1.8e5", "--duration", "2e5"),
+         "delay.tau: got 180000 s: a delay bound of 180000 s keeps 3600001 ticks"),
+    Case("an episode whose history outgrows the memory bound (delay longer than the episode)",
+         ("simulate", "--delay", "1e7", "--duration", "2e5"),
+         "scenario.duration: got 200000 s: with a delay bound of 1e+07 s the channel keeps "
+         "4000001 ticks"),
+    Case("the 48-vehicle fleet with a long delay",
+         ("simulate", "--scenario", "remus-hybrid", "--delay", "2e4", "--duration", "3e4"),
+         "delay.tau: got 20000 s"),
+    Case("more steps than the episode bound", ("simulate", "--duration", "1e7"),
+         "scenario.duration: got 1e+07 s at dt 0.05 s, 2e+08 steps; allowed: at most 1e+07"),
+    Case("dt larger than the episode", ("simulate", "--duration", "0.01"),
+         "scenario.dt: got 0.05 s with duration 0.01 s; allowed: dt <= duration"),
+    Case("neighbour slots beyond the other nodes", ("simulate", "--scenario", "slots.toml"),
+         "scenario.neighbour_slots: got 1000000; allowed: an integer in 1..4",
+         files=(("slots.toml", 'name = "slots"\nn_followers = 4\nneighbour_slots = 1000000\n'),)),
+    Case("a bool where an integer belongs", ("simulate", "--scenario", "bool.toml"),
+         "scenario.n_followers: got True; allowed: an integer in 1..10000",
+         files=(("bool.toml", 'name = "bool"\nn_followers = true\n'),)),
+    Case("a bool where a number belongs", ("simulate", "--scenario", "booldt.toml"),
+         "scenario.dt: got True; allowed: a finite number > 0",
+         files=(("booldt.toml", 'name = "booldt"\ndt = true\n'),)),
+    Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
+         "n: got 100000 nodes; allowed: 3..10001 for a ring graph (its dense (n, n) matrices "
+         "would need 74.5 GiB each)"),
+    Case("a hybrid fleet too large", ("topology", "--kind", "hybrid", "--clusters", "1000",
+                                      "--cluster-size", "1000"),
+         "1 + clusters * cluster_size: got 1000001 nodes; allowed: 2..10001"),
+    Case("--n where the graph kind fixes the size", ("topology", "--kind", "paper", "--n", "7"),
+         "--n: got 7 with --kind paper (a 5-node graph)"),
+    Case("an ocean current beyond any real one", ("maneuver", "--current-north", "1e6"),
+         "--current-north: got 1e+06 m/s; allowed: -5 to 5 m/s"),
+    Case("a current whose speed is too large", ("maneuver", "--current-north", "4",
+                                                "--current-east", "4"),
+         "current: got (4.0, 4.0, 0.0) m/s (north, east, down); allowed: a finite current of "
+         "speed at most 5 m/s"),
+    Case("a negative step-test duration", ("autopilot", "--duration", "-1"),
+         "duration: got -1 s; allowed: 0.05 to 3600 s"),
+    Case("a zero step-test duration", ("autopilot", "--duration", "0"),
+         "duration: got 0 s; allowed: 0.05 to 3600 s"),
+    Case("demo into a folder holding an earlier result", ("demo", "--out", "d"),
+         "--out: d/validation.json exists; allowed: --overwrite",
+         files=(("d/validation.json", "[]\n"),)),
+    Case("demo into a path that is a file", ("demo", "--out", "d.txt"),
+         "--out: d.txt is a file; allowed: a folder", files=(("d.txt", "x\n"),)),
+    Case("simulate over an earlier run", ("simulate", "--out", "run"),
+         "--out: run/trajectories.csv exists; allowed: --overwrite",
+         files=(("run/trajectories.csv", "t\n0\n"),)),
+    Case("maneuver --csv over an earlier file", ("maneuver", "--csv", "m.csv"),
+         "--csv: m.csv exists; allowed: --overwrite to replace it, or another --csv",
+         files=(("m.csv", "t\n0\n"),)),
+    Case("maneuver --csv into a directory", ("maneuver", "--csv", "folder"),
+         "--csv: folder is a directory; allowed: a file path",
+         files=(("folder/keep.txt", "x\n"),)),
+    Case("maneuver --csv into a missing folder", ("maneuver", "--csv", "missing/m.csv"),
+         "--csv: folder missing does not exist"),
+    Case("topology --plot over an earlier picture", ("topology", "--plot", "g.png"),
+         "--plot: g.png exists; allowed: --overwrite", files=(("g.png", "png\n"),)),
+    Case("reproduce-paper over an earlier reproduction", ("reproduce-paper", "--out", "rep"),
+         "--out: rep/reproduction.json exists; allowed: --overwrite",
+         files=(("rep/reproduction.json", "[]\n"),)),
+)
+
+
+def snapshot(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` (hidden temporary files included) with its bytes."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def write_files(case: Case, root: Path) -> None:
+    for name, content in case.files:
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(content)
+
+
+def run_case(case: Case, root: Path, capsys, monkeypatch) -> tuple[int, str, str]:
+    """Run the command in process from ``root``; exit status, stdout and stderr."""
+    monkeypatch.chdir(root)
+    capsys.readouterr()
+    code = main(list(case.argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.what for c in CASES])
+def test_bad_input_is_one_line_exit_2_and_changes_nothing(case, tmp_path, capsys, monkeypatch):
+    write_files(case, tmp_path)
+    before = snapshot(tmp_path)
+    code, out, err = run_case(case, tmp_path, capsys, monkeypatch)
+    assert code == 2
+    assert out == ""
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert case.expect in err, err
+    assert snapshot(tmp_path) == before
+
+
+PREAMBLE = """\
+# Bad inputs and what they get
+
+Every case below gives one line on stderr and exit status 2, before any work, and changes no
+file. The messages are the real ones: `tests/test_inputs.py` runs each command and fails if this
+page differs from what the commands print (regenerate it with
+`AUV_FORMATION_WRITE_CATALOGUE=1 python -m pytest tests/test_inputs.py -k catalogue`).
+The bounds behind them:
+
+- **Channel memory**: at most 2 GiB per world. The channel keeps
+  `H = min(ceil(max_delay / dt), max_steps) + 1` ticks of
+  `n_nodes * 9 * 8 + max_links * 8 * 2` bytes, with
+  `max_links = n_nodes * min(neighbour_slots, n_nodes - 1)` (`Scenario.channel_bytes`). A
+  message due after the episode's end never arrives, so a delay longer than the episode
+  (`simulate --delay 1e7`) costs no more than the episode itself. The message names the delay
+  field (`delay.tau`, `delay.tau_max`, `delay.max_range`, `randomisation.tau_range`) or
+  `duration`, whichever sets `H`.
+- **Episode length**: at most 10^7 steps (`duration / dt`), and `dt <= duration`.
+- **Graphs**: at most 10,001 nodes (10,000 followers and the leader); the generators hold dense
+  (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes).
+- **Neighbour slots**: at most `n_followers`, the other nodes a follower can hear.
+- **Integers and numbers**: `true` and `false` are neither, in any field; numpy integers are
+  integers.
+- **Currents** (`maneuver`): a speed of at most 5 m/s. **Step tests** (`autopilot`): one step
+  (0.05 s) to 3600 s.
+- **Outputs**: `simulate --out`, `demo --out`, `maneuver --csv`, `topology --plot` and
+  `reproduce-paper --out` refuse to replace earlier outputs unless `--overwrite` is given
+  (`evaluate` continues an earlier sweep only with `--resume`). Paths are checked before the
+  work starts, and write errors name the path given, never the hidden temporary file.
+
+"""
+
+
+def catalogue_text(tmp_root: Path, capsys, monkeypatch) -> str:
+    """docs/bad-inputs.md, from the messages the command line gives now."""
+    lines = [*PREAMBLE.splitlines(), "| input | command | message |", "|---|---|---|"]
+    for k, case in enumerate(CASES):
+        root = tmp_root / f"case{k}"
+        root.mkdir()
+        write_files(case, root)
+        code, _, err = run_case(case, root, capsys, monkeypatch)
+        assert code == 2, case
+        message = err.strip().replace("|", "\\|")
+        command = " ".join(("auv-formation", *case.argv))
+        given = "".join(f" (with `{name}` present)" for name, _ in case.files)
+        lines.append(f"| {case.what}{given} | `{command}` | `{message}` |")
+    return "\n".join(lines) + "\n"
+
+
+def test_the_catalogue_shows_the_current_messages(tmp_path, capsys, monkeypatch):
+    text = catalogue_text(tmp_path, capsys, monkeypatch)
+    if os.environ.get("AUV_FORMATION_WRITE_CATALOGUE") == "1":
+        CATALOGUE.write_text(text)
+    assert CATALOGUE.read_text() == text
+
+
+# --- the same bounds through the API ------------------------------------------------------
+
+
+
+def test_a_delay_longer_than_the_episode_costs_only_the_episode():
+    # 1e7 s at dt 0.05 s would be 2e8 ticks; the episode has 1200 steps, so H = 1201.
+    s = get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": 1e7})
+    assert channel_ticks(s) == 1201
+    # Independent count: 5 nodes x 9 float64 of history, 5 x 4 links x 2 int64 per tick.
+    assert s.channel_bytes == 1201 * (5 * 9 * 8 + 20 * 8 * 2)
+    short = get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": 1e5},
+                         duration=1.0)
+    assert channel_ticks(short) == 21  # 20 steps + 1, not the 903 MB of 2e6 ticks
+
+
+def test_channel_memory_is_checked_against_the_bound_at_the_boundary():
+    # paper-homogeneous: 680 bytes per tick, so H = 2 GiB // 680 ticks is the most that fits.
+    most = CHANNEL_MEMORY_LIMIT // 680
+    dt = 0.05
+    fits = get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": (most - 1) * dt},
+                        duration=2e5)
+    assert fits.channel_bytes <= CHANNEL_MEMORY_LIMIT
+    with pytest.raises(ValueError, match=r"^delay\.tau: got .* GiB per world; allowed: at most "
+                                         r"2 GiB"):
+        get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": (most + 1) * dt},
+                     duration=2e5)
+
+
+@pytest.mark.parametrize(("overrides", "field"), [
+    ({"delay": {"kind": "uniform", "tau_min": 0.0, "tau_max": 1.8e5}}, "delay.tau_max"),
+    ({"delay": {"kind": "per_link", "tau_min": 0.0, "tau_max": 1.8e5}}, "delay.tau_max"),
+    ({"delay": {"kind": "acoustic", "max_range": 2.7e8}}, "delay.max_range"),
+    ({"randomisation": {"delay_kinds": ["uniform"], "tau_range": [0.0, 1.8e5]}},
+     "randomisation.tau_range"),
+    ({"delay": {"kind": "constant", "tau": 1e7}}, "scenario.duration"),
+])
+def test_the_message_names_the_field_that_sets_the_history(overrides, field):
+    with pytest.raises(ValueError, match=rf"^{field}: got .* GiB per world"):
+        get_scenario("paper-homogeneous", duration=2e5, **overrides)
+
+
+def test_randomisation_tau_range_counts_only_when_delays_are_drawn():
+    s = get_scenario("paper-homogeneous", randomisation={"tau_range": [0.0, 1e6]})
+    assert s.max_delay == 0.5
+    drawn = get_scenario("paper-random-delay")
+    assert drawn.max_delay == 1.5 and channel_ticks(drawn) == 31
+
+
+def test_neighbour_slots_at_most_the_other_nodes():
+    assert get_scenario("paper-homogeneous", neighbour_slots=4).neighbour_slots == 4
+    for k in (5, 10**6):
+        with pytest.raises(ValueError, match=rf"^scenario\.neighbour_slots: got {k}; allowed: "
+                                             r"an integer in 1\.\.4"):
+            get_scenario("paper-homogeneous", neighbour_slots=k)
+
+
+@pytest.mark.parametrize(("overrides", "fragment"), [
+    ({"n_followers": True}, "scenario.n_followers: got True"),
+    ({"substeps": True}, "scenario.substeps: got True"),
+    ({"neighbour_slots": True}, "scenario.neighbour_slots: got True"),
+    ({"dt": True}, "scenario.dt: got True"),
+    ({"initial_depth": False}, "initial_depth: got False"),
+    ({"lambda_v": True}, "lambda_v: got True"),
+    ({"nonlinear_gain": True}, "nonlinear_gain: got True"),
+    ({"topology": {"kind": "knn", "k": True}}, "topology.k: got True"),
+    ({"topology": {"clusters": False}}, "topology.clusters: got False"),
+    ({"delay": {"kind": "constant", "tau": True}}, "delay.tau: got True"),
+    ({"loss": {"kind": "bernoulli", "p": True}}, "loss.p: got True"),
+    ({"rewards": {"collision": True}}, "rewards.collision: got True"),
+    ({"n_followers": 4.0}, "scenario.n_followers: got 4.0"),
+])
+def test_bools_and_floats_are_not_integers(overrides, fragment):
+    with pytest.raises(ValueError) as info:
+        get_scenario("paper-homogeneous", **overrides)
+    assert fragment in str(info.value) and "allowed:" in str(info.value)
+
+
+def test_numpy_integers_are_integers():
+    s = get_scenario("paper-homogeneous", n_followers=np.int64(4), substeps=np.int32(2))
+    assert type(s.n_followers) is int and type(s.substeps) is int
+
+
+def test_dt_larger_than_the_episode_is_refused():
+    assert get_scenario("paper-homogeneous", dt=1.0, duration=1.0).max_steps == 1
+    with pytest.raises(ValueError, match=r"^scenario\.dt: got 2 s with duration 1 s; allowed: "
+                                         r"dt <= duration"):
+        get_scenario("paper-homogeneous", dt=2.0, duration=1.0)
+
+
+def test_graph_generators_refuse_before_allocating():
+    from auv_formation_env.comms import generators
+
+    generators._check_n(generators.MAX_NODES, 3, "ring")  # the bound itself is allowed
+    for build in (generators.line, generators.ring, generators.star, generators.complete):
+        with pytest.raises(ValueError, match=r"100000 nodes; .* 74\.5 GiB each"):
+            build(100_000)
+    with pytest.raises(ValueError, match=r"^n: got True"):
+        generators.ring(True)
+    with pytest.raises(ValueError, match=r"^1 \+ clusters \* cluster_size: got 1000001 nodes"):
+        generators.from_kind("hybrid", clusters=1000, cluster_size=1000)
+
+
+def test_maneuver_and_step_test_bounds_through_the_api():
+    from auv_formation_env.dynamics.maneuver import run_maneuver, step_response
+    from auv_formation_env.dynamics.vehicles import get_vehicle
+
+    spec = get_vehicle("remus100")
+    with pytest.raises(ValueError, match=r"^current: got .*allowed: a finite current of speed "
+                                         r"at most 5 m/s"):
+        run_maneuver(spec, 1000, 0, 0, 10.0, 0.05, current_ned=(0.0, 0.0, float("nan")))
+    for duration in (-1.0, 0.0, 0.01, 3601.0, float("inf")):
+        with pytest.raises(ValueError, match=r"^duration: got .* s; allowed: 0\.05 to 3600 s"):
+            step_response(spec, "yaw_rate", duration=duration)
+
+
+def test_atomic_write_errors_name_the_given_path_and_leave_the_old_file(tmp_path, monkeypatch):
+    import os
+
+    from auv_formation_env import atomic
+
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+
+    def full_disk(src, dst):
+        raise OSError(28, "No space left on device", str(src))
+
+    monkeypatch.setattr(atomic.os, "replace", full_disk)
+    with pytest.raises(OSError) as info:
+        atomic.atomic_write_text(target, "new\n")
+    assert str(info.value) == f"cannot write {target}: No space left on device"
+    assert ".tmp" not in str(info.value)
+    assert target.read_text() == "old\n"
+    assert sorted(os.listdir(tmp_path)) == ["out.csv"]  # the temporary file is gone
+    monkeypatch.undo()
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(OSError, match=r"cannot write .*folder: it is a directory$"):
+        atomic.atomic_write_text(tmp_path / "folder", "x")

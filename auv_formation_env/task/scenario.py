@@ -540,8 +540,8 @@ def _check_channel_memory(scenario: Scenario) -> None:
     raise ValueError(
         f"scenario.duration: got {scenario.duration:g} s: with a delay bound of "
         f"{scenario.max_delay:g} s the channel keeps {ticks} ticks of {scenario.dt:g} s, "
-        f"{gib:.1f} GiB per world; allowed: at most {limit} (a duration under "
-        f"{most_ticks * scenario.dt:g} s here, or a shorter delay)")
+        f"{gib:.1f} GiB per world; allowed: at most {limit} (a duration or a delay "
+        f"bound under {most_ticks * scenario.dt:g} s here)")
 
 
 # --- dict and TOML round trips --------------------------------------------------------------
