@@ -594,27 +594,23 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     return dataclasses.asdict(scenario)
 
 
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(float(value)) if isinstance(value, float) else str(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _plain(value: Any) -> Any:
+    """Plain TOML data: numpy scalars as Python numbers, tuples as lists, ``None`` left out."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items() if v is not None}
     if isinstance(value, (tuple, list)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def save_toml(scenario: Scenario, path: str | Path) -> None:
-    """Write the scenario as TOML (atomically); ``None`` values are left out."""
-    data = scenario_to_dict(scenario)
-    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items()
-             if k not in _SECTIONS and v is not None]
-    for section in _SECTIONS:
-        lines.append(f"\n[{section}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items() if v is not None]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    """Write the scenario as TOML (atomically, with tomli-w, so any string round-trips);
+    ``None`` values are left out."""
+    import tomli_w
+
+    atomic_write_text(path, tomli_w.dumps(_plain(scenario_to_dict(scenario))))
 
 
 def load_toml(path: str | Path) -> Scenario:
