@@ -183,8 +183,31 @@ def write_files(case: Case, root: Path) -> None:
         (root / name).write_text(content)
 
 
+class WorkStarted(Exception):
+    """Raised by the guards below: the command began its work before refusing the input."""
+
+
+def _refuse_work(*args, **kwargs):
+    raise WorkStarted("the command started its work before refusing the input")
+
+
+def guard_work(monkeypatch) -> None:
+    """Replace the first step of each command's real work with :class:`WorkStarted`, so a check
+    that regresses fails the test at once instead of running (or allocating) for real."""
+    import auv_formation_env.comms.generators as generators
+    import auv_formation_env.dynamics.maneuver as maneuver
+    import auv_formation_env.environment as environment
+    import auv_formation_env.reproduce as reproduce
+
+    monkeypatch.setattr(environment, "AUVFormationEnv", _refuse_work)
+    monkeypatch.setattr(maneuver, "rk4_step", _refuse_work)
+    monkeypatch.setattr(generators, "Topology", _refuse_work)
+    monkeypatch.setattr(reproduce, "reproduce", _refuse_work)
+
+
 def run_case(case: Case, root: Path, capsys, monkeypatch) -> tuple[int, str, str]:
-    """Run the command in process from ``root``; exit status, stdout and stderr."""
+    """Run the command in process from ``root``, its work guarded; exit status, stdout, stderr."""
+    guard_work(monkeypatch)
     monkeypatch.chdir(root)
     capsys.readouterr()
     code = main(list(case.argv))
@@ -397,3 +420,13 @@ def test_atomic_write_errors_name_the_given_path_and_leave_the_old_file(tmp_path
     (tmp_path / "folder").mkdir()
     with pytest.raises(OSError, match=r"cannot write .*folder: it is a directory$"):
         atomic.atomic_write_text(tmp_path / "folder", "x")
+
+
+def test_overwrite_replaces_an_earlier_output(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "m.csv").write_text("stale\n")
+    assert main(["maneuver", "--duration", "1", "--csv", "m.csv", "--overwrite"]) == 0
+    capsys.readouterr()
+    header = (tmp_path / "m.csv").read_text().splitlines()[0]
+    assert header.startswith("t,x,y,z,phi") and len((tmp_path / "m.csv").read_text()) > 100
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # no temporary file left
