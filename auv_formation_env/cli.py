@@ -40,6 +40,24 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _positive_float(text: str) -> float:
+    value = _finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"got {text}; allowed: a number > 0")
+    return value
+
+
+def _seed(text: str) -> int:
+    """A seed for numpy's generators: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r}; allowed: an integer >= 0") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"got {value}; allowed: an integer >= 0")
+    return value
+
+
 def _delay_setting(text: str):
     return text if text == "scenario" else _finite_float(text)
 
@@ -141,14 +159,11 @@ def _cmd_autopilot(args: argparse.Namespace) -> int:
 # --- demo: the main job until the evaluation harness lands ----------------------------------
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .dynamics.maneuver import ManeuverCase, run_maneuvers
+    from .dynamics.maneuver import ManeuverCase, run_maneuvers, validate_maneuvers
     from .dynamics.vehicles import VEHICLES
 
     if args.out:
         _check_output_dir("--out", Path(args.out), ["validation.json"], args.overwrite)
-    print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
-    print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
-          "integration)\n")
     cases, labels = [], []
     for spec in VEHICLES.values():
         top = spec.propeller.max_rpm
@@ -160,6 +175,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             labels.append((spec.name, "turn", round(top), rudder, 0))
         cases.append(ManeuverCase(spec, top, stern_deg=5))
         labels.append((spec.name, "dive", round(top), 0, 5))
+    validate_maneuvers(cases, args.duration, args.dt)
+    print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
+    print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
+          "integration)\n")
     results = run_maneuvers(cases, args.duration, args.dt)
     header = (f"{'vehicle':<16} {'test':<9} {'rpm':>5} {'rudder':>6} {'stern':>5} "
               f"{'speed m/s':>9} {'yaw deg/s':>9} {'radius m':>8} {'pitch deg':>9} "
@@ -222,10 +241,16 @@ def _load_adjacency(path: str):
     return Topology(a, directed=not np.array_equal(a, a.T), leader=0, name=Path(path).stem)
 
 
+#: Most nodes ``topology`` builds: it lists every link and computes every Laplacian eigenvalue
+#: (O(n^2) memory, O(n^3) time). Measured: a complete graph of 2000 nodes takes 19 s, 1.3 GB and
+#: prints 72 MB of JSON.
+TOPOLOGY_MAX_NODES = 2000
+
+
 def _cmd_topology(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .comms.generators import circle_layout, from_kind
+    from .comms.generators import MAX_NODES, circle_layout, dense_gib, from_kind
 
     if args.n is not None and (args.adjacency or args.kind in ("paper", "hybrid")):
         source = "--adjacency" if args.adjacency else f"--kind {args.kind}"
@@ -234,6 +259,14 @@ def _cmd_topology(args: argparse.Namespace) -> int:
         raise CliError(f"auv-formation topology: error: --n: got {args.n} with {source} "
                        f"({what}); allowed: --n only with line, ring, star, complete, knn, "
                        "random or proximity")
+    nodes = 1 + args.clusters * args.cluster_size if args.kind == "hybrid" else args.n
+    if not args.adjacency and nodes is not None and nodes > TOPOLOGY_MAX_NODES:
+        flag = "--clusters * --cluster-size + 1" if args.kind == "hybrid" else "--n"
+        need = f"; the graph alone needs {dense_gib(nodes):.3g} GiB" if nodes > MAX_NODES else ""
+        raise CliError(f"auv-formation topology: error: {flag}: got {nodes} nodes; allowed: at "
+                       f"most {TOPOLOGY_MAX_NODES} for this command, which lists every link and "
+                       f"every Laplacian eigenvalue (the library's generators take up to "
+                       f"{MAX_NODES}){need}")
     if args.plot:
         _check_output_file("--plot", Path(args.plot), args.overwrite)
     if args.adjacency:
@@ -497,8 +530,8 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--k", type=int, default=2, help="knn: neighbours")
     topo.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
     topo.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
-    topo.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
-    topo.add_argument("--seed", type=int, default=0)
+    topo.add_argument("--area", type=_positive_float, default=1000.0, help="square side (m)")
+    topo.add_argument("--seed", type=_seed, default=0)
     topo.add_argument("--plot", help="write a picture of the graph (PNG)")
     topo.add_argument("--overwrite", action="store_true", help="replace an existing --plot file")
     topo.add_argument("--json", action="store_true")
@@ -526,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--policy", default="paper-consensus",
                      help="a policy name (listed in auv-formation --help) or ppo:PATH")
     sim.add_argument("--delay", type=_finite_float, help="constant delay tau (s)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=_seed, default=0)
     sim.add_argument("--duration", type=_finite_float, help="episode length (s)")
     sim.add_argument("--out", help="folder for trajectories.csv, metrics.json and figures")
     sim.add_argument("--overwrite", action="store_true", help="replace earlier outputs in --out")
@@ -535,7 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce-paper", help="the paper's §4 runs, with contrasts")
     rep.add_argument("--out", default="paper-reproduction", help="output folder")
-    rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument("--seed", type=_seed, default=0)
     rep.add_argument("--overwrite", action="store_true", help="replace an earlier reproduction")
     rep.set_defaults(func=_cmd_reproduce)
 

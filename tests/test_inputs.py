@@ -130,11 +130,28 @@ CASES = (
          "scenario.dt: got True; allowed: a finite number > 0",
          files=(("booldt.toml", 'name = "booldt"\ndt = true\n'),)),
     Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
-         "n: got 100000 nodes; allowed: 3..10001 for a ring graph (its dense (n, n) matrices "
-         "would need 74.5 GiB each)"),
+         "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
+         "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "
+         "alone needs 74.5 GiB"),
+    Case("a graph too large to list", ("topology", "--kind", "complete", "--n", "2001"),
+         "--n: got 2001 nodes; allowed: at most 2000 for this command"),
     Case("a hybrid fleet too large", ("topology", "--kind", "hybrid", "--clusters", "1000",
                                       "--cluster-size", "1000"),
-         "1 + clusters * cluster_size: got 1000001 nodes; allowed: 2..10001"),
+         "--clusters * --cluster-size + 1: got 1000001 nodes; allowed: at most 2000"),
+    Case("an edge probability that can never give a connected graph",
+         ("topology", "--kind", "random", "--n", "2000", "--p", "0.0001"),
+         "p: got 0.0001 on 2000 nodes: a draw has about 200 edges where a connected graph needs "
+         "1999"),
+    Case("a negative seed", ("simulate", "--seed", "-1"),
+         "argument --seed: got -1; allowed: an integer >= 0"),
+    Case("a non-positive area", ("topology", "--kind", "knn", "--area", "-5"),
+         "argument --area: got -5; allowed: a number > 0"),
+    Case("a manoeuvre whose time series outgrows the memory bound",
+         ("maneuver", "--duration", "1e5", "--dt", "0.02"),
+         "duration: got 100000 s at dt 0.02 s: 5000001 samples of 1 manoeuvre need 1.2 GiB; "
+         "allowed: at most 1 GiB"),
+    Case("a demo whose time series outgrows the memory bound", ("demo", "--duration", "20000"),
+         "duration: got 20000 s at dt 0.05 s: 400001 samples of 12 manoeuvres need 1.1 GiB"),
     Case("--n where the graph kind fixes the size", ("topology", "--kind", "paper", "--n", "7"),
          "--n: got 7 with --kind paper (a 5-node graph)"),
     Case("an ocean current beyond any real one", ("maneuver", "--current-north", "1e6"),
@@ -245,13 +262,16 @@ The bounds behind them:
   field (`delay.tau`, `delay.tau_max`, `delay.max_range`, `randomisation.tau_range`) or
   `duration`, whichever sets `H`.
 - **Episode length**: at most 10^7 steps (`duration / dt`), and `dt <= duration`.
-- **Graphs**: at most 10,001 nodes (10,000 followers and the leader); the generators hold dense
-  (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes).
+- **Graphs**: at most 10,001 nodes in the library (10,000 followers and the leader); the
+  generators hold dense (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes). The
+  `topology` command, which lists every link and every Laplacian eigenvalue, takes at most 2000
+  (a complete graph of 2000 nodes: 19 s, 1.3 GB, 72 MB of JSON). A random graph whose edge
+  probability leaves too few edges for a connected graph is refused instead of redrawn.
 - **Neighbour slots**: at most `n_followers`, the other nodes a follower can hear.
 - **Integers and numbers**: `true` and `false` are neither, in any field; numpy integers are
   integers.
-- **Currents** (`maneuver`): a speed of at most 5 m/s. **Step tests** (`autopilot`): one step
-  (0.05 s) to 3600 s.
+- **Manoeuvres** (`maneuver`, `demo`): a current speed of at most 5 m/s; time series of at most
+  1 GiB. **Step tests** (`autopilot`): one step (0.05 s) to 3600 s. **Seeds**: integers >= 0.
 - **Outputs**: `simulate --out`, `demo --out`, `maneuver --csv`, `topology --plot` and
   `reproduce-paper --out` refuse to replace earlier outputs unless `--overwrite` is given
   (`evaluate` continues an earlier sweep only with `--resume`). Paths are checked before the

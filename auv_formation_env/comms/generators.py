@@ -5,6 +5,8 @@ Every random generator takes an explicit ``numpy.random.Generator``; none touche
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .topology import Topology
@@ -122,6 +124,8 @@ def random_connected(
     _check_n(n, 2, "random")
     if not (0 < p <= 1):
         raise ValueError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
+    if not repair:
+        _check_connectable(n, p, max_tries)
     for _ in range(1 if repair else max_tries):
         upper = np.triu(rng.random((n, n)) < p, k=1)
         a = (upper | upper.T).astype(float)
@@ -137,6 +141,22 @@ def random_connected(
         j = rng.choice(np.nonzero(labels == label)[0])
         a[i, j] = a[j, i] = 1.0
     return Topology(a, leader=0, name=f"random-{n}-p{p:g}-repaired")
+
+
+def _check_connectable(n: int, p: float, tries: int) -> None:
+    """Refuse a p so small that no draw of G(n, p) can be expected to be connected, instead of
+    redrawing ``tries`` times. A connected graph needs n - 1 edges; the edge count is binomial
+    with mean m = p n (n - 1) / 2, and by the Chernoff bound P(edges >= n - 1) <=
+    exp(-m) (e m / (n - 1))^(n - 1) when m < n - 1. Refused when ``tries`` times that is below
+    1e-6."""
+    need, mean = n - 1, p * n * (n - 1) / 2
+    if mean >= need:
+        return
+    log_bound = -mean + need * (1.0 + math.log(mean / need))
+    if math.log(tries) + log_bound < math.log(1e-6):
+        raise ValueError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
+                         f"connected graph needs {need}; allowed: p well above {2 / n:.3g} "
+                         "(about ln(n) / n), or repair=True")
 
 
 def _components(a: np.ndarray) -> np.ndarray:

@@ -63,6 +63,10 @@ def validate_maneuver(
         raise ValueError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
 
 
+#: Most memory (bytes) the time series of a batch of manoeuvres may take: the states and the
+#: table, float64, for every sample of every manoeuvre.
+MAX_SERIES_BYTES = 2**30
+
 #: Largest current speed a manoeuvre accepts (m/s). The Gulf Stream's core runs at about
 #: 2.5 m/s, and only a few tidal narrows run faster; 5 m/s is also twice a REMUS 100's top speed
 #: (about 2.5 m/s), beyond which the vehicle only drifts and the hull model is outside its data.
@@ -105,6 +109,28 @@ def run_maneuver(
     )[0]
 
 
+def validate_maneuvers(
+    cases: list[ManeuverCase],
+    duration: float,
+    dt: float,
+    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> None:
+    """Raise ``ValueError`` for the first bad argument of :func:`run_maneuvers`, before any work:
+    each case, the current, and the memory of the time series."""
+    for case in cases:
+        validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
+    validate_current(current_ned)
+    samples = round(duration / dt) + 1
+    per_sample = len(cases) * (fossen6dof.STATE.size + len(MANEUVER_COLUMNS)) * 8
+    if samples * per_sample > MAX_SERIES_BYTES:
+        most = (MAX_SERIES_BYTES // per_sample - 1) * dt
+        raise ValueError(f"duration: got {duration:g} s at dt {dt:g} s: {samples} samples of "
+                         f"{len(cases)} manoeuvre{'s' if len(cases) > 1 else ''} need "
+                         f"{samples * per_sample / 2**30:.1f} GiB; allowed: at most "
+                         f"{MAX_SERIES_BYTES / 2**30:g} GiB (a duration under {most:.0f} s at "
+                         "this dt)")
+
+
 def run_maneuvers(
     cases: list[ManeuverCase],
     duration: float,
@@ -112,9 +138,7 @@ def run_maneuvers(
     current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> list[ManeuverResult]:
     """Several manoeuvres at once, one vehicle each, batched along the agent axis."""
-    for case in cases:
-        validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
-    validate_current(current_ned)
+    validate_maneuvers(cases, duration, dt, current_ned)
     params = fossen6dof.Fossen6DofParams.from_specs([c.spec for c in cases], current=current_ned)
     command = np.array(
         [[[math.radians(c.rudder_deg), math.radians(c.stern_deg), c.rpm] for c in cases]]
