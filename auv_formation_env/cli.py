@@ -613,6 +613,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"auv-formation: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:  # a size no check foresaw: still one line, not a traceback
+        print("auv-formation: error: out of memory; allowed: smaller sizes (see "
+              "docs/bad-inputs.md for the bounds)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -450,3 +450,17 @@ def test_overwrite_replaces_an_earlier_output(tmp_path, capsys, monkeypatch):
     header = (tmp_path / "m.csv").read_text().splitlines()[0]
     assert header.startswith("t,x,y,z,phi") and len((tmp_path / "m.csv").read_text()) > 100
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # no temporary file left
+
+
+def test_an_unforeseen_memory_error_is_still_one_line(tmp_path, capsys, monkeypatch):
+    import auv_formation_env.comms.generators as generators
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(generators, "Topology", exhausted)
+    monkeypatch.chdir(tmp_path)
+    assert main(["topology", "--kind", "ring"]) == 2
+    err = capsys.readouterr().err
+    assert err == ("auv-formation: error: out of memory; allowed: smaller sizes (see "
+                   "docs/bad-inputs.md for the bounds)\n")

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import tarfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -63,9 +64,25 @@ def test_help_lists_every_scenario_and_policy(capsys):
     assert "--overwrite" in out and "--version" in out
 
 
-def test_py_typed_ships_with_the_package():
+def test_py_typed_ships_with_the_package(tmp_path):
     assert (ROOT / "auv_formation_env" / "py.typed").is_file()
     assert "py.typed" in PYPROJECT["tool"]["setuptools"]["package-data"]["auv_formation_env"]
+    source = copy_source(tmp_path / "source")
+    code = f"from setuptools import build_meta; print(build_meta.build_wheel({str(tmp_path)!r}))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=source, capture_output=True,
+                         text=True, check=True)
+    with zipfile.ZipFile(tmp_path / out.stdout.strip().splitlines()[-1]) as wheel:
+        names = set(wheel.namelist())
+    assert "auv_formation_env/py.typed" in names
+    assert "auv_formation_env/shipped/ppo-paper/model.zip" in names
+
+
+def copy_source(target: Path) -> Path:
+    """The project tree without VCS and build leftovers, so building never touches ROOT."""
+    shutil.copytree(ROOT, target, ignore=shutil.ignore_patterns(
+        ".git", "__pycache__", "*.egg-info", ".pytest_cache", ".ruff_cache", ".venv", "dist",
+        "build", "runs"))
+    return target
 
 
 def test_tomli_is_declared_for_python_before_3_11_and_used_there(tmp_path):
@@ -85,10 +102,7 @@ def test_tomli_is_declared_for_python_before_3_11_and_used_there(tmp_path):
 
 
 def test_sdist_contains_what_the_tests_import(tmp_path):
-    source = tmp_path / "source"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
-        ".git", "__pycache__", "*.egg-info", ".pytest_cache", ".ruff_cache", ".venv", "dist",
-        "build", "runs"))
+    source = copy_source(tmp_path / "source")
     dist = tmp_path / "dist"
     code = f"from setuptools import build_meta; print(build_meta.build_sdist({str(dist)!r}))"
     out = subprocess.run([sys.executable, "-c", code], cwd=source, capture_output=True,
