@@ -259,6 +259,11 @@ def _cmd_topology(args: argparse.Namespace) -> int:
         raise CliError(f"auv-formation topology: error: --n: got {args.n} with {source} "
                        f"({what}); allowed: --n only with line, ring, star, complete, knn, "
                        "random or proximity")
+    for flag, value, kind in (("--k", args.k, "knn"), ("--p", args.p, "random")):
+        if value is not None and (args.adjacency or args.kind != kind):
+            source = "--adjacency" if args.adjacency else f"--kind {args.kind}"
+            raise CliError(f"auv-formation topology: error: {flag}: got {value:g} with {source}, "
+                           f"which does not use it; allowed: {flag} only with --kind {kind}")
     nodes = 1 + args.clusters * args.cluster_size if args.kind == "hybrid" else args.n
     if not args.adjacency and nodes is not None and nodes > TOPOLOGY_MAX_NODES:
         flag = "--clusters * --cluster-size + 1" if args.kind == "hybrid" else "--n"
@@ -275,7 +280,7 @@ def _cmd_topology(args: argparse.Namespace) -> int:
     else:
         topo, positions = from_kind(
             args.kind, n=5 if args.n is None else args.n, rng=np.random.default_rng(args.seed),
-            k=args.k, p=args.p,
+            k=2 if args.k is None else args.k, p=0.3 if args.p is None else args.p,
             comm_range=args.range, area=args.area, clusters=args.clusters,
             cluster_size=args.cluster_size, member_links=args.member_links,
         )
@@ -527,8 +532,8 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--cluster-size", type=int, default=12,
                       help="hybrid: vehicles per cluster, its pilot included")
     topo.add_argument("--member-links", choices=["none", "all", "range"], default="none")
-    topo.add_argument("--k", type=int, default=2, help="knn: neighbours")
-    topo.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
+    topo.add_argument("--k", type=int, help="knn: neighbours (default 2)")
+    topo.add_argument("--p", type=_finite_float, help="random: edge probability (default 0.3)")
     topo.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
     topo.add_argument("--area", type=_positive_float, default=1000.0, help="square side (m)")
     topo.add_argument("--seed", type=_seed, default=0)

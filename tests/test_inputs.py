@@ -154,6 +154,11 @@ CASES = (
          "duration: got 20000 s at dt 0.05 s: 400001 samples of 12 manoeuvres need 1.1 GiB"),
     Case("--n where the graph kind fixes the size", ("topology", "--kind", "paper", "--n", "7"),
          "--n: got 7 with --kind paper (a 5-node graph)"),
+    Case("--k where the graph kind does not use it", ("topology", "--kind", "star", "--k", "5"),
+         "--k: got 5 with --kind star, which does not use it; allowed: --k only with --kind knn"),
+    Case("--p where the graph kind does not use it", ("topology", "--kind", "ring", "--p", "0.5"),
+         "--p: got 0.5 with --kind ring, which does not use it; allowed: --p only with --kind "
+         "random"),
     Case("an ocean current beyond any real one", ("maneuver", "--current-north", "1e6"),
          "--current-north: got 1e+06 m/s; allowed: -5 to 5 m/s"),
     Case("a current whose speed is too large", ("maneuver", "--current-north", "4",
