@@ -118,11 +118,6 @@ def ring_ticks(max_delay: float, dt: float, max_steps: int) -> int:
     return min(delay_ticks(max_delay, dt), max_steps) + 1
 
 
-def channel_bytes(ring: int, n_nodes: int, links: int, payload: int) -> int:
-    """Bytes one world's channel allocates (history, weight history and schedule rings)."""
-    return ring * 8 * (n_nodes * payload + 2 * links) + 8 * links * (2 * payload + 6)
-
-
 @dataclass(frozen=True)
 class ChannelView:
     """What the receivers hold now, per ``(world, link)``; read-only views, valid until the next

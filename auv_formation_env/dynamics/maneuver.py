@@ -63,6 +63,27 @@ def validate_maneuver(
         raise ValueError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
 
 
+#: Most memory (bytes) the time series of a batch of manoeuvres may take: the states and the
+#: table, float64, for every sample of every manoeuvre.
+MAX_SERIES_BYTES = 2**30
+
+#: Largest current speed a manoeuvre accepts (m/s). The Gulf Stream's core runs at about
+#: 2.5 m/s, and only a few tidal narrows run faster; 5 m/s is also twice a REMUS 100's top speed
+#: (about 2.5 m/s), beyond which the vehicle only drifts and the hull model is outside its data.
+MAX_CURRENT = 5.0
+
+
+def validate_current(current_ned: tuple[float, float, float]) -> None:
+    """Raise ``ValueError`` unless the current (north, east, down; m/s) is finite and its speed is
+    at most :data:`MAX_CURRENT`."""
+    values = tuple(float(v) for v in current_ned)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values) or (
+        math.hypot(*values) > MAX_CURRENT
+    ):
+        raise ValueError(f"current: got {current_ned!r} m/s (north, east, down); allowed: a "
+                         f"finite current of speed at most {MAX_CURRENT:g} m/s")
+
+
 @dataclass(frozen=True)
 class ManeuverCase:
     """One open-loop manoeuvre: a vehicle and its constant commands (angles in degrees)."""
@@ -88,6 +109,28 @@ def run_maneuver(
     )[0]
 
 
+def validate_maneuvers(
+    cases: list[ManeuverCase],
+    duration: float,
+    dt: float,
+    current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> None:
+    """Raise ``ValueError`` for the first bad argument of :func:`run_maneuvers`, before any work:
+    each case, the current, and the memory of the time series."""
+    for case in cases:
+        validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
+    validate_current(current_ned)
+    samples = round(duration / dt) + 1
+    per_sample = len(cases) * (fossen6dof.STATE.size + len(MANEUVER_COLUMNS)) * 8
+    if samples * per_sample > MAX_SERIES_BYTES:
+        most = (MAX_SERIES_BYTES // per_sample - 1) * dt
+        raise ValueError(f"duration: got {duration:g} s at dt {dt:g} s: {samples} samples of "
+                         f"{len(cases)} manoeuvre{'s' if len(cases) > 1 else ''} need "
+                         f"{samples * per_sample / 2**30:.1f} GiB; allowed: at most "
+                         f"{MAX_SERIES_BYTES / 2**30:g} GiB (a duration under {most:.0f} s at "
+                         "this dt)")
+
+
 def run_maneuvers(
     cases: list[ManeuverCase],
     duration: float,
@@ -95,8 +138,7 @@ def run_maneuvers(
     current_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> list[ManeuverResult]:
     """Several manoeuvres at once, one vehicle each, batched along the agent axis."""
-    for case in cases:
-        validate_maneuver(case.spec, case.rpm, case.rudder_deg, case.stern_deg, duration, dt)
+    validate_maneuvers(cases, duration, dt, current_ned)
     params = fossen6dof.Fossen6DofParams.from_specs([c.spec for c in cases], current=current_ned)
     command = np.array(
         [[[math.radians(c.rudder_deg), math.radians(c.stern_deg), c.rpm] for c in cases]]
@@ -161,6 +203,10 @@ def fit_circle_radius(xy: np.ndarray) -> float:
 
 # --- closed-loop step responses of the autopilots -------------------------------------------
 
+#: Longest step test (s): the loops settle within a minute or two, and the test integrates
+#: step by step in Python (about 72,000 steps at dt = 0.05 s).
+MAX_STEP_DURATION = 3600.0
+
 STEP_TESTS = {
     # name: (initial speed m/s, set-point description, step size, unit)
     "surge_speed": (1.5, 0.5, "m/s"),
@@ -185,6 +231,9 @@ def step_response(
     """
     if loop not in STEP_TESTS:
         raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
+    if not (math.isfinite(duration) and dt <= duration <= MAX_STEP_DURATION):
+        raise ValueError(f"duration: got {duration:g} s; allowed: {dt:g} to "
+                         f"{MAX_STEP_DURATION:g} s (at least one step of {dt:g} s)")
     gains = gains or AutopilotGains()
     speed0, step, unit = STEP_TESTS[loop]
     params = fossen6dof.Fossen6DofParams.from_specs([spec])
