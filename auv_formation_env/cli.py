@@ -357,7 +357,7 @@ SIMULATE_FILES = ("trajectories.csv", "metrics.json", "top_view.png", "view_3d.p
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
-    from .simulation import episode_metrics, run_episode, write_outputs
+    from .simulation import end_summary, episode_metrics, run_episode, write_outputs
     from .task.scenario import get_scenario, load_toml
 
     if args.delay is not None and args.delay < 0:
@@ -382,6 +382,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,
                "delay": args.delay, **episode_metrics(episode, scenario.dt,
                                                       scenario.success_threshold)}
+    if episode.ended_by != "horizon":
+        print(f"auv-formation simulate: warning: the episode ended before the horizon "
+              f"({scenario.duration:g} s): {end_summary(episode)}", file=sys.stderr)
     if args.out:
         written = write_outputs(episode, metrics, Path(args.out),
                                 f"{scenario.name}, {args.policy}")

@@ -66,3 +66,32 @@ def test_vec_env_terminal_infos_say_how_each_world_ended():
             seen.add(infos[k]["ended_by"])
             assert infos[k]["steps"] >= 1 and infos[k]["end_time"] > 0
     assert seen == {"left_region", "horizon"}
+
+
+def test_simulate_says_how_the_episode_ended_in_json_csv_and_stderr(tmp_path, capsys):
+    import json
+
+    from auv_formation_env.cli import main
+    from auv_formation_env.task.scenario import save_toml
+
+    path = tmp_path / "trial.toml"
+    save_toml(get_scenario("paper-homogeneous", **REMUS_TRIAL), path)
+    assert main(["simulate", "--scenario", str(path), "--policy", "predictor", "--json",
+                 "--out", str(tmp_path / "out")]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["ended_by"] == "collision" and result["steps"] == 164
+    assert result["end_time"] == pytest.approx(8.2) and result["converged"] is None
+    assert result["end_detail"] == ["follower_0", "follower_1"]
+    warning = captured.err.strip().splitlines()
+    assert len(warning) == 1 and "ended before the horizon (60 s)" in warning[0]
+    assert "collision between follower_0 and follower_1" in warning[0]
+    header = (tmp_path / "out" / "trajectories.csv").read_text().splitlines()[0]
+    assert header == "# ended_by=collision end_time=8.2 s steps=164 (collision between " \
+                     "follower_0 and follower_1)"
+    # an episode that reaches the horizon says so too, and warns of nothing
+    assert main(["simulate", "--policy", "predictor", "--duration", "2", "--json"]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["ended_by"] == "horizon" and result["steps"] == 40
+    assert isinstance(result["converged"], bool) and captured.err == ""
