@@ -2,14 +2,16 @@
 
 Every episode is a job with a stable id. For a given seed every policy meets identical conditions,
 because the environment draws initial states, topology, every delay and every drop from the seed
-alone. The unit of work is a *cell*: the jobs (seeds) that share a policy, scenario, delay setting
-and topology (:func:`run_cell`). Cells run in worker processes (or Ray tasks); each finished cell's
-rows are appended, flushed, to ``episodes.partial.csv``, so an interrupted sweep loses at most the
-cells in flight. At the end the rows are sorted into canonical job order and ``episodes.csv`` is
-written atomically, once. ``manifest.json`` records what the sweep is; ``resume=True`` refuses a
-sweep that differs from it, discards a cut or malformed trailing row, and runs only what is missing,
-so a resumed sweep gives the same bytes as an uninterrupted one. ``report.md`` and
-``robustness.png`` summarise the sweep with intervals that respect each metric's range.
+alone. A *cell* is the jobs (seeds) that share a policy, scenario, delay setting and topology: the
+report's unit. The unit of work is larger: the jobs that share a policy and a scenario run as the
+worlds of one batch, each world with its own delay and graph (:func:`run_unit`), in worker
+processes (or Ray tasks); each finished unit's rows are appended, flushed, to
+``episodes.partial.csv``, so an interrupted sweep loses at most the units in flight. At the end
+the rows are sorted into canonical job order and ``episodes.csv`` is written atomically, once.
+``manifest.json`` records what the sweep is; ``resume=True`` refuses a sweep that differs from it,
+discards a cut or malformed trailing row, and runs only what is missing, so a resumed sweep gives
+the same bytes as an uninterrupted one. ``report.md`` and ``robustness.png`` summarise the sweep
+with intervals that respect each metric's range.
 """
 
 from __future__ import annotations
@@ -158,10 +160,32 @@ def cells(jobs: list[dict]) -> list[list[dict]]:
     return list(groups.values())
 
 
+def unit_key(job: dict) -> tuple:
+    """What the worlds of one batch share: the policy and the scenario (delays, graphs and seeds
+    are each world's own conditions)."""
+    return (job["policy"], job["scenario"])
+
+
+#: Most worlds in one batch: bounds a worker's memory and lets a sweep spread over workers.
+MAX_BATCH = 256
+
+
+def units(jobs: list[dict]) -> list[list[dict]]:
+    """``jobs`` grouped by policy and scenario, in order, each group cut into consecutive parts of
+    at most :data:`MAX_BATCH` worlds: the batches that workers run."""
+    groups: dict[tuple, list[dict]] = {}
+    for job in jobs:
+        groups.setdefault(unit_key(job), []).append(job)
+    out = []
+    for group in groups.values():
+        out += [group[k:k + MAX_BATCH] for k in range(0, len(group), MAX_BATCH)]
+    return out
+
+
 def work_units(todo: list[list[dict]], workers: int) -> list[list[dict]]:
-    """The lists of jobs handed to workers: whole cells, or, when there are fewer cells than
-    workers, each cell cut into near-equal consecutive parts so that every worker has one. Every
-    unit still shares one cell, so a batched core can run it as the worlds of one batch."""
+    """The lists of jobs handed to workers: the given units (:func:`units`), or, when there are
+    fewer than workers, each cut into near-equal consecutive parts so that every worker has one.
+    A part of a unit is still a unit (one policy and scenario)."""
     if not todo or len(todo) >= workers:
         return todo
     parts = math.ceil(workers / len(todo))
@@ -267,7 +291,7 @@ def graph_margin(adjacency) -> float:
 
 
 def run_job(job: dict, duration: float, overrides: dict) -> dict:
-    """One episode on its own (the reference that :func:`run_cell` equals, bit for bit)."""
+    """One episode on its own (the reference that :func:`run_unit` equals, bit for bit)."""
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
     from .simulation import run_episode
@@ -279,25 +303,31 @@ def run_job(job: dict, duration: float, overrides: dict) -> dict:
     return episode_row(job, episode, scenario)
 
 
-def run_cell(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
-    """The unit of work: the jobs of one sweep cell (one policy, scenario, delay setting and
-    topology; the seeds differ), run as the worlds of one batch, returning their rows in the
-    order given. Each row equals :func:`run_job`'s for that job, byte for byte (worlds are
-    independent, and policies keep their memory per row; tested)."""
+def run_unit(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
+    """The unit of work: jobs that share a policy and a scenario (any delays, graphs and seeds,
+    see :func:`units`), run as the worlds of one batch, each world with its own job's delay and
+    graph. Returns their rows in the order given; each equals :func:`run_job`'s for that job,
+    byte for byte (worlds are independent, and policies keep their memory per row; tested)."""
     from .policies import resolve_policy
     from .simulation import run_episodes
 
-    if len({cell_key(job) for job in jobs}) > 1:
-        raise ValueError(f"jobs: got jobs of {len({cell_key(j) for j in jobs})} cells; "
-                         "allowed: the jobs of one cell (see cells())")
-    first = jobs[0]
-    scenario = _scenario_for(first["scenario"], first["topology"], first["delay"], duration,
-                             overrides)
-    policy = resolve_policy(first["policy"], scenario.neighbour_slots, scenario.max_acceleration,
-                            scenario)
-    episodes = run_episodes(scenario, policy, [int(job["seed"]) for job in jobs])
+    if len({unit_key(job) for job in jobs}) > 1:
+        raise ValueError(f"jobs: got jobs of {len({unit_key(j) for j in jobs})} policy and "
+                         "scenario pairs; allowed: the jobs of one (see units())")
+    built: dict[tuple, object] = {}
+    scenarios = []
+    for job in jobs:
+        key = (job["topology"], _delay_label(job["delay"]))
+        if key not in built:
+            built[key] = _scenario_for(job["scenario"], job["topology"], job["delay"], duration,
+                                       overrides)
+        scenarios.append(built[key])
+    first = scenarios[0]
+    policy = resolve_policy(jobs[0]["policy"], first.neighbour_slots, first.max_acceleration,
+                            first)
+    episodes = run_episodes(first, policy, [int(job["seed"]) for job in jobs], scenarios)
     return [episode_row(job, episode, scenario)
-            for job, episode in zip(jobs, episodes, strict=True)]
+            for job, episode, scenario in zip(jobs, episodes, scenarios, strict=True)]
 
 
 def _init_worker() -> None:
@@ -547,11 +577,11 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     order = [job["job"] for job in jobs]
     working = out / WORKING
     write_rows(working, rows, order)  # what is done, with a whole last row to append after
-    todo = cells([job for job in jobs if job["job"] not in rows])
+    todo = units([job for job in jobs if job["job"] not in rows])
     bar = _progress(len(jobs), len(rows), progress)
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \
-                contextlib.closing(_run_cells(todo, sweep, workers, backend)) as results:
+                contextlib.closing(_run_units(todo, sweep, workers, backend)) as results:
             for cell_rows in results:
                 handle.write("".join(_row_line(row) for row in cell_rows))
                 handle.flush()  # a killed run keeps every finished cell
@@ -566,24 +596,24 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     return path
 
 
-def _run_cells(todo: list[list[dict]], sweep: Sweep, workers: int,
+def _run_units(todo: list[list[dict]], sweep: Sweep, workers: int,
                backend: str) -> Iterator[list[dict]]:
     """Yield each cell's rows as it finishes."""
     if backend == "ray":
-        yield from _run_cells_on_ray(work_units(todo, workers), sweep, workers)
+        yield from _run_units_on_ray(work_units(todo, workers), sweep, workers)
     elif workers == 1 or sum(len(cell) for cell in todo) <= 1:
         for cell in todo:
-            yield run_cell(cell, sweep.duration, sweep.overrides)
+            yield run_unit(cell, sweep.duration, sweep.overrides)
     else:
-        units = work_units(todo, workers)
-        yield from _run_cells_in_processes(units, sweep, min(workers, len(units)))
+        parts = work_units(todo, workers)
+        yield from _run_units_in_processes(parts, sweep, min(workers, len(parts)))
 
 
-def _run_cells_in_processes(todo: list[list[dict]], sweep: Sweep,
+def _run_units_in_processes(todo: list[list[dict]], sweep: Sweep,
                             workers: int) -> Iterator[list[dict]]:
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker)
     try:
-        futures = [pool.submit(run_cell, cell, sweep.duration, sweep.overrides) for cell in todo]
+        futures = [pool.submit(run_unit, cell, sweep.duration, sweep.overrides) for cell in todo]
         for future in as_completed(futures):
             yield future.result()
     except BaseException:  # Ctrl-C, a failed cell, or the caller stopping early
@@ -599,12 +629,12 @@ def _run_cells_in_processes(todo: list[list[dict]], sweep: Sweep,
     pool.shutdown()
 
 
-def _cell_in_worker(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
+def _unit_in_worker(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
     _init_worker()
-    return run_cell(jobs, duration, overrides)
+    return run_unit(jobs, duration, overrides)
 
 
-def _run_cells_on_ray(todo: list[list[dict]], sweep: Sweep,
+def _run_units_on_ray(todo: list[list[dict]], sweep: Sweep,
                       workers: int) -> Iterator[list[dict]]:
     import ray
 
@@ -614,7 +644,7 @@ def _run_cells_on_ray(todo: list[list[dict]], sweep: Sweep,
                  configure_logging=False)
     pending = []
     try:
-        task = ray.remote(num_cpus=1)(_cell_in_worker)
+        task = ray.remote(num_cpus=1)(_unit_in_worker)
         pending = [task.remote(cell, sweep.duration, sweep.overrides) for cell in todo]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)

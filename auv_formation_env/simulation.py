@@ -96,15 +96,18 @@ def _episode(frames, actions_log, errors, separations, rewards, names, max_accel
                    conditions=conditions)
 
 
-def run_episodes(scenario: Any, policy: Any, seeds: list[int]) -> list[Episode]:
+def run_episodes(scenario: Any, policy: Any, seeds: list[int],
+                 conditions: list | None = None) -> list[Episode]:
     """One episode per seed, run as the worlds of one batch: each equals, bit for bit,
     :func:`run_episode` with that seed (worlds are independent, and a policy's memory is per
-    row). A world that ends early is restarted with its own seed and its later steps are
-    ignored, so it stays finite while the others finish."""
+    row). ``conditions`` optionally gives each world its own scenario, differing only in its
+    delay, loss and graph (see :class:`~.core.world.BatchedWorld`). A world that ends early is
+    restarted with its own seed and its later steps are ignored, so it stays finite while the
+    others finish."""
     from .core.task import collision_pair
     from .core.world import BatchedWorld
 
-    world = BatchedWorld(scenario, batch=len(seeds))
+    world = BatchedWorld(scenario, batch=len(seeds), conditions=conditions)
     obs = world.reset(list(seeds))
     conditions = world.episode_conditions()
     batch, agents = len(seeds), world.n_agents

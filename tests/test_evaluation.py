@@ -122,7 +122,7 @@ def test_action_level_override_composes_the_baselines(tmp_path, capsys):
 
 
 def test_batched_cells_give_the_csv_bytes_of_one_episode_at_a_time(tmp_path, monkeypatch):
-    """A cell's seeds run as the worlds of one batch; the CSV equals, byte for byte, the one
+    """A policy's cells run as the worlds of one batch; the CSV equals, byte for byte, the one
     written running every episode alone, for a stateful law, a random policy and a trained model,
     under drawn conditions, with episodes that end early among them."""
     from auv_formation_env import evaluation
@@ -133,7 +133,7 @@ def test_batched_cells_give_the_csv_bytes_of_one_episode_at_a_time(tmp_path, mon
                   topologies=("paper", "random"), seeds=(0, 1, 2), duration=1.0,
                   overrides={"region_radius": 11.5})
     evaluate(sweep, tmp_path / "batched", workers=1, progress=False)
-    monkeypatch.setattr(evaluation, "run_cell", lambda jobs, duration, overrides: [
+    monkeypatch.setattr(evaluation, "run_unit", lambda jobs, duration, overrides: [
         evaluation.run_job(job, duration, overrides) for job in jobs])
     evaluate(sweep, tmp_path / "alone", workers=1, progress=False)
     batched = (tmp_path / "batched" / "episodes.csv").read_bytes()

@@ -29,7 +29,7 @@ from auv_formation_env.evaluation import (
     max_workers,
     mean_interval,
     proportion_interval,
-    run_cell,
+    run_unit,
 )
 
 TINY = ["--policies", "paper-consensus", "zero", "--delays", "0", "--topologies", "paper",
@@ -63,13 +63,13 @@ def _files(folder: Path) -> dict[str, bytes]:
 def _count_episodes(monkeypatch) -> list[str]:
     """Record the jobs the harness runs (in-process, --workers 1)."""
     ran: list[str] = []
-    real = evaluation.run_cell
+    real = evaluation.run_unit
 
     def counting(jobs, duration, overrides):
         ran.extend(job["job"] for job in jobs)
         return real(jobs, duration, overrides)
 
-    monkeypatch.setattr(evaluation, "run_cell", counting)
+    monkeypatch.setattr(evaluation, "run_unit", counting)
     return ran
 
 
@@ -239,37 +239,38 @@ def test_the_csv_is_written_once_and_rows_are_appended(tmp_path, monkeypatch):
     assert written.count(EPISODES) == 1 and written.count(WORKING) == 1
 
 
-def test_the_unit_of_work_is_a_cell(tmp_path, monkeypatch):
+def test_the_unit_of_work_is_one_policy_and_scenario(tmp_path, monkeypatch):
     calls: list[list[dict]] = []
-    real = evaluation.run_cell
+    real = evaluation.run_unit
 
     def recording(jobs, duration, overrides):
         calls.append(jobs)
         return real(jobs, duration, overrides)
 
-    monkeypatch.setattr(evaluation, "run_cell", recording)
+    monkeypatch.setattr(evaluation, "run_unit", recording)
     sweep = Sweep(policies=("zero", "random"), delays=(0.0, 0.5), topologies=("paper", "ring"),
                   seeds=(3, 1, 2), duration=1.0)
     evaluate(sweep, tmp_path / "cells", workers=1, progress=False)
-    assert len(calls) == 2 * 2 * 2
+    assert len(calls) == 2  # one batch per policy: 2 delays x 2 graphs x 3 seeds worlds each
     for jobs in calls:
-        assert len({cell_key(job) for job in jobs}) == 1
-        assert [job["seed"] for job in jobs] == [3, 1, 2]
+        assert len({(job["policy"], job["scenario"]) for job in jobs}) == 1
+        assert len({cell_key(job) for job in jobs}) == 4 and len(jobs) == 12
+        assert [job["seed"] for job in jobs][:3] == [3, 1, 2]
     assert sorted(j["job"] for jobs in calls for j in jobs) == sorted(j["job"]
                                                                        for j in sweep.jobs())
-    with pytest.raises(ValueError, match="the jobs of one cell"):
-        run_cell(sweep.jobs()[:3], 1.0, {})  # seeds x policies: two policies, two cells
+    with pytest.raises(ValueError, match="allowed: the jobs of one"):
+        run_unit(sweep.jobs()[:3], 1.0, {})  # seeds x policies: two policies
 
 
 def test_fewer_cells_than_workers_are_cut_into_parts_of_one_cell():
     sweep = Sweep(policies=("zero",), delays=(0.0,), topologies=("paper",), seeds=tuple(range(5)))
-    todo = evaluation.cells(sweep.jobs())
+    todo = evaluation.units(sweep.jobs())
     assert evaluation.work_units(todo, 1) == todo
     units = evaluation.work_units(todo, 2)
     assert [[job["seed"] for job in unit] for unit in units] == [[0, 1], [2, 3, 4]]
     two = Sweep(policies=("zero", "random"), delays=(0.0,), topologies=("paper",),
                 seeds=tuple(range(5)))
-    units = evaluation.work_units(evaluation.cells(two.jobs()), 8)
+    units = evaluation.work_units(evaluation.units(two.jobs()), 8)
     assert len(units) == 2 * 4 and all(len({cell_key(j) for j in u}) == 1 for u in units)
     assert sorted(j["job"] for u in units for j in u) == sorted(j["job"] for j in two.jobs())
 

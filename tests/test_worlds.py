@@ -168,3 +168,27 @@ def test_batched_episodes_equal_single_runs_bit_for_bit_including_early_ends(pol
                       "formation_error", "min_separation", "rewards"):
             np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
         assert a.conditions == b.conditions
+
+
+def test_worlds_of_one_batch_can_hold_different_delays_and_graphs():
+    base = get_scenario("paper-homogeneous", duration=2.0)
+    variants = [base.with_overrides(delay={"kind": "constant", "tau": tau},
+                                    topology={"kind": kind})
+                for tau, kind in ((0.0, "ring"), (1.0, "star"), (0.5, "paper"))]
+    world = BatchedWorld(base, batch=3, conditions=variants)
+    world.reset([4, 5, 6])
+    singles = [BatchedWorld(v, 1) for v in variants]
+    for w, single in enumerate(singles):
+        single.reset([4 + w])
+    rng = np.random.default_rng(2)
+    for _ in range(base.max_steps):
+        actions = rng.uniform(-1, 1, (3, 4, 3))
+        result = world.step(actions)
+        for w, single in enumerate(singles):
+            np.testing.assert_array_equal(result.observation[w],
+                                          single.step(actions[w:w + 1]).observation[0])
+    kinds = [c["topology"]["kind"] for c in world.episode_conditions()]
+    assert kinds == ["ring", "star", "paper"]
+    with pytest.raises(ValueError, match=r"conditions\[1\]: differs from the batch's scenario "
+                                         "in dt"):
+        BatchedWorld(base, batch=2, conditions=[base, base.with_overrides(dt=0.1)])

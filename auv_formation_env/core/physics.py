@@ -70,7 +70,7 @@ class ReferenceTable:
         return self._values[ticks]
 
 
-def max_delay(scenario: Scenario) -> float:
+def scenario_max_delay(scenario: Scenario) -> float:
     """The largest delay any episode of the scenario can draw (s)."""
     bound = scenario.delay.build().max_delay
     r = scenario.randomisation
@@ -83,7 +83,7 @@ class Physics:
     """Fleet, reference, links and channel of ``worlds`` worlds; see the module docstring."""
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
-                 lead_agent: bool):
+                 lead_agent: bool, max_delay: float | None = None):
         self.scenario, self.worlds = scenario, worlds
         self.agent_nodes, self.lead_agent = agent_nodes, lead_agent
         self.n_agents = len(agent_nodes)
@@ -94,7 +94,8 @@ class Physics:
         self.links = LinkTable(worlds, scenario.n_nodes)
         config = ChannelConfig(dt=scenario.dt, period=scenario.period, phase=scenario.phase)
         self.channel = Channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
-                               ring_ticks(max_delay(scenario), scenario.dt, scenario.max_steps),
+                               ring_ticks(scenario_max_delay(scenario) if max_delay is None
+                                          else max_delay, scenario.dt, scenario.max_steps),
                                scenario.max_steps)
         self.ticks = np.zeros(worlds, dtype=np.int64)
         self.leader_start = np.zeros((worlds, 3))

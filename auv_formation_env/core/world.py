@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fleet import check_actions
-from ..task.scenario import Scenario
+from ..task.scenario import Scenario, scenario_to_dict
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
-from .physics import Physics, Snapshot
+from .physics import Physics, Snapshot, scenario_max_delay
 from .seeding import SEED_LIMIT, check_seed
 from .task import Task
 
@@ -41,24 +41,62 @@ class StepResult:
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
 
 
-class BatchedWorld:
-    """``batch`` worlds of one scenario; see the module docstring."""
+#: Scenario fields a world may set for itself (its conditions); every other field is shared by
+#: the worlds of a batch, because the arrays and the task are.
+CONDITIONS = ("name", "description", "delay", "loss", "topology", "randomisation")
 
-    def __init__(self, scenario: Scenario, batch: int = 1):
+
+class BatchedWorld:
+    """``batch`` worlds of one scenario; see the module docstring.
+
+    Args:
+        scenario: the scenario of every world, or the shared one when ``conditions`` is given.
+        batch: number of worlds.
+        conditions: optionally one scenario per world, differing from ``scenario`` only in their
+            conditions (:data:`CONDITIONS`: delay and loss models, graph, randomisation), so that
+            one batch can run several delays and graphs at once (the evaluation does).
+    """
+
+    def __init__(self, scenario: Scenario, batch: int = 1,
+                 conditions: Sequence[Scenario] | None = None):
         if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
             raise ValueError(f"batch: got {batch!r}; allowed: an integer >= 1")
         self.scenario = scenario
         self.batch = batch
+        self.conditions = self._check_conditions(scenario, batch, conditions)
         self.lead_agent = scenario.leader == "agent"
         self.n_agents = scenario.n_followers + int(self.lead_agent)
         # Agent a is graph node a + 1 (followers) or a (when the leader is agent 0).
         self.agent_nodes = np.arange(self.n_agents) + (0 if self.lead_agent else 1)
-        check_slots_for_every_draw(scenario, self.agent_nodes)
-        self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent)
+        for variant in {id(v): v for v in self.conditions}.values():
+            check_slots_for_every_draw(variant, self.agent_nodes)
+        self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
+                               max_delay=max(map(scenario_max_delay, self.conditions)))
         self.task = Task(scenario, batch, self.agent_nodes)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
         self._observation: np.ndarray | None = None
+
+    @staticmethod
+    def _check_conditions(scenario: Scenario, batch: int,
+                          conditions: Sequence[Scenario] | None) -> list[Scenario]:
+        if conditions is None:
+            return [scenario] * batch
+        conditions = list(conditions)
+        if len(conditions) != batch:
+            raise ValueError(f"conditions: got {len(conditions)} scenarios; allowed: one per "
+                             f"world ({batch})")
+        shared = {k: v for k, v in scenario_to_dict(scenario).items() if k not in CONDITIONS}
+        for w, variant in enumerate(conditions):
+            if not isinstance(variant, Scenario):
+                raise ValueError(f"conditions[{w}]: got {type(variant).__name__}; allowed: a "
+                                 "Scenario")
+            mine = scenario_to_dict(variant)
+            differ = sorted(k for k, v in shared.items() if mine[k] != v)
+            if differ:
+                raise ValueError(f"conditions[{w}]: differs from the batch's scenario in "
+                                 f"{', '.join(differ)}; allowed: only {', '.join(CONDITIONS)}")
+        return conditions
 
     # -- episodes ------------------------------------------------------------------------------
 
@@ -84,8 +122,8 @@ class BatchedWorld:
                              f"{SEED_LIMIT}) per world reset ({len(rows)})")
         if len(rows) == 0:
             return self.observation
-        setups = [setup_episode(self.scenario, s, self.agent_nodes, self.lead_agent)
-                  for s in seeds]
+        setups = [setup_episode(self.conditions[int(w)], s, self.agent_nodes, self.lead_agent)
+                  for w, s in zip(rows, seeds, strict=True)]
         for world, setup in zip(rows, setups, strict=True):
             self.episodes[int(world)] = setup
         snapshot = self.physics.start(rows, setups)
