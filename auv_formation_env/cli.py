@@ -223,31 +223,49 @@ def _cmd_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .analysis import margins
+    from .analysis.margins import closed_loop, stderr_progress, sweep_points
     from .comms.generators import from_kind
 
     if args.adjacency:
         topo = _load_adjacency(args.adjacency)
     else:
         topo, _ = from_kind(args.topology, n=args.n, rng=np.random.default_rng(args.seed),
-                            clusters=args.clusters, cluster_size=args.cluster_size)
+                            k=args.k, p=args.p, comm_range=args.range, area=args.area,
+                            clusters=args.clusters, cluster_size=args.cluster_size,
+                            member_links=args.member_links)
+    loop = closed_loop(topo.adjacency, args.leader)  # a graph cut off: one line, exit 2
+    progress = None
+    if args.form == "eq16" and not loop.regular and loop.n >= 40:
+        print(f"margin: Eq. 16 on {loop.n} nodes of unequal degree: frequency sweep of about "
+              f"{sweep_points()} eigenvalue problems of size {loop.n} (O(n^3) each)",
+              file=sys.stderr)
+        progress = stderr_progress("margin: sweep")
+    if not args.no_simulate and loop.n >= 40:
+        print("margin: the simulated margin bisects with 12 simulations of the delay equation "
+              "(--no-simulate skips it)", file=sys.stderr)
     report = margins(topo.adjacency, gamma=args.gamma, form=args.form,
-                     simulate=not args.no_simulate)
+                     simulate=not args.no_simulate, leader=args.leader, progress=progress)
     data = dataclasses.asdict(report)
     if args.json:
         print(json.dumps(data))
         return 0
-    print(f"{topo.name or 'graph'}: form {report.form}, gamma {report.gamma:g}")
-    print("eigenvalue  Theorem 1 bound (s)" + ("  exact factor margin (s)"
-                                              if report.form == "symmetric" else ""))
+    which = ("exact: the loop the environment simulates (leader held on its path; the "
+             "followers' grounded Laplacian)" if report.leader == "exact" else
+             "node: the paper's loop (Eq. 21-27, every node runs the law; the Laplacian)")
+    print(f"{topo.name or 'graph'}: form {report.form}, gamma {report.gamma:g}, loop {which}")
+    diagonal = any("exact_margin" in row for row in report.per_eigenvalue)
+    print("eigenvalue  Theorem 1 bound (s)" + ("  exact factor margin (s)" if diagonal else ""))
     for row in report.per_eigenvalue:
+        lam = row["eigenvalue"]
+        label = f"{lam:>10.4f}" if isinstance(lam, float) else f"{lam[0]:.3f}{lam[1]:+.3f}j"
         bound = row.get("theorem1_bound")
-        text = f"{row['eigenvalue']:>10.4f}  {bound:>19.5f}" if bound else \
-            f"{row['eigenvalue']:>10.4f}  {'(lambda = 0)':>19}"
+        text = f"{label:>10}  " + (f"{bound:>19.5f}" if bound is not None else
+                                  f"{'(lambda = 0)' if lam == 0 else '(complex)':>19}")
         if "exact_margin" in row:
             text += f"  {row['exact_margin']:>23.5f}"
         print(text)
-    print(f"Theorem 1 bound (min over nonzero eigenvalues): {report.theorem1_bound:.5f} s")
-    print(f"exact delay margin (every factor, lambda = 0 included): {report.exact_margin:.5f} s")
+    print(f"Theorem 1 bound (min over nonzero real eigenvalues): {report.theorem1_bound:.5f} s")
+    print(f"exact delay margin: {report.exact_margin:.5f} s")
     if report.simulated_margin is not None:
         print(f"simulated margin (bisection, double integrator): {report.simulated_margin:.5f} s")
     return 0
@@ -413,12 +431,27 @@ def build_parser() -> argparse.ArgumentParser:
     topo.add_argument("--json", action="store_true")
     topo.set_defaults(func=_cmd_topology)
 
-    margin = sub.add_parser("margin", help="delay margins of the paper's law on a graph")
+    margin = sub.add_parser(
+        "margin", help="delay margins of the paper's law on a graph",
+        description="Delay margins of the paper's consensus law on the double integrator. "
+        "--leader exact (default) is the loop the environment simulates (node 0 held on the "
+        "reference path), --leader node the paper's all-nodes loop. Closed form per "
+        "eigenvalue for the symmetric form (and for Eq. 16 on equal degrees); otherwise a "
+        "frequency sweep of about 350 eigenvalue problems of the graph's size, with progress "
+        "on stderr from 40 nodes.")
     margin.add_argument("--topology", choices=KINDS, default="paper")
-    margin.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
+    margin.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file "
+                        "(node 0 the leader)")
+    margin.add_argument("--leader", choices=["exact", "node"], default="exact",
+                        help="exact: the environment's loop (default); node: the paper's")
     margin.add_argument("--n", type=int, default=5)
     margin.add_argument("--clusters", type=int, default=2)
     margin.add_argument("--cluster-size", type=int, default=3)
+    margin.add_argument("--member-links", choices=["none", "all", "range"], default="none")
+    margin.add_argument("--k", type=int, default=2, help="knn: neighbours")
+    margin.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
+    margin.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
+    margin.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
     margin.add_argument("--seed", type=int, default=0)
     margin.add_argument("--gamma", type=_finite_float, default=2.0)
     margin.add_argument("--form", choices=["eq16", "symmetric"], default="eq16")

@@ -2,6 +2,10 @@
 
 Every run is one seeded episode through the environment's API with a baseline policy; the figures
 of each run go to its own folder, and a Markdown table of the metrics to ``reproduction.md``.
+
+Margins quoted here are those of the loop the environment simulates (``leader="exact"``: the
+virtual leader held on its path, the followers' grounded Laplacian), with the paper's all-nodes
+loop (Eq. 21-27) given beside them for comparison.
 """
 
 from __future__ import annotations
@@ -9,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .analysis import margins
+from .analysis import delay_margin
 from .atomic import atomic_write_text
 from .comms.generators import paper
 from .environment import AUVFormationEnv
@@ -17,12 +21,15 @@ from .policies import resolve_policy
 from .simulation import episode_metrics, run_episode, write_outputs
 from .task.scenario import get_scenario
 
+#: Exact margin (s) of Eq. 16 with gamma = 2 on the paper's graph, of the loop simulated here.
+MARGIN = delay_margin(paper().adjacency, 2.0, "eq16", "exact")
+
 #: (label, preset, policy, tau) of each run; the first of each section is the paper's own setting.
 RUNS = (
     ("§4.1 as stated: Eq. 16, tau = 0.5 s", "paper-homogeneous", "paper-consensus", 0.5),
     ("§4.1, tau = 0", "paper-homogeneous", "paper-consensus", 0.0),
-    ("§4.1, tau = 0.1 s (inside the exact margin 0.139 s)", "paper-homogeneous",
-     "paper-consensus", 0.1),
+    (f"§4.1, tau = 0.1 s (inside the exact margin {MARGIN:.3f} s of the loop simulated)",
+     "paper-homogeneous", "paper-consensus", 0.1),
     ("§4.1, tau = 0.2 s", "paper-homogeneous", "paper-consensus", 0.2),
     ("§4.1, symmetric form, tau = 0.5 s", "paper-homogeneous", "paper-consensus:symmetric", 0.5),
     ("§4.1, predictor, tau = 0.5 s", "paper-homogeneous", "predictor", 0.5),
@@ -60,11 +67,11 @@ def reproduce(out: Path, seed: int = 0, runs=RUNS, duration: float | None = None
         write_outputs(episode, metrics, out / f"run{k}", label)
         rows.append({"run": k, "label": label, "preset": preset, "policy": policy_name,
                      "tau": tau, **metrics})
-    report = margins(paper().adjacency, gamma=2.0, form="eq16", simulate=False)
-    sym = margins(paper().adjacency, gamma=2.0, form="symmetric", simulate=False)
+    graph = paper().adjacency
+    found = {(form, leader): delay_margin(graph, 2.0, form, leader)
+             for form in ("eq16", "symmetric") for leader in ("exact", "node")}
     atomic_write_text(out / "reproduction.json", json.dumps(rows, indent=2) + "\n")
-    atomic_write_text(out / "reproduction.md", markdown(rows, report.exact_margin,
-                                                        sym.exact_margin))
+    atomic_write_text(out / "reproduction.md", markdown(rows, found))
     return rows
 
 
@@ -76,7 +83,8 @@ def _fmt(value, digits=2) -> str:
     return f"{value:.{digits}f}"
 
 
-def markdown(rows: list[dict], margin_eq16: float, margin_symmetric: float) -> str:
+def markdown(rows: list[dict], found: dict[tuple[str, str], float]) -> str:
+    """The table, then the margins: ``found[(form, leader)]`` (s)."""
     lines = [
         "| run | final error (m) | max error (m) | RMS last quarter (m) | settling (s) | "
         "converged | control energy | min separation (m) |",
@@ -89,7 +97,12 @@ def markdown(rows: list[dict], margin_eq16: float, margin_symmetric: float) -> s
             f"{_fmt(r['settling_time'], 1)} | {_fmt(r['converged'])} | "
             f"{_fmt(r['control_energy'], 0)} | {_fmt(r['min_separation'])} |")
     lines.append("")
-    lines.append(f"Exact delay margins of the paper's graph with gamma = 2 (double integrator): "
-                 f"Eq. 16 {margin_eq16:.4f} s, symmetric form {margin_symmetric:.4f} s. "
-                 f"Threshold for settling and convergence: {rows[0]['threshold_m']:g} m.")
+    lines.append(
+        "Exact delay margins of the paper's graph with gamma = 2 (double integrator, x and y; "
+        "z has gamma_z = 1 and larger margins), of the loop simulated here (virtual leader held "
+        f"on its path, the followers' grounded Laplacian): Eq. 16 {found['eq16', 'exact']:.4f} "
+        f"s, symmetric form {found['symmetric', 'exact']:.4f} s. Of the paper's all-nodes loop "
+        f"(Eq. 21-27), for comparison: {found['eq16', 'node']:.4f} s and "
+        f"{found['symmetric', 'node']:.4f} s. "
+        f"Threshold for settling and convergence: {rows[0]['threshold_m']:g} m.")
     return "\n".join(lines) + "\n"

@@ -1,5 +1,5 @@
-"""The paper's consensus law (Chen et al. 2022, Eq. 16-17), its symmetric form (Eq. 20-21), and a
-delay-compensating predictor, computed from the observation alone.
+"""The paper's consensus law (Chen et al. 2022, Eq. 16-17), its symmetric form (the loop of the
+proof, Eq. 21-27), and a delay-compensating predictor, computed from the observation alone.
 
 Eq. 16 as printed, per axis (x, y with gain gamma; z with gamma_z):
 
@@ -16,7 +16,8 @@ paper's common delay), or ``own_velocity - f(t)`` before anything has arrived. S
 contribute nothing.
 
 ``form="symmetric"`` uses the agent's own position at the send time, x_i(t - tau_ij), in the
-position term: the closed loop that the paper's proof analyses (Eq. 20-21).
+position term: the closed loop that the paper's proof analyses (Eq. 21-27; Eq. 20, the law per
+agent, still has the agent's current position, as Eq. 16 does).
 
 The predictor extrapolates each held neighbour forward by its age at its held velocity (and the
 agent's own delayed state likewise), using the time stamps as the paper's §2.3 suggests, then

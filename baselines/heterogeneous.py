@@ -3,7 +3,7 @@
 Eq. 35-36 as printed, with the typo of PAPER-NOTES.md read as ``B phi_i(x_i(t - tau_im))``:
 
     e_i = sum_j a_ij (x_j - x_i) + g_i (x_0 - x_i)
-    u_i = c K e_i - A phi(x_i(t)) - B phi(x_i(t - tau_im))
+    u_i = c K e_i - A phi(x_i(t)) - B phi(x_i(t - tau_i))
 
 The paper leaves open what x_i is. Its Eq. 29 state is the velocity here (see
 ``auv_formation_env.dynamics.delayed_nonlinear``), but agreeing on velocity alone forms no
@@ -15,18 +15,26 @@ the same. The pinning gain g_i is the weight of the leader's slot.
 What arrives is delayed, so x_j is the held message x_j(t - tau_ij). ``form="eq35"`` sets it
 against the agent's own current state (what Eq. 35 reads as when evaluated on what the agent
 holds, the convention of Eq. 16 as printed); ``form="symmetric"`` against its own state at the
-send time, which the observation also carries.
+send time, which the observation also carries (the symmetric loop of the proof, Eq. 21-27).
 
-The cancelling terms need ``phi``, ``A``, ``B`` and the delay bound ``tau_im``: the paper calls
-them known, so they are constructor arguments (``resolve_policy`` takes them from the scenario),
-and ``phi`` is the model's own nonlinearity. ``x_i(t - tau_im)`` is the agent's own velocity
-``tau_im`` ago, which the observation does not hold: the policy remembers its own velocities,
-in the ``state`` that ``predict`` returns (an array ``(n, lag + 1, 3)``, newest first), filled with
-the current velocity at the first call and wherever ``episode_start`` is set.
+The cancelling terms need ``phi``, ``A``, ``B`` and the state delays: the paper calls them known,
+so they are constructor arguments (``resolve_policy`` takes them from the scenario,
+``policies.model_knowledge``), and ``phi`` is the model's own nonlinearity. The paper writes one
+bound tau_im, but the term it must cancel is vehicle i's own ``B phi(x_i(t - tau_i))``, so each
+vehicle uses its own delay ``tau_i`` (``state_delay``: one number for every row, or one per agent;
+rows of a batch are the agents in order, repeated per world, as the environment and the VecEnv
+lay them out). With one common bound for all, the cancellation would leave
+``B (phi(x_i(t - tau_i)) - phi(x_i(t - tau_im)))``. ``x_i(t - tau_i)`` is the agent's own
+velocity ``tau_i`` ago, which the observation does not hold: the policy remembers its own
+velocities, in the ``state`` that ``predict`` returns (an array ``(rows, lag + 1, 3)``, newest
+first, ``lag`` the longest delay in control steps), filled with the current velocity at the first
+call and wherever ``episode_start`` is set. A delay that is not a whole number of control steps
+is read by linear interpolation between the two stored velocities around it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -43,8 +51,8 @@ class PaperHeterogeneous(Policy):
 
     def __init__(self, slots: int, max_acceleration: float = 2.0, c: float = 1.0,
                  k_position: float = 1.0, k_velocity: float = 2.0, gain: float = 0.0,
-                 delayed_gain: float = 0.0, delay_bound: float = 0.0, dt: float = 0.05,
-                 form: str = "eq35"):
+                 delayed_gain: float = 0.0, state_delay: float | Sequence[float] = 0.0,
+                 dt: float = 0.05, form: str = "eq35"):
         super().__init__(slots, max_acceleration)
         for label, value in (("c", c), ("k_position", k_position), ("k_velocity", k_velocity),
                              ("dt", dt)):
@@ -53,15 +61,30 @@ class PaperHeterogeneous(Policy):
         for label, value in (("gain", gain), ("delayed_gain", delayed_gain)):
             if not np.isfinite(value):
                 raise ValueError(f"{label}: got {value!r}; allowed: a finite number (m/s^2)")
-        if not (np.isfinite(delay_bound) and delay_bound >= 0):
-            raise ValueError(f"delay_bound: got {delay_bound!r}; allowed: a finite number >= 0 "
-                             "(s)")
+        delays = np.atleast_1d(np.asarray(state_delay, dtype=float))
+        if delays.ndim != 1 or len(delays) == 0 or not np.all(np.isfinite(delays) &
+                                                               (delays >= 0)):
+            raise ValueError(f"state_delay: got {state_delay!r}; allowed: a finite number >= 0 "
+                             "(s), or one per agent")
         if form not in ("eq35", "symmetric"):
             raise ValueError(f"form: got {form!r}; allowed: eq35, symmetric")
         self.c, self.k_position, self.k_velocity = c, k_position, k_velocity
         self.gain, self.delayed_gain = gain, delayed_gain
-        self.lag = round(delay_bound / dt)
+        #: Each agent's own state delay in control steps (fractional where tau_i / dt is).
+        self.lags = delays / dt
+        whole = np.abs(self.lags - np.rint(self.lags)) < 1e-9
+        self.lags[whole] = np.rint(self.lags[whole])
+        self.lag = int(np.ceil(self.lags.max()))
         self.form = form
+
+    def row_lags(self, rows: int) -> np.ndarray:
+        """The delay (control steps) of each of ``rows`` observations: agents in order,
+        repeated per world."""
+        if rows % len(self.lags):
+            raise ValueError(f"observation: got {rows} rows; allowed: a multiple of the "
+                             f"{len(self.lags)} agents whose state delays the law was given, "
+                             "in agent order")
+        return np.tile(self.lags, rows // len(self.lags))
 
     def local_error(self, fields: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 35 on what arrived: position and velocity parts, each ``(n, 3)``."""
@@ -87,12 +110,21 @@ class PaperHeterogeneous(Policy):
         history[restart] = fresh[restart]
         return history
 
+    def delayed_velocity(self, history: np.ndarray) -> np.ndarray:
+        """x_i(t - tau_i) of every row from the history (newest first)."""
+        lags = self.row_lags(len(history))
+        below = np.floor(lags).astype(int)
+        above = np.minimum(below + 1, self.lag)
+        frac = (lags - below)[:, None]
+        rows = np.arange(len(history))
+        return (1 - frac) * history[rows, below] + frac * history[rows, above]
+
     def act_with_state(self, fields, state, episode_start):
         history = self.remember(fields["own_velocity"], state, episode_start)
         e_position, e_velocity = self.local_error(fields)
         u = (self.c * (self.k_position * e_position + self.k_velocity * e_velocity)
              - self.gain * nonlinearity(history[:, 0])
-             - self.delayed_gain * nonlinearity(history[:, self.lag]))
+             - self.delayed_gain * nonlinearity(self.delayed_velocity(history)))
         return self.acceleration_to_action(u), history
 
     def act(self, fields):

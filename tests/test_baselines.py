@@ -14,8 +14,8 @@ from auv_formation_env.comms.generators import paper
 from baselines import POLICIES, make_policy
 
 #: Model knowledge of the heterogeneous law in the tests that build policies by name.
-KNOWLEDGE = {"paper-heterogeneous": {"gain": -0.3, "delayed_gain": 0.2, "delay_bound": 0.2,
-                                     "dt": 0.05}}
+KNOWLEDGE = {"paper-heterogeneous": {"gain": -0.3, "delayed_gain": 0.2,
+                                     "state_delay": (0.05, 0.10, 0.15, 0.20), "dt": 0.05}}
 KNOWLEDGE["paper-heterogeneous:symmetric"] = KNOWLEDGE["paper-heterogeneous"]
 
 
@@ -220,7 +220,7 @@ def test_paper_heterogeneous_as_printed_lags_in_proportion_to_the_delay():
 
 def test_paper_heterogeneous_memory_and_episode_start():
     policy = make_policy("paper-heterogeneous", 4, gain=-0.3, delayed_gain=0.2,
-                         delay_bound=0.1, dt=0.05)
+                         state_delay=0.1, dt=0.05)
     layout = policy.layout
     obs = np.zeros((2, layout.size))
     velocities = []
@@ -238,6 +238,49 @@ def test_paper_heterogeneous_memory_and_episode_start():
     np.testing.assert_array_equal(fresh[1, 1:], memory[1, :2])
     with pytest.raises(ValueError, match="state: got shape"):
         policy.predict(obs[:1], memory)
+
+
+def test_paper_heterogeneous_cancels_each_vehicles_own_state_delay():
+    """Eq. 36's B phi(x_i(t - tau_i)) with each agent's own tau_i (rows: agents in order,
+    repeated per world), interpolated between control steps where tau_i / dt is fractional."""
+    from auv_formation_env.dynamics.delayed_nonlinear import nonlinearity
+
+    delays = (0.05, 0.10, 0.15, 0.20)
+    for dt in (0.05, 0.04):  # lags 1, 2, 3, 4 steps; then 1.25, 2.5, 3.75, 5
+        policy = make_policy("paper-heterogeneous", 4, max_acceleration=1.0, gain=-0.3,
+                             delayed_gain=0.2, state_delay=delays, dt=dt)
+        layout = policy.layout
+        obs = np.zeros((8, layout.size))  # two worlds of four agents
+        rows = np.arange(8)
+        history, memory = [], None
+        for k in range(7):
+            v = np.stack([0.1 * (k + 1) ** 2 + 0.3 * rows, -0.05 * k * rows, 0.0 * rows], axis=1)
+            obs[:, layout.own["own_velocity"]] = v
+            history.insert(0, v)
+            actions, memory = policy.predict(obs, memory)
+        lags = np.tile(np.array(delays) / dt, 2)
+        below = np.floor(lags + 1e-9).astype(int)
+        frac = (lags - below)[:, None]
+        past = np.stack(history)  # (steps, rows, 3), newest first
+        delayed = (1 - frac) * past[below, rows] + frac * past[np.minimum(below + 1, 6), rows]
+        expected = 0.3 * nonlinearity(history[0]) - 0.2 * nonlinearity(delayed)
+        np.testing.assert_allclose(actions, np.clip(expected, -1, 1), rtol=1e-6, atol=1e-7)
+    with pytest.raises(ValueError, match="multiple of the 4 agents"):
+        policy.predict(obs[:3])
+
+
+def test_model_knowledge_gives_each_agent_its_own_state_delay():
+    from auv_formation_env.policies import model_knowledge
+    from auv_formation_env.task.scenario import get_scenario
+
+    knowledge = model_knowledge(get_scenario("paper-heterogeneous"))
+    assert knowledge["state_delay"] == (0.05, 0.10, 0.15, 0.20)
+    assert knowledge["gain"] == -0.3 and knowledge["delayed_gain"] == 0.2
+    lead = model_knowledge(get_scenario("paper-heterogeneous", leader="agent"))
+    assert lead["state_delay"] == (0.05, 0.05, 0.10, 0.15, 0.20)  # the leader has follower 0's
+    assert model_knowledge(get_scenario("paper-homogeneous"))["state_delay"] == 0.0
+    with pytest.raises(ValueError, match="state_delay"):
+        make_policy("paper-heterogeneous", 4, state_delay=(0.1, -1.0))
 
 
 @pytest.mark.parametrize("name, overrides, after_s, limit_m", [
