@@ -281,12 +281,12 @@ _MARGINS: dict[bytes, float] = {}
 def graph_margin(adjacency) -> float:
     """Exact delay margin (s) of Eq. 16 with gamma = 2 on the double integrator, for the loop the
     environment simulates (the leader exact), cached per graph."""
-    from .analysis import exact_margin_sweep
+    from .analysis import delay_margin
 
     a = np.asarray(adjacency, dtype=float)
     key = a.tobytes()
     if key not in _MARGINS:
-        _MARGINS[key] = float(exact_margin_sweep(a, 2.0, "eq16"))
+        _MARGINS[key] = float(delay_margin(a, gamma=2.0, form="eq16", leader="exact"))
     return _MARGINS[key]
 
 

@@ -86,15 +86,17 @@ def _fmt(value, digits=2) -> str:
 def markdown(rows: list[dict], found: dict[tuple[str, str], float]) -> str:
     """The table, then the margins: ``found[(form, leader)]`` (s)."""
     lines = [
-        "| run | final error (m) | max error (m) | RMS last quarter (m) | settling (s) | "
+        "| run | ended | final error (m) | max error (m) | RMS last quarter (m) | settling (s) | "
         "converged | control energy | min separation (m) |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        converged = "– (ended early)" if r["converged"] is None else _fmt(r["converged"])
         lines.append(
-            f"| {r['label']} | {_fmt(r['final_formation_error'])} | "
+            f"| {r['label']} | {r['ended_by']} at {r['end_time']:g} s ({r['steps']} steps) | "
+            f"{_fmt(r['final_formation_error'])} | "
             f"{_fmt(r['max_formation_error'])} | {_fmt(r['rms_last_quarter'])} | "
-            f"{_fmt(r['settling_time'], 1)} | {_fmt(r['converged'])} | "
+            f"{_fmt(r['settling_time'], 1)} | {converged} | "
             f"{_fmt(r['control_energy'], 0)} | {_fmt(r['min_separation'])} |")
     lines.append("")
     lines.append(

@@ -181,6 +181,7 @@ def test_reproduce_writes_a_table_and_figures(tmp_path):
     rows = reproduce(tmp_path, runs=RUNS[:2], duration=10.0)
     table = (tmp_path / "reproduction.md").read_text()
     assert RUNS[0][0] in table and "Exact delay margins" in table
+    assert "| horizon at 10 s (200 steps) |" in table  # how and when each run ended
     assert (tmp_path / "run1" / "states.png").exists()
     assert rows[1]["final_formation_error"] < rows[0]["final_formation_error"]  # tau 0 vs 0.5
 
