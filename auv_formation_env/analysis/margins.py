@@ -49,8 +49,8 @@ crossing is where stability is lost.
   crossings that can set the minimum are refined with Brent's method on the tracked |z|.
   **Cost**: about 350 eigenvalue problems of size n (O(n^3) each, batched for small n) plus about
   ten per refined crossing: measured, 5 nodes 4-9 ms, 80 nodes 3 s, 200 nodes 19 s of CPU with
-  one BLAS thread. Two crossings of opposite direction inside one 2 % interval (a root grazing the axis)
-  would be missed; ``resolution`` makes the grid finer.
+  one BLAS thread. Two crossings of opposite direction inside one 2 % interval (a root grazing
+  the axis) would be missed; ``resolution`` makes the grid finer.
 
 **Simulated margin**: bisection on tau with a direct simulation of the delay equation
 (:func:`simulate_growth`), of the same loop.
