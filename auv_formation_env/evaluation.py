@@ -94,7 +94,7 @@ class Sweep:
 
     policies: tuple[str, ...] = ("paper-consensus", "paper-consensus:symmetric",
                                  "leader-follower", "predictor", "random", "zero", "ppo-paper")
-    scenarios: tuple[str, ...] = ("paper-homogeneous",)
+    scenarios: tuple[str, ...] = ("paper-homogeneous", "paper-remus")
     delays: tuple[float | str, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
     topologies: tuple[str, ...] = ("paper", "ring", "star")
     seeds: tuple[int, ...] = tuple(range(20))

@@ -87,3 +87,23 @@ def test_wrappers_and_ppo_train_reproducibly():
 
     first, second = train(), train()
     np.testing.assert_array_equal(first, second)
+
+
+def test_the_vec_env_spread_over_processes_is_the_same_vec_env():
+    from auv_formation_env.subproc_vector import make_subproc_vec_env
+
+    one = make_vec_env("paper-random-delay", n_envs=4, seed=7, duration=0.5)
+    two = make_subproc_vec_env("paper-random-delay", n_procs=2, worlds_per_proc=2, seed=7,
+                               duration=0.5)
+    try:
+        np.testing.assert_array_equal(one.reset(), two.reset())
+        rng = np.random.default_rng(0)
+        for _ in range(14):  # 10 steps an episode: one automatic reset of every world
+            actions = rng.uniform(-1, 1, (16, 3))
+            a, b = one.step(actions), two.step(actions)
+            for x, y in zip(a[:3], b[:3], strict=True):
+                np.testing.assert_array_equal(x, y)
+            assert [sorted(i) for i in a[3]] == [sorted(i) for i in b[3]]
+        assert one.episode_conditions() == two.episode_conditions()
+    finally:
+        two.close()
