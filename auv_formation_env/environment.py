@@ -24,6 +24,9 @@ from .core.world import BatchedWorld
 from .task.reward import reward_terms, step_metrics
 from .task.scenario import Scenario, get_scenario
 
+#: Values of ``infos[agent]["ended_by"]``: an index into this tuple (0 while the episode runs).
+ENDINGS = ("running", "horizon", "collision", "left_region")
+
 
 class AUVFormationEnv(ParallelEnv):
     """Formation control of an AUV group over delayed, lossy acoustic links.
@@ -41,9 +44,12 @@ class AUVFormationEnv(ParallelEnv):
     (``env.layout.decode(obs)`` names the fields). Actions are ``Box(-1, 1, (3,))``, scaled as the
     fleet module documents; out-of-range values are clipped, NaN or inf raise ``ValueError``
     naming the agent. ``infos[agent]`` holds every weighted reward term (``reward_<name>``), the
-    true ``formation_error`` (m), ``min_separation`` (m) and ``collision``; at the last step also
-    ``ended_by`` (horizon, collision or left_region), ``end_time`` (s), ``steps`` and, for a
-    collision, ``collision_pair``.
+    true ``formation_error`` (m), ``min_separation`` (m), ``collision`` and ``steps``, and how
+    the episode ended: ``ended_by`` (an index into :data:`ENDINGS`: 0 while running, then
+    horizon, collision or left_region), ``end_time`` (s; NaN while running) and
+    ``collision_pair`` (the two agents' indices, -1 for the virtual leader or while none). The
+    keys are the same at reset and at every step, and every value is a number, so clients that
+    tensorize infos (TorchRL) carry them all.
     """
 
     metadata: ClassVar[dict] = {
@@ -134,21 +140,29 @@ class AUVFormationEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def end_info(self, ended_by: str) -> dict:
-        """How and when the current episode ended (for the last step's infos)."""
+        """How and when the current episode ended, as the last step's info entries."""
         snapshot = self.world.snapshot
-        out = {"ended_by": str(ended_by), "end_time": float(snapshot.time[0]),
+        out = {"ended_by": ENDINGS.index(str(ended_by)), "end_time": float(snapshot.time[0]),
                "steps": int(snapshot.ticks[0])}
         if ended_by == "collision":
-            out["collision_pair"] = collision_pair(snapshot, 0, self.world.agent_nodes,
-                                                   self.possible_agents)
+            pair = collision_pair(snapshot, 0, self.world.agent_nodes, self.possible_agents)
+            out["collision_pair"] = np.array([self._index(a) for a in pair])
         return out
 
-    @staticmethod
-    def _info(terms, error, separation, collision, i) -> dict:
+    def _index(self, name: str) -> int:
+        return self.possible_agents.index(name) if name in self.possible_agents else -1
+
+    def _info(self, terms, error, separation, collision, i) -> dict:
+        """One agent's info: the same keys at reset and at every step, all numbers, so that
+        clients that build their info specs from reset (TorchRL) carry every one of them."""
         info = {f"reward_{k}": float(v[0, i]) for k, v in terms.items()}
         info["formation_error"] = float(error[0, i])
         info["min_separation"] = float(separation[0, i])
         info["collision"] = bool(collision[0, i])
+        info["steps"] = int(self.world.snapshot.ticks[0])
+        info["ended_by"] = 0  # an index into ENDINGS: still running
+        info["end_time"] = float("nan")
+        info["collision_pair"] = np.array([-1, -1])
         return info
 
     def _action_array(self, actions) -> np.ndarray:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_text
-from .environment import AUVFormationEnv
+from .environment import ENDINGS, AUVFormationEnv
 
 
 @dataclass(frozen=True)
@@ -69,11 +69,15 @@ def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
         separations.append([infos[a]["min_separation"] for a in names])
         rewards.append([reward[a] for a in names])
     end = infos[names[0]]
-    detail = tuple(end.get("collision_pair", ()))
-    if end["ended_by"] == "left_region":
+    ended_by = ENDINGS[end["ended_by"]]
+    detail: tuple = ()
+    if ended_by == "collision":
+        detail = tuple(sorted("virtual_leader" if k < 0 else env.possible_agents[k]
+                              for k in end["collision_pair"]))
+    elif ended_by == "left_region":
         detail = _left(env.snapshot, 0, names, env.scenario.region_radius)
     return _episode(frames, actions_log, errors, separations, rewards, names,
-                    env.scenario.max_acceleration, end["ended_by"], end["end_time"],
+                    env.scenario.max_acceleration, ended_by, end["end_time"],
                     end["steps"], detail, conditions)
 
 

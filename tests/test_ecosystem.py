@@ -65,3 +65,14 @@ def test_vec_env_frames_for_sb3_render():
     assert len(images) == 8 and images[0].ndim == 3 and images[0].shape[2] == 3
     assert images[0] is images[3] and images[0].std() > 0
     assert venv.render().ndim == 3  # SB3 tiles the frames
+
+
+def test_infos_have_one_schema_of_numbers_from_reset_to_the_last_step():
+    env = afe.parallel_env("paper-homogeneous", duration=0.5)
+    _, infos = env.reset(seed=0)
+    keys = set(infos["follower_0"])
+    while env.agents:
+        _, _, _, _, infos = env.step({a: np.zeros(3) for a in env.agents})
+        assert set(infos["follower_0"]) == keys
+    for value in infos["follower_0"].values():
+        assert np.asarray(value).dtype.kind in "biuf"

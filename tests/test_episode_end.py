@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import auv_formation_env as afe
+from auv_formation_env.environment import ENDINGS
 from auv_formation_env.simulation import episode_metrics, run_episode, run_episodes
 from auv_formation_env.task.scenario import get_scenario
 
@@ -26,18 +27,24 @@ def last_infos(env, seed=0, action=0.0):
 def test_the_horizon_is_said_in_the_last_infos():
     infos = last_infos(afe.parallel_env("paper-homogeneous", duration=1.0))
     for info in infos.values():
-        assert info["ended_by"] == "horizon" and info["steps"] == 20
+        assert ENDINGS[info["ended_by"]] == "horizon" and info["steps"] == 20
         assert info["end_time"] == pytest.approx(1.0)
 
 
 def test_leaving_the_region_is_said_in_the_last_infos():
     infos = last_infos(afe.parallel_env("paper-homogeneous", region_radius=13.0), seed=3)
     info = infos["follower_0"]
-    assert info["ended_by"] == "left_region" and info["steps"] == 1
+    assert ENDINGS[info["ended_by"]] == "left_region" and info["steps"] == 1
 
 
 def test_a_collision_is_said_with_its_time_and_pair():
     from auv_formation_env.policies import resolve_policy
+
+    env = afe.parallel_env("paper-homogeneous", **REMUS_TRIAL)
+    infos = last_infos(env, action=0.0)
+    info = infos["follower_0"]
+    if ENDINGS[info["ended_by"]] == "collision":  # zero actions may or may not collide
+        assert set(info["collision_pair"]) <= set(range(4)) | {-1}
 
     scenario = get_scenario("paper-homogeneous", **REMUS_TRIAL)
     policy = resolve_policy("predictor", 4, scenario.max_acceleration, scenario)
