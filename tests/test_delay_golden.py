@@ -145,7 +145,7 @@ def eq35_rhs(form: str, tau: float, start: dict):
 # --- the environment, through its public API ------------------------------------------------
 
 def run_env(preset: str, policy_name: str, tau: float, dt: float, duration: float):
-    env = afe.parallel_env(preset, delay={"kind": "constant", "tau": tau}, dt=dt,
+    env = afe.parallel_env(preset, record=True, delay={"kind": "constant", "tau": tau}, dt=dt,
                            duration=duration, max_acceleration=1e6, region_radius=1e9)
     s = env.scenario
     policy = resolve_policy(policy_name, s.neighbour_slots, s.max_acceleration, s)

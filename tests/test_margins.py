@@ -223,7 +223,8 @@ def test_the_sweep_reports_progress_and_handles_a_larger_graph():
 def velocity_growth(policy_name, tau, dt, duration, topology="paper"):
     """Largest |v_i - f| over the last 2 s against that over 2-4 s, in the unsaturated
     double-integrator scenario (public API only)."""
-    env = afe.parallel_env("paper-double-integrator", delay={"kind": "constant", "tau": tau},
+    env = afe.parallel_env("paper-double-integrator", record=True,
+                           delay={"kind": "constant", "tau": tau},
                            max_acceleration=1e6, dt=dt, duration=duration, region_radius=1e9,
                            topology={"kind": topology})
     policy = make_policy(policy_name, env.scenario.neighbour_slots, 1e6)
