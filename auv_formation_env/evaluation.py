@@ -994,22 +994,23 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    topologies = sorted({e["topology"] for e in table})
+    panels = sorted({(e["scenario"], e["topology"]) for e in table})  # one column each
+    several = len({scenario for scenario, _ in panels}) > 1
     policies = sorted({e["policy"] for e in table})
     colours = {p: plt.get_cmap("tab10")(k % 10) for k, p in enumerate(policies)}
-    fig, axes = plt.subplots(2, len(topologies), figsize=(4.2 * len(topologies) + 2.4, 6.6),
+    fig, axes = plt.subplots(2, len(panels), figsize=(4.2 * len(panels) + 2.4, 6.6),
                              squeeze=False, sharex="col", layout="constrained")
     constant = [e["delay"] for e in table if e["delay"] != SCENARIO_DELAY]
     dodge = 0.006 * (max(constant, default=0.0) or 1.0)
-    for col, topology in enumerate(topologies):
+    for col, (scenario, topology) in enumerate(panels):
         top, bottom = axes[0, col], axes[1, col]
-        positive = [v for e in table if e["topology"] == topology and e["delay"] != SCENARIO_DELAY
+        mine = [e for e in table if (e["scenario"], e["topology"]) == (scenario, topology)]
+        positive = [v for e in mine if e["delay"] != SCENARIO_DELAY
                     for v in e["formation_error"][:2] if v > 0]  # NaN compares False
         floor = 0.5 * min(positive, default=1.0)  # the bottom of the log axis (m)
         for policy in policies:
-            entries = sorted((e for e in table if e["topology"] == topology
-                              and e["policy"] == policy and e["delay"] != SCENARIO_DELAY),
-                             key=lambda e: e["delay"])
+            entries = sorted((e for e in mine if e["policy"] == policy
+                              and e["delay"] != SCENARIO_DELAY), key=lambda e: e["delay"])
             if not entries:
                 continue
             # Dodge the policies sideways a little, so that bars at one delay stay apart.
@@ -1029,12 +1030,13 @@ def robustness_figure(table: list[dict], margins: dict[str, float]):
             ax.grid(alpha=0.3)
         top.set_yscale("log")
         top.set_ylim(bottom=floor)
-        top.set_title(f"{topology} graph: exact margin {margins[topology]:.3f} s")
+        top.set_title((f"{scenario}\n" if several else "")
+                      + f"{topology} graph: exact margin {margins[topology]:.3f} s")
         top.set_ylabel("formation error (m)")
         bottom.set_ylabel("success rate")
         bottom.set_ylim(-0.05, 1.05)
         bottom.set_xlabel("constant delay (s)")
-        if not any(e["topology"] == topology and e["delay"] != SCENARIO_DELAY for e in table):
+        if not any(e["delay"] != SCENARIO_DELAY for e in mine):
             for ax in (top, bottom):
                 ax.text(0.5, 0.5, "no constant delays in this sweep", ha="center",
                         va="center", transform=ax.transAxes)
