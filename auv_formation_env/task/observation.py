@@ -165,23 +165,26 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np
     content = view.content.reshape(-1, view.content.shape[-1])[flat]
     own_then = view.own_at_send.reshape(-1, view.own_at_send.shape[-1])[flat]
     here = own_position[:, :, None, :]
-    # The slot fields are written straight into ``out`` (a view), not into a second buffer.
-    slot = out[..., layout.own_size:].reshape(worlds, agents, k, layout.slot_size)
-    sl = layout.slot
-    slot[..., sl["valid"]] = mask
-    slot[..., sl["age"]] = np.where(valid, view.age.reshape(-1)[flat], 0.0)[..., None]
-    slot[..., sl["is_leader"]] = (valid & slots.from_leader)[..., None]
-    slot[..., sl["weight"]] = np.where(valid, view.weight.reshape(-1)[flat], 0.0)[..., None]
-    slot[..., sl["relative_position"]] = np.where(mask, content[..., 0:3] - here, 0.0)
-    slot[..., sl["velocity"]] = np.where(mask, content[..., 3:6], 0.0)
     nodes = snapshot.node_offset.shape[1]
     sender_offset = snapshot.node_offset.reshape(-1, 3)[
         slots.senders + nodes * np.arange(worlds)[:, None, None]]
-    slot[..., sl["offset"]] = np.where(mask, sender_offset, 0.0)
-    slot[..., sl["own_relative_position_at_send"]] = np.where(mask, own_then[..., 0:3] - here,
-                                                              0.0)
-    slot[..., sl["own_velocity_at_send"]] = np.where(mask, own_then[..., 3:6], 0.0)
-    slot[..., sl["reference_velocity_at_send"]] = np.where(mask, content[..., 6:9], 0.0)
+    fields = {
+        "valid": valid[..., None].astype(float),
+        "age": view.age.reshape(-1)[flat][..., None],
+        "is_leader": slots.from_leader[..., None].astype(float),
+        "weight": view.weight.reshape(-1)[flat][..., None],
+        "relative_position": content[..., 0:3] - here,
+        "velocity": content[..., 3:6],
+        "offset": sender_offset,
+        "own_relative_position_at_send": own_then[..., 0:3] - here,
+        "own_velocity_at_send": own_then[..., 3:6],
+        "reference_velocity_at_send": content[..., 6:9],
+    }
+    # Every slot field in one block, in the layout's order, masked once: fewer passes over
+    # (worlds, agents, K) than one masked write per field.
+    block = np.concatenate([fields[name] for name, _ in SLOT_FIELDS], axis=-1)
+    slots_out = out[..., layout.own_size:].reshape(worlds, agents, k, layout.slot_size)
+    slots_out[...] = np.where(mask, block, 0.0)  # a slot is all zeros until a message arrives
     return out
 
 
