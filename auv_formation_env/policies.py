@@ -40,6 +40,11 @@ class PPOPolicy:
             self.model = PPO.load(str(path), device="cpu")
         except Exception as exc:  # a truncated or foreign file
             raise ValueError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
+        self.model.policy.set_training_mode(False)
+        #: A set-extractor model reads any K; a flat MLP only the length it was trained on.
+        from .learning.extractor import SlotSetExtractor
+
+        self.any_slots = isinstance(self.model.policy.features_extractor, SlotSetExtractor)
         stats = path.with_suffix(".pkl")
         self.normaliser = None
         if stats.exists():
@@ -56,26 +61,37 @@ class PPOPolicy:
             actions, _ = self.predict(np.stack([observation[a] for a in names]),
                                       deterministic=deterministic)
             return {a: actions[k] for k, a in enumerate(names)}, state
+        import torch
+
+        from .learning.extractor import slots_of
+
         obs = np.asarray(observation, dtype=np.float32)
-        expected = self.model.observation_space.shape[-1]
-        if obs.shape[-1] != expected:
-            raise ValueError(f"observation: got length {obs.shape[-1]}; allowed: {expected}, "
-                             "the length this model was trained on (a different K, or a model "
-                             "from before the observation layout changed: retrain it)")
-        if self.normaliser is not None:
+        length = obs.shape[-1]
+        if self.any_slots:
+            slots_of(length)  # any K, but a whole number of slots
+        elif length != self.model.observation_space.shape[-1]:
+            raise ValueError(f"observation: got length {length}; allowed: "
+                             f"{self.model.observation_space.shape[-1]}, the length this model "
+                             "was trained on (a different K, or a model from before the "
+                             "observation layout changed: retrain it)")
+        if self.normaliser is not None and self.normaliser.norm_obs:
             obs = self.normaliser.normalize_obs(obs).astype(np.float32)
-        rows = obs.reshape(-1, expected)
+        rows = obs.reshape(-1, length)
         out = np.empty((len(rows), 3), dtype=np.float32)
         # Fixed-size, zero-padded chunks: a matrix product's rounding can depend on how many
         # rows it multiplies, so a row's action would depend on the batch it came in. With one
         # chunk size, an agent acts alike alone and among the worlds of a batch, bit for bit.
-        chunk = np.zeros((self.chunk_rows, expected), dtype=np.float32)
+        chunk = np.zeros((self.chunk_rows, length), dtype=np.float32)
+        low, high = self.model.action_space.low, self.model.action_space.high
         for start in range(0, len(rows), self.chunk_rows):
             part = rows[start:start + self.chunk_rows]
             chunk[:len(part)] = part
             chunk[len(part):] = 0.0
-            actions, _ = self.model.predict(chunk, deterministic=deterministic)
-            out[start:start + len(part)] = actions[:len(part)]
+            # SB3's predict, less its check of the length against the training space (which
+            # the set extractor does not need): the same network call and the same clipping.
+            with torch.no_grad():
+                actions = self.model.policy._predict(torch.as_tensor(chunk), deterministic)
+            out[start:start + len(part)] = np.clip(actions.numpy(), low, high)[:len(part)]
         return out.reshape(*obs.shape[:-1], 3), state
 
 

@@ -8,9 +8,18 @@ parsed with argparse. Every follower of every world is one sub-environment of on
 - ``checkpoints/`` (model plus normalisation, every ``checkpoint_every`` steps), which ``--resume``
   continues from;
 - ``tb/`` (TensorBoard logs);
-- ``eval.csv``: deterministic evaluation on fixed seeds every ``eval_every`` steps.
+- ``eval.csv``: deterministic evaluation on fixed seeds every ``eval_every`` steps, with the
+  held-out curve (paper-homogeneous on the paper, ring, star and random graphs at 0 and 0.5 s,
+  seeds 50_000, ...) and ``eval_curve.png`` of it beside the model;
+- ``summary.json``: the final evaluation, throughput and where the wall time went.
 
-Example (a smoke run; the shipped policy's command is in the README):
+``--policy set`` (the default) is the permutation-invariant ``SlotSetExtractor`` with a fixed,
+K-invariant scaling (rewards alone are normalised); ``--policy mlp`` the flat MLP of ``ppo-paper``
+with VecNormalize observation statistics. ``--randomise`` draws a graph, a delay model and bound
+and a loss model and rate per episode and world; ``--teams 3 4 5 6`` trains every team size at once
+(one VecEnv each, observations padded to the largest K with empty slots).
+
+Example (a smoke run; the shipped policies' commands are in the README):
 
     python train/ppo.py --total-timesteps 20000 --n-envs 8 --seed 0
 """
@@ -23,6 +32,7 @@ import dataclasses
 import io
 import itertools
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -61,14 +71,34 @@ class Args:
     """entropy bonus"""
     net_arch: list[int] = field(default_factory=lambda: [64, 64])
     """hidden layer sizes of the policy and value networks"""
+    policy: str = "set"
+    """set (permutation-invariant SlotSetExtractor, any K) or mlp (flat, one K)"""
+    log_std_init: float = 0.0
+    """initial log standard deviation of the Gaussian actions (0: sigma = 1, the full range)"""
+    hidden: int = 64
+    """width of the set extractor's slot encoder and own encoding"""
     normalize: bool = True
-    """normalise observations and rewards (statistics saved beside the model)"""
+    """normalise rewards, and for --policy mlp observations (statistics saved beside the model)"""
+    randomise: bool = False
+    """per episode and world: a graph of --graphs, delay model constant, uniform or per_link with
+    bound U(0, --tau-max), Bernoulli or bursty (Gilbert-Elliott) loss with mean U(0, --loss-max)"""
+    graphs: str = "ring,line,star,complete,random,knn"
+    """graph kinds drawn with --randomise (comma-separated)"""
+    tau_max: float = 1.5
+    """largest delay bound drawn with --randomise (s)"""
+    loss_max: float = 0.2
+    """largest mean loss drawn with --randomise"""
+    teams: list[int] = field(default_factory=list)
+    """team sizes trained together, one VecEnv of n_envs worlds each (default: the scenario's)"""
     curriculum: bool = False
     """delay curriculum: the upper bound of the drawn delay grows linearly over the first half"""
     eval_every: int = 50_000
     """evaluate every this many agent-steps"""
     eval_seeds: int = 5
-    """evaluation episodes, on seeds 10_000, 10_001, ..."""
+    """evaluation episodes, on seeds 10_000, 10_001, ... (training scenario) and 50_000, ...
+    (the held-out curve)"""
+    heldout_curve: bool = True
+    """also evaluate on paper-homogeneous, paper/ring/star/random graphs, tau = 0 and 0.5 s"""
     checkpoint_every: int = 100_000
     """checkpoint every this many agent-steps"""
     out: str = "runs"
@@ -115,16 +145,45 @@ def run_name(args: Args) -> str:
     return f"{args.scenario}__ppo__seed{args.seed}"
 
 
+def training_overrides(args: Args, team: int | None = None) -> dict:
+    """Scenario overrides of one training VecEnv: duration, team size (with K = the team size,
+    the largest in-degree any graph can give) and the randomisation."""
+    overrides: dict = {"duration": args.duration}
+    if team is not None:
+        overrides.update(n_followers=team, neighbour_slots=team)
+    if args.randomise:
+        overrides["topology"] = {"kind": args.graphs.split(",")[0]}  # the base; drawn per episode
+        overrides["randomisation"] = {
+            "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
+            "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),
+            "topology_kinds": tuple(args.graphs.split(","))}
+    return overrides
+
+
 def make_envs(args: Args, n_envs: int, seed: int):
+    """The training VecEnv: one per team size, joined by ``MixedVecEnv`` when there are several
+    (part j seeded ``seed + 10_000 j``)."""
     from auv_formation_env.vector import make_vec_env
 
-    return make_vec_env(args.scenario, n_envs=n_envs, seed=seed, duration=args.duration)
+    if not args.teams:
+        return make_vec_env(args.scenario, n_envs=n_envs, seed=seed,
+                            **training_overrides(args))
+    from auv_formation_env.learning.mixed import MixedVecEnv
+
+    return MixedVecEnv([make_vec_env(args.scenario, n_envs=n_envs, seed=seed + 10_000 * j,
+                                     **training_overrides(args, team))
+                        for j, team in enumerate(args.teams)])
+
+
+def worlds_of(venv) -> list:
+    """The BatchedWorlds under a training VecEnv (for the curriculum)."""
+    return [part.world for part in getattr(venv, "parts", [venv])]
 
 
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(argv)
+    check_args(args)
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -139,26 +198,34 @@ def main(argv: list[str] | None = None) -> Path:
     atomic_write_text(folder / "args.json", json.dumps(dataclasses.asdict(args), indent=2))
 
     base = make_envs(args, args.n_envs, args.seed)
-    venv = VecMonitor(base)
+    timed = TimedVecEnv(base)
+    venv = VecMonitor(timed)
     newest = _newest_checkpoint(checkpoints) if args.resume else None
     if newest is not None:
         stats = newest.with_suffix(".pkl")
         venv = VecNormalize.load(str(stats), venv) if stats.exists() else venv
-        model = PPO.load(str(newest), env=venv, device="cpu")
+        model = TimedPPO.load(str(newest), env=venv, device="cpu")
         print(f"resuming from {newest} at {model.num_timesteps} steps")
     else:
         if args.resume:
             print("no checkpoint to resume from; starting afresh")
         if args.normalize:
-            venv = VecNormalize(venv, gamma=args.gamma)
+            venv = VecNormalize(venv, gamma=args.gamma, norm_obs=args.policy == "mlp")
         tensorboard = str(folder / "tb") if _has_tensorboard() else None
-        model = PPO(
+        if args.policy == "set":
+            from auv_formation_env.learning.extractor import policy_kwargs
+
+            kwargs = policy_kwargs(args.hidden, args.net_arch)
+        else:
+            kwargs = {"net_arch": list(args.net_arch)}
+        kwargs["log_std_init"] = args.log_std_init
+        model = TimedPPO(
             "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps,
             batch_size=args.batch_size, n_epochs=args.n_epochs, gamma=args.gamma,
             gae_lambda=args.gae_lambda, ent_coef=args.ent_coef, seed=args.seed,
-            policy_kwargs={"net_arch": list(args.net_arch)}, tensorboard_log=tensorboard,
-            device="cpu", verbose=0,
+            policy_kwargs=kwargs, tensorboard_log=tensorboard, device="cpu", verbose=0,
         )
+    model.env_timer = timed
 
     class Periodic(BaseCallback):
         """Checkpoints, evaluation on fixed seeds, and the optional delay curriculum."""
@@ -170,65 +237,225 @@ def main(argv: list[str] | None = None) -> Path:
                 args.checkpoint_every
             self.start = time.perf_counter()
             self.start_steps = model.num_timesteps
+            self.eval_time = 0.0
 
         def _on_rollout_start(self) -> None:
             if args.curriculum:
-                _set_curriculum(base, tau_max,
-                                min(1.0, 2 * self.num_timesteps / args.total_timesteps))
+                fraction = min(1.0, 2 * self.num_timesteps / args.total_timesteps)
+                for world in worlds_of(base):
+                    _set_curriculum(world, tau_max, fraction)
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_save:
                 _save(model, checkpoints / f"step_{self.num_timesteps:012d}")
                 self.next_save += args.checkpoint_every
             if self.num_timesteps >= self.next_eval:
+                began = time.perf_counter()
                 row = evaluate(model, args)
-                rate = (self.num_timesteps - self.start_steps) / (time.perf_counter()
-                                                                  - self.start)
-                row.update(steps=self.num_timesteps, agent_steps_per_s=rate)
+                self.eval_time += time.perf_counter() - began
+                rate = (self.num_timesteps - self.start_steps) / (
+                    time.perf_counter() - self.start - self.eval_time)
+                row = {"steps": self.num_timesteps, **row, "agent_steps_per_s": rate}
                 _append_eval(folder / "eval.csv", row)
                 for key, value in row.items():
                     self.logger.record(f"eval/{key}", value)
                 self.next_eval += args.eval_every
             return True
 
-    tau_max = base.world.scenario.randomisation.tau_range[1]
+    tau_max = args.tau_max if args.randomise else \
+        worlds_of(base)[0].scenario.randomisation.tau_range[1]
     remaining = max(args.total_timesteps - model.num_timesteps, 0)
+    periodic = Periodic()
     started = time.perf_counter()
-    model.learn(remaining, callback=CallbackList([Periodic()]), tb_log_name="ppo",
+    model.learn(remaining, callback=CallbackList([periodic]), tb_log_name="ppo",
                 reset_num_timesteps=newest is None,
                 progress_bar=args.progress and _has_progress_bar())
     elapsed = time.perf_counter() - started
     _save(model, folder / "model")
     summary = evaluate(model, args)
+    training = elapsed - periodic.eval_time
     summary.update(steps=model.num_timesteps, wall_time_s=elapsed,
-                   agent_steps_per_s=remaining / elapsed if elapsed > 0 else 0.0)
+                   agent_steps_per_s=remaining / training if training > 0 else 0.0,
+                   time_s=model.timing(periodic.eval_time))
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
+    if (folder / "eval.csv").exists():
+        _plot_curve(folder / "eval.csv", folder / "eval_curve.png")
     print(json.dumps(summary))
     return folder
 
 
-def evaluate(model, args: Args) -> dict:
-    """Deterministic episodes on seeds 10_000, 10_001, ...: mean formation error over the last
-    quarter (m) and mean return, with the training run's observation normalisation."""
-    env = make_envs(args, 1, 0)
+def check_args(args: Args) -> None:
+    """``ValueError`` naming the argument for values no run can use."""
+    if args.policy not in ("set", "mlp"):
+        raise ValueError(f"policy: got {args.policy!r}; allowed: set, mlp")
+    if args.teams and args.policy != "set":
+        raise ValueError("teams: got several team sizes with --policy mlp; allowed: only with "
+                         "--policy set (a flat MLP reads one K)")
+    if any(team < 1 for team in args.teams):
+        raise ValueError(f"teams: got {args.teams}; allowed: team sizes >= 1")
+    if not (args.tau_max >= 0 and math.isfinite(args.tau_max)):
+        raise ValueError(f"tau_max: got {args.tau_max}; allowed: a finite delay >= 0 s")
+    if not 0 <= args.loss_max < 1:
+        raise ValueError(f"loss_max: got {args.loss_max}; allowed: 0 <= loss < 1")
+
+
+def _import_sb3():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    return PPO, VecEnvWrapper
+
+
+_PPO, _VecEnvWrapper = _import_sb3()
+
+
+class TimedVecEnv(_VecEnvWrapper):
+    """Accumulates the wall time spent stepping and resetting the environment."""
+
+    def __init__(self, venv):
+        super().__init__(venv)
+        self.env_time = 0.0
+        self.last_formation_error = None
+
+    def reset(self):
+        began = time.perf_counter()
+        out = self.venv.reset()
+        self.env_time += time.perf_counter() - began
+        return out
+
+    def step_wait(self):
+        began = time.perf_counter()
+        out = self.venv.step_wait()
+        self.env_time += time.perf_counter() - began
+        self.last_formation_error = self.venv.last_formation_error
+        return out
+
+
+class TimedPPO(_PPO):
+    """SB3's PPO, timing its rollout collection and its optimisation."""
+
+    rollout_time = 0.0
+    train_time = 0.0
+    env_timer: TimedVecEnv | None = None
+
+    def collect_rollouts(self, *a, **k):
+        began = time.perf_counter()
+        try:
+            return super().collect_rollouts(*a, **k)
+        finally:
+            self.rollout_time += time.perf_counter() - began
+
+    def train(self) -> None:
+        began = time.perf_counter()
+        super().train()
+        self.train_time += time.perf_counter() - began
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "env_timer"]
+
+    def timing(self, eval_time: float) -> dict:
+        """Wall time (s) by part: the environment's step, the rest of the rollout (policy
+        forward passes, the rollout buffer, callbacks less evaluation) and the optimisation."""
+        env = self.env_timer.env_time if self.env_timer is not None else 0.0
+        return {"environment": env, "rollout_policy_and_buffer": self.rollout_time - env
+                - eval_time, "optimisation": self.train_time, "evaluation": eval_time}
+
+
+def act(model, observation: np.ndarray) -> np.ndarray:
+    """Deterministic actions of a training model for observations of any K (set policy) or of
+    its own length (mlp), with its observation normalisation."""
+    import torch
+
     normaliser = model.get_vec_normalize_env()
-    errors, returns = [], []
-    for k in range(args.eval_seeds):
-        env.seed(10_000 + k)
-        obs = env.reset()
-        trace, total = [], 0.0
-        while True:
-            policy_obs = normaliser.normalize_obs(obs) if normaliser is not None else obs
-            action, _ = model.predict(policy_obs, deterministic=True)
-            obs, reward, done, _ = env.step(action)
-            total += float(np.mean(reward))
-            if done.all():
-                break
-            trace.append(float(np.mean(env.last_formation_error)))
-        quarter = np.array(trace[int(0.75 * len(trace)):] or [np.nan])
-        errors.append(float(np.sqrt(np.mean(quarter**2))))
-        returns.append(total)
-    return {"formation_error_rms": float(np.mean(errors)), "return": float(np.mean(returns))}
+    if normaliser is not None and normaliser.norm_obs:
+        observation = normaliser.normalize_obs(observation)
+    with torch.no_grad():
+        actions = model.policy._predict(torch.as_tensor(observation, dtype=torch.float32), True)
+    return np.clip(actions.numpy(), -1.0, 1.0)
+
+
+def _episodes(model, env, seed: int) -> np.ndarray:
+    """RMS over the last quarter of the mean formation error, one per world of ``env`` (each
+    world's first episode from ``seed + w``; a world that ends early is scored on what it ran)."""
+    env.seed(seed)
+    obs = env.reset()
+    n, agents = env.n_worlds, env.n_agents
+    trace, alive = [], np.ones(n, dtype=bool)
+    while alive.any():
+        obs, _, done, _ = env.step(act(model, obs))
+        worlds_done = done.reshape(n, agents)[:, 0]
+        error = env.last_formation_error.reshape(n, agents).mean(axis=1)
+        trace.append(np.where(alive & ~worlds_done, error, np.nan))
+        alive &= ~worlds_done
+    trace = np.array(trace)  # (steps, worlds)
+    out = np.empty(n)
+    for w in range(n):
+        column = trace[:, w][np.isfinite(trace[:, w])]
+        quarter = column[int(0.75 * len(column)):] if len(column) else np.array([np.nan])
+        out[w] = np.sqrt(np.mean(quarter**2))
+    return out
+
+
+#: The held-out curve: graphs and constant delays on paper-homogeneous (the paper graph is not
+#: among the training graphs of --randomise).
+HELDOUT_GRAPHS = ("paper", "ring", "star", "random")
+HELDOUT_DELAYS = (0.0, 0.5)
+
+
+def evaluate(model, args: Args) -> dict:
+    """Deterministic episodes: on the training scenario (first team size) on seeds 10_000, ...
+    (``formation_error_rms``, m), and with ``--heldout-curve`` on paper-homogeneous over
+    HELDOUT_GRAPHS x HELDOUT_DELAYS on seeds 50_000, ... (``heldout_<graph>_<tau>`` and their
+    mean ``heldout_mean``, m)."""
+    from auv_formation_env.vector import make_vec_env
+
+    team = args.teams[0] if args.teams else None
+    env = make_vec_env(args.scenario, n_envs=args.eval_seeds, seed=0,
+                       **training_overrides(args, team))
+    row = {"formation_error_rms": float(np.mean(_episodes(model, env, 10_000)))}
+    if args.heldout_curve and (args.policy == "set" or env.world.layout.slots == 4):
+        cells = []
+        for graph in HELDOUT_GRAPHS:
+            for tau in HELDOUT_DELAYS:
+                held = make_vec_env("paper-homogeneous", n_envs=args.eval_seeds, seed=0,
+                                    duration=20.0, topology={"kind": graph},
+                                    delay={"kind": "constant", "tau": tau})
+                value = float(np.mean(_episodes(model, held, 50_000)))
+                row[f"heldout_{graph}_{tau:g}"] = value
+                cells.append(value)
+        row["heldout_mean"] = float(np.mean(cells))
+    return row
+
+
+def _plot_curve(csv_path: Path, png: Path) -> None:
+    """Formation error against agent-steps, one line per held-out cell and their mean."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from auv_formation_env.atomic import atomic_write_bytes
+
+    with csv_path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    steps = np.array([float(r["steps"]) for r in rows])
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for key in rows[0]:
+        if key.startswith("heldout_") or key == "formation_error_rms":
+            values = np.array([float(r[key]) if r.get(key) else np.nan for r in rows])
+            label = {"formation_error_rms": "training scenario", "heldout_mean": "held-out mean"}
+            ax.plot(steps, values, lw=2.5 if key in label else 1.0,
+                    label=label.get(key, key[8:].replace("_", ", tau = ") + " s"))
+    ax.set_xlabel("agent-steps")
+    ax.set_ylabel("formation error, RMS of last quarter (m)")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("evaluation on held-out seeds (paper-homogeneous, 20 s episodes)")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(png, buffer.getvalue())
 
 
 def _save(model, path: Path) -> None:
@@ -243,11 +470,11 @@ def _newest_checkpoint(folder: Path) -> Path | None:
     return found[-1] if found else None
 
 
-def _set_curriculum(base, tau_max: float, fraction: float) -> None:
-    """Draw delays up to ``fraction * tau_max`` from the next batch reset on."""
-    scenario = base.world.scenario
+def _set_curriculum(world, tau_max: float, fraction: float) -> None:
+    """Draw delays up to ``fraction * tau_max`` from each world's next reset on."""
+    scenario = world.scenario
     tau_range = (0.0, tau_max * fraction)
-    base.world.scenario = dataclasses.replace(
+    world.scenario = dataclasses.replace(
         scenario, randomisation=dataclasses.replace(scenario.randomisation, tau_range=tau_range))
 
 

@@ -73,11 +73,26 @@ def draw_conditions(scenario: Scenario, rng: np.random.Generator) -> Scenario:
         tau = float(rng.uniform(*r.tau_range))
         changes["delay"] = DelaySpec(kind=kind, tau=tau, tau_min=0.0, tau_max=tau)
     if r.loss_range[1] > 0:
-        changes["loss"] = LossSpec(kind="bernoulli", p=float(rng.uniform(*r.loss_range)))
+        mean = float(rng.uniform(*r.loss_range))
+        kind = r.loss_kinds[int(rng.integers(len(r.loss_kinds)))] if r.loss_kinds else "bernoulli"
+        changes["loss"] = bursty_loss(mean) if kind == "gilbert_elliott" else LossSpec(
+            kind="bernoulli", p=mean)
     if r.topology_kinds:
         kind = r.topology_kinds[int(rng.integers(len(r.topology_kinds)))]
         changes["topology"] = replace(scenario.topology, kind=kind)
     return replace(scenario, **changes)
+
+
+#: Probability per tick of leaving the lossy (bad) state of the drawn bursty channel: a mean
+#: burst of 1 / 0.3 = 3.3 ticks (chosen; acoustic fades last a few packets).
+BURST_EXIT = 0.3
+
+
+def bursty_loss(mean: float) -> LossSpec:
+    """A Gilbert-Elliott channel (every packet lost in the bad state, none in the good one) whose
+    stationary loss, p_gb / (p_gb + p_bg), equals ``mean``."""
+    return LossSpec(kind="gilbert_elliott", p_good_to_bad=mean * BURST_EXIT / (1.0 - mean),
+                    p_bad_to_good=BURST_EXIT, loss_good=0.0, loss_bad=1.0)
 
 
 def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,

@@ -224,7 +224,11 @@ class Randomisation:
     Attributes:
         delay_kinds: delay model kinds to draw from (uniformly).
         tau_range: (low, high) of tau (constant) or tau_max (uniform, per_link), uniform (s).
-        loss_range: (low, high) of the Bernoulli drop probability.
+        loss_range: (low, high) of the mean drop probability.
+        loss_kinds: loss model kinds to draw from (uniformly): bernoulli (p = the drawn mean) or
+            gilbert_elliott (bursty: a lost bad state left with probability 0.3 per tick, a mean
+            burst of 3.3 ticks, chosen; the good-to-bad rate set so the stationary loss is the
+            drawn mean). Empty means bernoulli without a draw, so the older presets draw alike.
         topology_kinds: graph kinds to draw from (uniformly).
     """
 
@@ -232,6 +236,7 @@ class Randomisation:
     tau_range: tuple[float, float] = (0.0, 1.0)
     loss_range: tuple[float, float] = (0.0, 0.0)
     topology_kinds: tuple[str, ...] = ()
+    loss_kinds: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for kind in self.delay_kinds:
@@ -239,6 +244,11 @@ class Randomisation:
                                                            "per_link"))
         for kind in self.topology_kinds:
             _choice("randomisation", "topology_kinds", kind, TOPOLOGY_KINDS)
+        for kind in self.loss_kinds:
+            _choice("randomisation", "loss_kinds", kind, ("bernoulli", "gilbert_elliott"))
+        if self.loss_kinds and self.loss_range[1] >= 1.0:
+            raise ValueError(f"randomisation.loss_range: got {self.loss_range}; allowed: high < 1 "
+                             "with loss_kinds (a bursty channel that never recovers has no rate)")
         for name, bounds, top in (("tau_range", self.tau_range, math.inf),
                                   ("loss_range", self.loss_range, 1.0)):
             lo, hi = bounds
