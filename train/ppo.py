@@ -152,7 +152,13 @@ def training_overrides(args: Args, team: int | None = None) -> dict:
     if team is not None:
         overrides.update(n_followers=team, neighbour_slots=team)
     if args.randomise:
-        overrides["topology"] = {"kind": args.graphs.split(",")[0]}  # the base; drawn per episode
+        from auv_formation_env.task.scenario import get_scenario
+
+        n = team if team is not None else get_scenario(args.scenario).n_followers
+        # The base graph; the kind is drawn per episode. knn's k: with k = 2 nearest, 4 % of
+        # 6-node and 11 % of 7-node position draws give a graph cut off from the leader; with
+        # k = 3 (up to 5 nodes) and 4 (more) none of 500 draws did, for teams of 3 to 6 and 8.
+        overrides["topology"] = {"kind": args.graphs.split(",")[0], "k": 3 if n <= 4 else 4}
         overrides["randomisation"] = {
             "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
             "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),
