@@ -14,7 +14,9 @@ SCRIPT = Path(__file__).resolve().parents[1] / "train" / "ppo.py"
 
 
 def run(tmp_path, *extra):
-    env = {**os.environ, "CI": "1"}
+    root = str(SCRIPT.parents[1])  # this checkout's package, not an installed one
+    env = {**os.environ, "CI": "1",
+           "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
     result = subprocess.run(
         [sys.executable, str(SCRIPT), "--total-timesteps", "512", "--n-envs", "2",
          "--n-steps", "64", "--batch-size", "256", "--n-epochs", "1", "--eval-every", "256",
@@ -26,7 +28,7 @@ def run(tmp_path, *extra):
 
 
 def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
-    summary = run(tmp_path)
+    summary = run(tmp_path, "--no-heldout-curve")
     folder = tmp_path / "paper-random-delay__ppo__seed0"
     for name in ("args.json", "model.zip", "model.pkl", "eval.csv", "summary.json"):
         assert (folder / name).exists(), name
@@ -34,7 +36,10 @@ def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
         "step_000000000256.zip", "step_000000000512.zip"]
     assert any((folder / "tb").rglob("events.out.tfevents.*"))
     assert summary["steps"] == 512 and summary["formation_error_rms"] >= 0
-    resumed = run(tmp_path, "--resume", "--total-timesteps", "1024")
+    assert set(summary["time_s"]) == {"environment", "rollout_policy_and_buffer", "optimisation",
+                                      "evaluation"}
+    assert summary["agent_steps_per_s"] > 0
+    resumed = run(tmp_path, "--resume", "--total-timesteps", "1024", "--no-heldout-curve")
     assert resumed["steps"] == 1024  # continued from 512: one more rollout of 64 x 8 steps
 
     # The saved model runs wherever a policy name is accepted, as ppo:PATH: here, evaluate.
@@ -46,6 +51,46 @@ def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
                  "--out", str(out), "--no-progress"]) == 0
     rows = (out / "episodes.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 2 and rows[1].startswith("ppo:")
+
+
+def test_generalist_run_mixes_team_sizes_and_plots_the_held_out_curve(tmp_path):
+    """--randomise --teams: one set policy over teams of 2 and 3 followers, random graphs,
+    delays and losses; the held-out curve lands in eval.csv and eval_curve.png, and the model
+    acts at another K through ppo:PATH."""
+    import numpy as np
+
+    summary = run(tmp_path, "--randomise", "--teams", "2", "3", "--n-envs", "1",
+                  "--eval-every", "512", "--checkpoint-every", "512", "--scenario",
+                  "paper-homogeneous")
+    folder = tmp_path / "paper-homogeneous__ppo__seed0"
+    header = (folder / "eval.csv").read_text().splitlines()[0].split(",")
+    assert {"heldout_paper_0", "heldout_ring_0.5", "heldout_mean"} <= set(header)
+    assert (folder / "eval_curve.png").read_bytes()[:4] == b"\x89PNG"
+    assert summary["heldout_mean"] > 0
+    args = json.loads((folder / "args.json").read_text())
+    assert args["teams"] == [2, 3] and args["randomise"] is True
+
+    from auv_formation_env.policies import resolve_policy
+
+    policy = resolve_policy(f"ppo:{folder / 'model.zip'}", 4, 2.0)
+    for k in (2, 4, 7):
+        assert policy.predict(np.zeros((5, 19 + 22 * k)))[0].shape == (5, 3)
+
+
+def test_bad_arguments_are_refused_naming_them():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_ppo", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script  # dataclasses look their module up there
+    spec.loader.exec_module(script)
+    for extra, fragment in ((["--policy", "cnn"], "policy: got 'cnn'"),
+                            (["--policy", "mlp", "--teams", "3", "4"], "teams:"),
+                            (["--teams", "0"], "teams: got [0]"),
+                            (["--loss-max", "1.0"], "loss_max: got 1.0"),
+                            (["--tau-max", "-1"], "tau_max: got -1.0")):
+        with pytest.raises(ValueError, match=fragment.replace("[", "\\[")):
+            script.check_args(script.parse_args(extra))
 
 
 def test_bad_checkpoints_give_one_line_errors(tmp_path, capsys):

@@ -203,6 +203,7 @@ def main(argv: list[str] | None = None) -> Path:
     checkpoints.mkdir(parents=True, exist_ok=True)
     atomic_write_text(folder / "args.json", json.dumps(dataclasses.asdict(args), indent=2))
 
+    TimedPPO, TimedVecEnv = timed_classes()
     base = make_envs(args, args.n_envs, args.seed)
     timed = TimedVecEnv(base)
     venv = VecMonitor(timed)
@@ -305,66 +306,64 @@ def check_args(args: Args) -> None:
         raise ValueError(f"loss_max: got {args.loss_max}; allowed: 0 <= loss < 1")
 
 
-def _import_sb3():
+def timed_classes():
+    """SB3's PPO and a VecEnv wrapper that time rollout collection, the environment's steps and
+    the optimisation (defined on call, so that --help and bad arguments import no SB3)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    return PPO, VecEnvWrapper
+    class TimedVecEnv(VecEnvWrapper):
+        """Accumulates the wall time spent stepping and resetting the environment."""
 
+        def __init__(self, venv):
+            super().__init__(venv)
+            self.env_time = 0.0
+            self.last_formation_error = None
 
-_PPO, _VecEnvWrapper = _import_sb3()
+        def reset(self):
+            began = time.perf_counter()
+            out = self.venv.reset()
+            self.env_time += time.perf_counter() - began
+            return out
 
+        def step_wait(self):
+            began = time.perf_counter()
+            out = self.venv.step_wait()
+            self.env_time += time.perf_counter() - began
+            self.last_formation_error = self.venv.last_formation_error
+            return out
 
-class TimedVecEnv(_VecEnvWrapper):
-    """Accumulates the wall time spent stepping and resetting the environment."""
+    class TimedPPO(PPO):
+        """SB3's PPO, timing its rollout collection and its optimisation."""
 
-    def __init__(self, venv):
-        super().__init__(venv)
-        self.env_time = 0.0
-        self.last_formation_error = None
+        rollout_time = 0.0
+        train_time = 0.0
+        env_timer = None
 
-    def reset(self):
-        began = time.perf_counter()
-        out = self.venv.reset()
-        self.env_time += time.perf_counter() - began
-        return out
+        def collect_rollouts(self, *a, **k):
+            began = time.perf_counter()
+            try:
+                return super().collect_rollouts(*a, **k)
+            finally:
+                self.rollout_time += time.perf_counter() - began
 
-    def step_wait(self):
-        began = time.perf_counter()
-        out = self.venv.step_wait()
-        self.env_time += time.perf_counter() - began
-        self.last_formation_error = self.venv.last_formation_error
-        return out
+        def train(self) -> None:
+            began = time.perf_counter()
+            super().train()
+            self.train_time += time.perf_counter() - began
 
+        def _excluded_save_params(self) -> list[str]:
+            return [*super()._excluded_save_params(), "env_timer"]
 
-class TimedPPO(_PPO):
-    """SB3's PPO, timing its rollout collection and its optimisation."""
+        def timing(self, eval_time: float) -> dict:
+            """Wall time (s) by part: the environment's step, the rest of the rollout (policy
+            forward passes, the rollout buffer, callbacks less evaluation) and the optimisation."""
+            env = self.env_timer.env_time if self.env_timer is not None else 0.0
+            return {"environment": env,
+                    "rollout_policy_and_buffer": self.rollout_time - env - eval_time,
+                    "optimisation": self.train_time, "evaluation": eval_time}
 
-    rollout_time = 0.0
-    train_time = 0.0
-    env_timer: TimedVecEnv | None = None
-
-    def collect_rollouts(self, *a, **k):
-        began = time.perf_counter()
-        try:
-            return super().collect_rollouts(*a, **k)
-        finally:
-            self.rollout_time += time.perf_counter() - began
-
-    def train(self) -> None:
-        began = time.perf_counter()
-        super().train()
-        self.train_time += time.perf_counter() - began
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "env_timer"]
-
-    def timing(self, eval_time: float) -> dict:
-        """Wall time (s) by part: the environment's step, the rest of the rollout (policy
-        forward passes, the rollout buffer, callbacks less evaluation) and the optimisation."""
-        env = self.env_timer.env_time if self.env_timer is not None else 0.0
-        return {"environment": env, "rollout_policy_and_buffer": self.rollout_time - env
-                - eval_time, "optimisation": self.train_time, "evaluation": eval_time}
+    return TimedPPO, TimedVecEnv
 
 
 def act(model, observation: np.ndarray) -> np.ndarray:
