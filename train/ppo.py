@@ -90,6 +90,16 @@ class Args:
     """largest mean loss drawn with --randomise"""
     teams: list[int] = field(default_factory=list)
     """team sizes trained together, one VecEnv of n_envs worlds each (default: the scenario's)"""
+    imitate: str = ""
+    """warm start: DAgger on this policy name (e.g. predictor) before PPO; empty: none"""
+    imitate_rounds: int = 4
+    """DAgger rounds; the expert drives a share 1, ..., 0 of the sub-environments, linearly"""
+    imitate_steps: int = 200
+    """environment steps per DAgger round (each gives one labelled sample per sub-environment)"""
+    imitate_epochs: int = 3
+    """passes over the aggregated samples after each round"""
+    imitate_lr: float = 1e-3
+    """Adam learning rate of the imitation (mean action regressed on the expert's, MSE)"""
     curriculum: bool = False
     """delay curriculum: the upper bound of the drawn delay grows linearly over the first half"""
     eval_every: int = 50_000
@@ -269,6 +279,17 @@ def main(argv: list[str] | None = None) -> Path:
                 self.next_eval += args.eval_every
             return True
 
+    if newest is None and args.imitate:
+        began = time.perf_counter()
+        for row in imitate(model, base, args):
+            print(json.dumps(row))
+        imitation_time = time.perf_counter() - began
+        row = {"steps": 0, **evaluate(model, args), "agent_steps_per_s": 0.0}
+        _append_eval(folder / "eval.csv", row)
+        _save(model, checkpoints / "imitation")
+        atomic_write_text(folder / "imitation.json", json.dumps(
+            {"wall_time_s": imitation_time, "eval": row}, indent=2))
+
     tau_max = args.tau_max if args.randomise else \
         worlds_of(base)[0].scenario.randomisation.tau_range[1]
     remaining = max(args.total_timesteps - model.num_timesteps, 0)
@@ -364,6 +385,53 @@ def timed_classes():
                     "optimisation": self.train_time, "evaluation": eval_time}
 
     return TimedPPO, TimedVecEnv
+
+
+def imitate(model, venv, args: Args) -> list[dict]:
+    """DAgger warm start: each round steps ``venv`` ``imitate_steps`` times, a falling share of
+    the sub-environments driven by the expert (``args.imitate``, resolved as evaluate resolves
+    it, on the padded observation) and the rest by the network, labels every observation with
+    the expert's action, and regresses the network's mean action on all labels so far."""
+    import torch
+
+    from auv_formation_env.learning.extractor import slots_of
+    from auv_formation_env.policies import resolve_policy
+
+    scenario = worlds_of(venv)[0].scenario
+    slots = slots_of(venv.observation_space.shape[-1]).slots
+    expert = resolve_policy(args.imitate, slots, scenario.max_acceleration, scenario)
+    policy = model.policy
+    optimizer = torch.optim.Adam(policy.parameters(), lr=args.imitate_lr)
+    rng = np.random.default_rng(args.seed)
+    inputs, labels, log = [], [], []
+    obs = venv.reset()
+    for round_ in range(args.imitate_rounds):
+        share = 1.0 - round_ / max(args.imitate_rounds - 1, 1)
+        for _ in range(args.imitate_steps):
+            target = np.asarray(expert.predict(obs)[0], dtype=np.float32)
+            inputs.append(obs)
+            labels.append(target)
+            driven = rng.random(len(obs)) < share
+            action = np.where(driven[:, None], target, act(model, obs))
+            obs, *_ = venv.step(action)
+        x = torch.as_tensor(np.concatenate(inputs))
+        y = torch.as_tensor(np.concatenate(labels))
+        policy.set_training_mode(True)
+        losses = []
+        for _ in range(args.imitate_epochs):
+            order = torch.as_tensor(rng.permutation(len(x)))
+            for start in range(0, len(x), args.batch_size):
+                idx = order[start:start + args.batch_size]
+                mean = policy.get_distribution(x[idx]).distribution.mean
+                loss = torch.mean((mean - y[idx]) ** 2)
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+                losses.append(loss.item())
+        policy.set_training_mode(False)
+        log.append({"imitation_round": round_, "expert_share": share, "samples": len(x),
+                    "mse_last_epoch": float(np.mean(losses[-max(1, len(x) // args.batch_size):]))})
+    return log
 
 
 def act(model, observation: np.ndarray) -> np.ndarray:
