@@ -76,6 +76,15 @@ class Sweep:
         return out
 
 
+def scenario_base(name: str):
+    """A preset name as is, or the scenario of a TOML file (``save_toml`` writes one)."""
+    if name.endswith(".toml"):
+        from .task.scenario import load_toml
+
+        return load_toml(name)
+    return name
+
+
 def validate(sweep: Sweep, out: Path) -> None:
     """Fail before any work: unknown policies or scenarios, unreadable checkpoints, an output
     folder that cannot be written."""
@@ -86,8 +95,8 @@ def validate(sweep: Sweep, out: Path) -> None:
         resolve_policy(name, 4, 2.0)
     for name in sweep.scenarios:
         for topology in sweep.topologies:
-            get_scenario(name, topology={"kind": topology}, duration=sweep.duration,
-                         **sweep.overrides)
+            get_scenario(scenario_base(name), topology={"kind": topology},
+                         duration=sweep.duration, **sweep.overrides)
     target = out if out.exists() else out.parent
     if target.exists() and not os.access(target, os.W_OK):
         raise OSError(f"output folder is not writable: {target}")
@@ -107,7 +116,7 @@ def run_job(job: dict, duration: float, overrides: dict) -> dict:
                                        "topology_kinds": []}
     else:
         conditions["randomisation"] = {"topology_kinds": []}  # the sweep fixes the graph
-    scenario = get_scenario(job["scenario"], **conditions, **overrides)
+    scenario = get_scenario(scenario_base(job["scenario"]), **conditions, **overrides)
     policy = resolve_policy(job["policy"], scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     episode = run_episode(AUVFormationEnv(scenario), policy, int(job["seed"]))

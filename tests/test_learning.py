@@ -179,3 +179,18 @@ def test_loss_kinds_are_validated(bad, fragment):
 
     with pytest.raises(ValueError, match=fragment.replace("(", "\\(")):
         get_scenario("paper-homogeneous", randomisation=bad)
+
+
+def test_evaluate_takes_a_toml_scenario(tmp_path):
+    """The zero-shot team-size scenario of the README (8 followers, K = 8) through evaluate."""
+    from pathlib import Path
+
+    from auv_formation_env.cli import main
+
+    toml = Path(__file__).resolve().parents[1] / "docs" / "learned" / "eight-random.toml"
+    out = tmp_path / "evaluation"
+    assert main(["evaluate", "--scenarios", str(toml), "--policies", "zero", "predictor",
+                 "--delays", "0.5", "--topologies", "random", "--seed-list", "1000",
+                 "--duration", "1", "--out", str(out), "--no-progress", "--workers", "1"]) == 0
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert len(rows) == 3 and str(toml) in rows[1]
