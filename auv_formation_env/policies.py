@@ -1,6 +1,6 @@
 """Policy names, resolved for the application layer: the scripted baselines, trained PPO models
 given as ``ppo:PATH`` (a ``model.zip`` with its ``model.pkl`` normalisation beside it), and the
-shipped ``ppo-paper``. One evaluation path runs them all through SB3's ``predict``.
+shipped ``ppo-generalist`` (any K) and ``ppo-paper`` (K = 4). One evaluation path runs them all.
 """
 
 from __future__ import annotations
@@ -14,8 +14,10 @@ import numpy as np
 from baselines import POLICIES, make_policy
 from baselines.composed import compose
 
-#: The trained policy shipped with the package (see the README for the command that made it).
-SHIPPED = {"ppo-paper": Path(__file__).parent / "shipped" / "ppo-paper" / "model.zip"}
+#: The trained policies shipped with the package (meta.json in each folder: the command that made
+#: it, the commit, the training time).
+SHIPPED = {name: Path(__file__).parent / "shipped" / name / "model.zip"
+           for name in ("ppo-generalist", "ppo-paper")}
 
 
 class PPOPolicy:

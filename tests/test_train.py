@@ -153,3 +153,37 @@ def test_shipped_policy_rejects_observations_of_another_layout():
     policy = resolve_policy("ppo-paper", 4, 2.0)
     with pytest.raises(ValueError, match="the length this model was trained on"):
         policy.predict(np.zeros((2, 101)))
+
+
+def test_shipped_generalist_beats_random_and_eq16_on_unseen_graphs_and_team_sizes():
+    """ppo-generalist on seeds and a team size it never trained on: the ring and a random graph
+    of 8 followers (K = 8) at tau = 0.5 s, against random and Eq. 16 as printed."""
+    import numpy as np
+
+    from auv_formation_env.policies import SHIPPED, resolve_policy
+    from auv_formation_env.vector import make_vec_env
+
+    if not SHIPPED["ppo-generalist"].exists():
+        pytest.skip("no shipped generalist in this checkout")
+
+    def rms_error(name, **overrides):
+        env = make_vec_env("paper-homogeneous", n_envs=2, seed=0, duration=20.0,
+                           delay={"kind": "constant", "tau": 0.5}, **overrides)
+        scenario = env.scenario
+        policy = resolve_policy(name, scenario.neighbour_slots, scenario.max_acceleration,
+                                scenario)
+        env.seed(2000)
+        obs, trace = env.reset(), []
+        while True:
+            obs, _, done, _ = env.step(policy.predict(obs)[0])
+            if done.all():
+                break
+            trace.append(env.last_formation_error.reshape(2, -1).mean(axis=1))
+        quarter = np.array(trace[int(0.75 * len(trace)):])
+        return float(np.mean(np.sqrt(np.mean(quarter**2, axis=0))))
+
+    for overrides in ({"topology": {"kind": "ring"}},
+                      {"topology": {"kind": "random"}, "n_followers": 8, "neighbour_slots": 8}):
+        learned = rms_error("ppo-generalist", **overrides)
+        assert learned < rms_error("paper-consensus", **overrides)
+        assert learned < 0.5 * rms_error("random", **overrides)

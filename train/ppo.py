@@ -90,6 +90,12 @@ class Args:
     """largest mean loss drawn with --randomise"""
     teams: list[int] = field(default_factory=list)
     """team sizes trained together, one VecEnv of n_envs worlds each (default: the scenario's)"""
+    init_from: str = ""
+    """start from the weights of this model.zip (e.g. a run's checkpoints/imitation.zip), with
+    the log-std of --log-std-init"""
+    value_warmup: int = 0
+    """agent-steps at the start during which only the value head learns (the policy, its
+    log-std and the shared extractor frozen), so PPO's first advantages come from a fitted critic"""
     imitate: str = ""
     """warm start: DAgger on this policy name (e.g. predictor) before PPO; empty: none"""
     imitate_rounds: int = 4
@@ -243,6 +249,11 @@ def main(argv: list[str] | None = None) -> Path:
             policy_kwargs=kwargs, tensorboard_log=tensorboard, device="cpu", verbose=0,
         )
     model.env_timer = timed
+    if newest is None and args.init_from:
+        model.set_parameters(args.init_from, exact_match=True, device="cpu")
+        with torch.no_grad():  # the exploration noise of this run, not of the source's
+            model.policy.log_std.fill_(args.log_std_init)
+        print(f"weights from {args.init_from}")
 
     class Periodic(BaseCallback):
         """Checkpoints, evaluation on fixed seeds, and the optional delay curriculum."""
@@ -257,6 +268,7 @@ def main(argv: list[str] | None = None) -> Path:
             self.eval_time = 0.0
 
         def _on_rollout_start(self) -> None:
+            _freeze_policy(model, self.num_timesteps < args.value_warmup)
             if args.curriculum:
                 fraction = min(1.0, 2 * self.num_timesteps / args.total_timesteps)
                 for world in worlds_of(base):
@@ -549,6 +561,16 @@ def _set_curriculum(world, tau_max: float, fraction: float) -> None:
     tau_range = (0.0, tau_max * fraction)
     world.scenario = dataclasses.replace(
         scenario, randomisation=dataclasses.replace(scenario.randomisation, tau_range=tau_range))
+
+
+def _freeze_policy(model, frozen: bool) -> None:
+    """Freeze (or free) everything but the value head: no gradient, so Adam leaves it as is."""
+    policy = model.policy
+    value = {id(p) for p in (*policy.mlp_extractor.value_net.parameters(),
+                             *policy.value_net.parameters())}
+    for parameter in policy.parameters():
+        if id(parameter) not in value:
+            parameter.requires_grad_(not frozen)
 
 
 def _append_eval(path: Path, row: dict) -> None:
