@@ -11,6 +11,7 @@ import csv
 import io
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,8 +40,56 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _positive_float(text: str) -> float:
+    value = _finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"got {text}; allowed: a number > 0")
+    return value
+
+
+def _seed(text: str) -> int:
+    """A seed for numpy's generators: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r}; allowed: an integer >= 0") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"got {value}; allowed: an integer >= 0")
+    return value
+
+
 def _delay_setting(text: str):
     return text if text == "scenario" else _finite_float(text)
+
+
+def _check_output_file(flag: str, path: Path, overwrite: bool) -> None:
+    """Before any work: ``path`` can be written, and does not exist unless ``--overwrite``."""
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: {path} is a directory; allowed: a file "
+                       "path")
+    if not parent.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: folder {parent} does not exist; allowed: "
+                       "a file in an existing folder")
+    if not os.access(parent, os.W_OK):
+        raise CliError(f"auv-formation: error: {flag}: folder {parent} is not writable")
+    if path.exists() and not overwrite:
+        raise CliError(f"auv-formation: error: {flag}: {path} exists; allowed: --overwrite to "
+                       f"replace it, or another {flag}")
+
+
+def _check_output_dir(flag: str, out: Path, files: Sequence[str], overwrite: bool) -> None:
+    """Before any work: the folder ``out`` can be made or written, and holds none of ``files``
+    (what the command writes) unless ``--overwrite``."""
+    if out.exists() and not out.is_dir():
+        raise CliError(f"auv-formation: error: {flag}: {out} is a file; allowed: a folder")
+    existing = out if out.exists() else next(p for p in out.absolute().parents if p.exists())
+    if not os.access(existing, os.W_OK):
+        raise CliError(f"auv-formation: error: {flag}: folder {existing} is not writable")
+    found = [name for name in files if (out / name).exists()]
+    if found and not overwrite:
+        raise CliError(f"auv-formation: error: {flag}: {out / found[0]} exists; allowed: "
+                       f"--overwrite to replace the files in {out}, or another {flag}")
 
 
 def _write_csv(path: Path, header: Sequence[str], rows) -> None:
@@ -54,10 +103,22 @@ def _write_csv(path: Path, header: Sequence[str], rows) -> None:
 # --- maneuver ------------------------------------------------------------------------------
 
 def _cmd_maneuver(args: argparse.Namespace) -> int:
-    from .dynamics.maneuver import MANEUVER_COLUMNS, run_maneuver
+    import dataclasses
+
+    from .dynamics.maneuver import MANEUVER_COLUMNS, MAX_CURRENT, run_maneuver
     from .dynamics.vehicles import get_vehicle
 
     spec = get_vehicle(args.vehicle)
+    if args.crossflow is not None:
+        spec = dataclasses.replace(spec, crossflow=args.crossflow)
+    for flag, value in (("--current-north", args.current_north),
+                        ("--current-east", args.current_east)):
+        if abs(value) > MAX_CURRENT:
+            raise CliError(f"auv-formation maneuver: error: {flag}: got {value:g} m/s; allowed: "
+                           f"-{MAX_CURRENT:g} to {MAX_CURRENT:g} m/s (and a current speed of at "
+                           f"most {MAX_CURRENT:g} m/s)")
+    if args.csv:
+        _check_output_file("--csv", Path(args.csv), args.overwrite)
     result = run_maneuver(
         spec, args.rpm, args.rudder, args.stern, args.duration, args.dt,
         current_ned=(args.current_north, args.current_east, 0.0),
@@ -66,7 +127,8 @@ def _cmd_maneuver(args: argparse.Namespace) -> int:
         _write_csv(Path(args.csv), MANEUVER_COLUMNS, result.table)
     summary = {
         "vehicle": spec.name, "rpm": args.rpm, "rudder_deg": args.rudder,
-        "stern_deg": args.stern, "duration": args.duration, "dt": args.dt, **result.metrics,
+        "stern_deg": args.stern, "crossflow": spec.crossflow, "duration": args.duration,
+        "dt": args.dt, **result.metrics,
     }
     if args.json:
         print(json.dumps(summary))
@@ -102,12 +164,11 @@ def _cmd_autopilot(args: argparse.Namespace) -> int:
 # --- demo: the main job until the evaluation harness lands ----------------------------------
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .dynamics.maneuver import ManeuverCase, run_maneuvers
+    from .dynamics.maneuver import ManeuverCase, run_maneuvers, validate_maneuvers
     from .dynamics.vehicles import VEHICLES
 
-    print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
-    print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
-          "integration)\n")
+    if args.out:
+        _check_output_dir("--out", Path(args.out), ["validation.json"], args.overwrite)
     cases, labels = [], []
     for spec in VEHICLES.values():
         top = spec.propeller.max_rpm
@@ -119,6 +180,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             labels.append((spec.name, "turn", round(top), rudder, 0))
         cases.append(ManeuverCase(spec, top, stern_deg=5))
         labels.append((spec.name, "dive", round(top), 0, 5))
+    validate_maneuvers(cases, args.duration, args.dt)
+    print("auv-formation demo: open-loop validation manoeuvres of the 6-DoF vehicle models")
+    print(f"(each from rest for {args.duration:g} s at dt = {args.dt:g} s, all in one batched "
+          "integration)\n")
     results = run_maneuvers(cases, args.duration, args.dt)
     header = (f"{'vehicle':<16} {'test':<9} {'rpm':>5} {'rudder':>6} {'stern':>5} "
               f"{'speed m/s':>9} {'yaw deg/s':>9} {'radius m':>8} {'pitch deg':>9} "
@@ -181,17 +246,46 @@ def _load_adjacency(path: str):
     return Topology(a, directed=not np.array_equal(a, a.T), leader=0, name=Path(path).stem)
 
 
+#: Most nodes ``topology`` builds: it lists every link and computes every Laplacian eigenvalue
+#: (O(n^2) memory, O(n^3) time). Measured: a complete graph of 2000 nodes takes 19 s, 1.3 GB and
+#: prints 72 MB of JSON.
+TOPOLOGY_MAX_NODES = 2000
+
+
 def _cmd_topology(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .comms.generators import circle_layout, from_kind
+    from .comms.generators import MAX_NODES, circle_layout, dense_gib, from_kind
 
+    if args.n is not None and (args.adjacency or args.kind in ("paper", "hybrid")):
+        source = "--adjacency" if args.adjacency else f"--kind {args.kind}"
+        sizes = {"paper": "a 5-node graph", "hybrid": "1 + clusters * cluster_size nodes"}
+        what = "the file's size" if args.adjacency else sizes[args.kind]
+        raise CliError(f"auv-formation topology: error: --n: got {args.n} with {source} "
+                       f"({what}); allowed: --n only with line, ring, star, complete, knn, "
+                       "random or proximity")
+    for flag, value, kind in (("--k", args.k, "knn"), ("--p", args.p, "random")):
+        if value is not None and (args.adjacency or args.kind != kind):
+            source = "--adjacency" if args.adjacency else f"--kind {args.kind}"
+            raise CliError(f"auv-formation topology: error: {flag}: got {value:g} with {source}, "
+                           f"which does not use it; allowed: {flag} only with --kind {kind}")
+    nodes = 1 + args.clusters * args.cluster_size if args.kind == "hybrid" else args.n
+    if not args.adjacency and nodes is not None and nodes > TOPOLOGY_MAX_NODES:
+        flag = "--clusters * --cluster-size + 1" if args.kind == "hybrid" else "--n"
+        need = f"; the graph alone needs {dense_gib(nodes):.3g} GiB" if nodes > MAX_NODES else ""
+        raise CliError(f"auv-formation topology: error: {flag}: got {nodes} nodes; allowed: at "
+                       f"most {TOPOLOGY_MAX_NODES} for this command, which lists every link and "
+                       f"every Laplacian eigenvalue (the library's generators take up to "
+                       f"{MAX_NODES}){need}")
+    if args.plot:
+        _check_output_file("--plot", Path(args.plot), args.overwrite)
     if args.adjacency:
         topo = _load_adjacency(args.adjacency)
         positions = circle_layout(topo.n)
     else:
         topo, positions = from_kind(
-            args.kind, n=args.n, rng=np.random.default_rng(args.seed), k=args.k, p=args.p,
+            args.kind, n=5 if args.n is None else args.n, rng=np.random.default_rng(args.seed),
+            k=2 if args.k is None else args.k, p=0.3 if args.p is None else args.p,
             comm_range=args.range, area=args.area, clusters=args.clusters,
             cluster_size=args.cluster_size, member_links=args.member_links,
         )
@@ -223,31 +317,49 @@ def _cmd_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .analysis import margins
+    from .analysis.margins import closed_loop, stderr_progress, sweep_points
     from .comms.generators import from_kind
 
     if args.adjacency:
         topo = _load_adjacency(args.adjacency)
     else:
         topo, _ = from_kind(args.topology, n=args.n, rng=np.random.default_rng(args.seed),
-                            clusters=args.clusters, cluster_size=args.cluster_size)
+                            k=args.k, p=args.p, comm_range=args.range, area=args.area,
+                            clusters=args.clusters, cluster_size=args.cluster_size,
+                            member_links=args.member_links)
+    loop = closed_loop(topo.adjacency, args.leader)  # a graph cut off: one line, exit 2
+    progress = None
+    if args.form == "eq16" and not loop.regular and loop.n >= 40:
+        print(f"margin: Eq. 16 on {loop.n} nodes of unequal degree: frequency sweep of about "
+              f"{sweep_points()} eigenvalue problems of size {loop.n} (O(n^3) each)",
+              file=sys.stderr)
+        progress = stderr_progress("margin: sweep")
+    if not args.no_simulate and loop.n >= 40:
+        print("margin: the simulated margin bisects with 12 simulations of the delay equation "
+              "(--no-simulate skips it)", file=sys.stderr)
     report = margins(topo.adjacency, gamma=args.gamma, form=args.form,
-                     simulate=not args.no_simulate)
+                     simulate=not args.no_simulate, leader=args.leader, progress=progress)
     data = dataclasses.asdict(report)
     if args.json:
         print(json.dumps(data))
         return 0
-    print(f"{topo.name or 'graph'}: form {report.form}, gamma {report.gamma:g}")
-    print("eigenvalue  Theorem 1 bound (s)" + ("  exact factor margin (s)"
-                                              if report.form == "symmetric" else ""))
+    which = ("exact: the loop the environment simulates (leader held on its path; the "
+             "followers' grounded Laplacian)" if report.leader == "exact" else
+             "node: the paper's loop (Eq. 21-27, every node runs the law; the Laplacian)")
+    print(f"{topo.name or 'graph'}: form {report.form}, gamma {report.gamma:g}, loop {which}")
+    diagonal = any("exact_margin" in row for row in report.per_eigenvalue)
+    print("eigenvalue  Theorem 1 bound (s)" + ("  exact factor margin (s)" if diagonal else ""))
     for row in report.per_eigenvalue:
+        lam = row["eigenvalue"]
+        label = f"{lam:>10.4f}" if isinstance(lam, float) else f"{lam[0]:.3f}{lam[1]:+.3f}j"
         bound = row.get("theorem1_bound")
-        text = f"{row['eigenvalue']:>10.4f}  {bound:>19.5f}" if bound else \
-            f"{row['eigenvalue']:>10.4f}  {'(lambda = 0)':>19}"
+        text = f"{label:>10}  " + (f"{bound:>19.5f}" if bound is not None else
+                                  f"{'(lambda = 0)' if lam == 0 else '(complex)':>19}")
         if "exact_margin" in row:
             text += f"  {row['exact_margin']:>23.5f}"
         print(text)
-    print(f"Theorem 1 bound (min over nonzero eigenvalues): {report.theorem1_bound:.5f} s")
-    print(f"exact delay margin (every factor, lambda = 0 included): {report.exact_margin:.5f} s")
+    print(f"Theorem 1 bound (min over nonzero real eigenvalues): {report.theorem1_bound:.5f} s")
+    print(f"exact delay margin: {report.exact_margin:.5f} s")
     if report.simulated_margin is not None:
         print(f"simulated margin (bisection, double integrator): {report.simulated_margin:.5f} s")
     return 0
@@ -255,10 +367,15 @@ def _cmd_margin(args: argparse.Namespace) -> int:
 
 # --- simulate -------------------------------------------------------------------------------
 
+#: What ``simulate --out`` writes (simulation.write_outputs and plots.episode_figures).
+SIMULATE_FILES = ("trajectories.csv", "metrics.json", "top_view.png", "view_3d.png",
+                  "states.png", "formation_error.png")
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .environment import AUVFormationEnv
     from .policies import resolve_policy
-    from .simulation import episode_metrics, run_episode, write_outputs
+    from .simulation import end_summary, episode_metrics, run_episode, write_outputs
     from .task.scenario import get_scenario, load_toml
 
     if args.delay is not None and args.delay < 0:
@@ -274,6 +391,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         overrides["action_level"] = args.action_level
     base = load_toml(args.scenario) if args.scenario.endswith(".toml") else args.scenario
     scenario = get_scenario(base, **overrides)
+    if args.out:
+        _check_output_dir("--out", Path(args.out), SIMULATE_FILES, args.overwrite)
     policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     env = AUVFormationEnv(scenario)
@@ -281,6 +400,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,
                "delay": args.delay, **episode_metrics(episode, scenario.dt,
                                                       scenario.success_threshold)}
+    if episode.ended_by != "horizon":
+        print(f"auv-formation simulate: warning: the episode ended before the horizon "
+              f"({scenario.duration:g} s): {end_summary(episode)}", file=sys.stderr)
     if args.out:
         written = write_outputs(episode, metrics, Path(args.out),
                                 f"{scenario.name}, {args.policy}")
@@ -299,6 +421,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     out = Path(args.out)
+    _check_output_dir("--out", out, ["reproduction.json", "reproduction.md"], args.overwrite)
     reproduce(out, seed=args.seed)
     print((out / "reproduction.md").read_text())
     print(f"figures and metrics in {out}/run*/")
@@ -310,19 +433,30 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .evaluation import Sweep, evaluate
 
-    defaults = Sweep()
-    seeds = tuple(args.seed_list) if args.seed_list else tuple(range(args.seeds))
-    sweep = Sweep(
-        policies=tuple(args.policies or defaults.policies),
-        scenarios=tuple(args.scenarios or defaults.scenarios),
-        delays=tuple(args.delays if args.delays is not None else defaults.delays),
-        topologies=tuple(args.topologies or defaults.topologies),
-        seeds=seeds, duration=args.duration,
-        overrides={"action_level": args.action_level} if args.action_level else {},
-    )
     out = Path(args.out)
-    path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
-                    progress=not args.no_progress, backend=args.backend)
+    try:
+        defaults = Sweep()
+        if args.seeds is not None and args.seeds < 1:
+            raise ValueError(f"seeds: got {args.seeds}; allowed: --seeds N with N >= 1 "
+                             "(seeds 0..N-1), or --seed-list")
+        if args.seed_list is not None:
+            seeds = tuple(args.seed_list)
+        else:
+            seeds = tuple(range(args.seeds)) if args.seeds is not None else defaults.seeds
+        sweep = Sweep(
+            policies=tuple(args.policies or defaults.policies),
+            scenarios=tuple(args.scenarios or defaults.scenarios),
+            delays=tuple(args.delays if args.delays is not None else defaults.delays),
+            topologies=tuple(args.topologies or defaults.topologies),
+            seeds=seeds, duration=args.duration,
+            overrides={"action_level": args.action_level} if args.action_level else {},
+        )
+        path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
+                        progress=not args.no_progress, backend=args.backend)
+    except KeyboardInterrupt:
+        print(f"auv-formation evaluate: interrupted; finished episodes are kept in {out}, and "
+              "the same command with --resume continues", file=sys.stderr)
+        return 130
     print(f"wrote {path}, {out / 'report.md'} and {out / 'robustness.png'}")
     return 0
 
@@ -362,14 +496,41 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 # --- entry point ----------------------------------------------------------------------------
 
+def _names_epilog() -> str:
+    """The scenario presets and policy names, for ``--help``."""
+    import textwrap
+
+    from baselines import POLICIES
+
+    from .policies import SHIPPED
+    from .task.scenario import PRESETS
+
+    def block(title: str, names: Sequence[str]) -> str:
+        return f"{title}:\n" + textwrap.fill(", ".join(names), width=96, initial_indent="  ",
+                                             subsequent_indent="  ", break_on_hyphens=False)
+
+    return "\n".join((
+        block("scenarios (--scenario, --scenarios; or a TOML file)", list(PRESETS)),
+        block("policies (--policy, --policies)", [*POLICIES, *SHIPPED, "ppo:PATH"]),
+        "outputs: simulate, demo, maneuver --csv, topology --plot and reproduce-paper refuse to "
+        "replace\nearlier outputs unless --overwrite is given; evaluate continues one with "
+        "--resume.",
+    ))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="auv-formation", description="AUV formation control environment")
+    from . import __version__
+
+    parser = _Parser(prog="auv-formation", description="AUV formation control environment",
+                     epilog=_names_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="validation manoeuvres of the vehicle models")
     demo.add_argument("--duration", type=_finite_float, default=200.0, help="s (default 200)")
     demo.add_argument("--dt", type=_finite_float, default=0.05, help="step, s (default 0.05)")
     demo.add_argument("--out", help="folder for validation.json")
+    demo.add_argument("--overwrite", action="store_true", help="replace an earlier validation.json")
     demo.set_defaults(func=_cmd_demo)
 
     man = sub.add_parser("maneuver", help="one open-loop manoeuvre under constant commands")
@@ -379,9 +540,15 @@ def build_parser() -> argparse.ArgumentParser:
     man.add_argument("--stern", type=_finite_float, default=0.0, help="stern-plane angle (deg)")
     man.add_argument("--duration", type=_finite_float, default=300.0, help="run length (s)")
     man.add_argument("--dt", type=_finite_float, default=0.02, help="RK4 step (s)")
-    man.add_argument("--current-north", type=_finite_float, default=0.0, help="current (m/s)")
-    man.add_argument("--current-east", type=_finite_float, default=0.0, help="current (m/s)")
+    man.add_argument("--current-north", type=_finite_float, default=0.0,
+                     help="current (m/s, speed at most 5)")
+    man.add_argument("--current-east", type=_finite_float, default=0.0,
+                     help="current (m/s, speed at most 5)")
+    man.add_argument("--crossflow", choices=["exact", "strips"], default=None,
+                     help="cross-flow drag: exact integral or the 21-strip sum of Fossen's "
+                          "remus100 file (default: the vehicle's own, exact)")
     man.add_argument("--csv", help="write the time series here (angles in deg, rates deg/s)")
+    man.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
     man.add_argument("--json", action="store_true", help="print one JSON object")
     man.set_defaults(func=_cmd_maneuver)
 
@@ -399,26 +566,43 @@ def build_parser() -> argparse.ArgumentParser:
     topo = sub.add_parser("topology", help="build and inspect a communication graph")
     topo.add_argument("--kind", choices=KINDS, default="paper")
     topo.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
-    topo.add_argument("--n", type=int, default=5, help="nodes (line, ring, star, ...)")
+    topo.add_argument("--n", type=int, help="nodes (line, ring, star, complete, knn, random, "
+                      "proximity; default 5, at most 10001)")
     topo.add_argument("--clusters", type=int, default=4, help="hybrid: clusters m")
     topo.add_argument("--cluster-size", type=int, default=12,
                       help="hybrid: vehicles per cluster, its pilot included")
     topo.add_argument("--member-links", choices=["none", "all", "range"], default="none")
-    topo.add_argument("--k", type=int, default=2, help="knn: neighbours")
-    topo.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
+    topo.add_argument("--k", type=int, help="knn: neighbours (default 2)")
+    topo.add_argument("--p", type=_finite_float, help="random: edge probability (default 0.3)")
     topo.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
-    topo.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
-    topo.add_argument("--seed", type=int, default=0)
+    topo.add_argument("--area", type=_positive_float, default=1000.0, help="square side (m)")
+    topo.add_argument("--seed", type=_seed, default=0)
     topo.add_argument("--plot", help="write a picture of the graph (PNG)")
+    topo.add_argument("--overwrite", action="store_true", help="replace an existing --plot file")
     topo.add_argument("--json", action="store_true")
     topo.set_defaults(func=_cmd_topology)
 
-    margin = sub.add_parser("margin", help="delay margins of the paper's law on a graph")
+    margin = sub.add_parser(
+        "margin", help="delay margins of the paper's law on a graph",
+        description="Delay margins of the paper's consensus law on the double integrator. "
+        "--leader exact (default) is the loop the environment simulates (node 0 held on the "
+        "reference path), --leader node the paper's all-nodes loop. Closed form per "
+        "eigenvalue for the symmetric form (and for Eq. 16 on equal degrees); otherwise a "
+        "frequency sweep of about 350 eigenvalue problems of the graph's size, with progress "
+        "on stderr from 40 nodes.")
     margin.add_argument("--topology", choices=KINDS, default="paper")
-    margin.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file")
+    margin.add_argument("--adjacency", help="read an (n, n) adjacency from a text or CSV file "
+                        "(node 0 the leader)")
+    margin.add_argument("--leader", choices=["exact", "node"], default="exact",
+                        help="exact: the environment's loop (default); node: the paper's")
     margin.add_argument("--n", type=int, default=5)
     margin.add_argument("--clusters", type=int, default=2)
     margin.add_argument("--cluster-size", type=int, default=3)
+    margin.add_argument("--member-links", choices=["none", "all", "range"], default="none")
+    margin.add_argument("--k", type=int, default=2, help="knn: neighbours")
+    margin.add_argument("--p", type=_finite_float, default=0.3, help="random: edge probability")
+    margin.add_argument("--range", type=_finite_float, default=400.0, help="proximity range (m)")
+    margin.add_argument("--area", type=_finite_float, default=1000.0, help="square side (m)")
     margin.add_argument("--seed", type=int, default=0)
     margin.add_argument("--gamma", type=_finite_float, default=2.0)
     margin.add_argument("--form", choices=["eq16", "symmetric"], default="eq16")
@@ -428,38 +612,52 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="one episode of a policy: CSV, metrics, figures")
     sim.add_argument("--scenario", default="paper-homogeneous",
-                     help="a preset name, or a scenario TOML file (save_toml writes one)")
+                     help="a preset name (listed in auv-formation --help), or a scenario TOML "
+                     "file (save_toml writes one)")
     sim.add_argument("--action-level", choices=ACTION_LEVELS,
                      help="override the scenario's; baselines are composed for it")
-    sim.add_argument("--policy", default="paper-consensus")
+    sim.add_argument("--policy", default="paper-consensus",
+                     help="a policy name (listed in auv-formation --help) or ppo:PATH")
     sim.add_argument("--delay", type=_finite_float, help="constant delay tau (s)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=_seed, default=0)
     sim.add_argument("--duration", type=_finite_float, help="episode length (s)")
     sim.add_argument("--out", help="folder for trajectories.csv, metrics.json and figures")
+    sim.add_argument("--overwrite", action="store_true", help="replace earlier outputs in --out")
     sim.add_argument("--json", action="store_true")
     sim.set_defaults(func=_cmd_simulate)
 
     rep = sub.add_parser("reproduce-paper", help="the paper's §4 runs, with contrasts")
     rep.add_argument("--out", default="paper-reproduction", help="output folder")
-    rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument("--seed", type=_seed, default=0)
+    rep.add_argument("--overwrite", action="store_true", help="replace an earlier reproduction")
     rep.set_defaults(func=_cmd_reproduce)
 
     ev = sub.add_parser("evaluate", help="policies x delays x topologies x seeds, with a report")
     ev.add_argument("--policies", nargs="+", help="policy names (default: every baseline and "
                     "ppo-paper); ppo:PATH for a trained model")
-    ev.add_argument("--scenarios", nargs="+", help="scenario presets (default paper-homogeneous)")
+    ev.add_argument("--scenarios", nargs="+",
+                    help="scenario presets (default paper-homogeneous paper-remus)")
     ev.add_argument("--delays", nargs="+", type=_delay_setting,
                     help="constant delays in s, or 'scenario' for each scenario's own (random) "
                     "delay and loss models (default 0 0.1 0.2 0.5 1)")
     ev.add_argument("--topologies", nargs="+", choices=KINDS, help="default: paper ring star")
     ev.add_argument("--action-level", choices=ACTION_LEVELS,
                     help="override the scenarios' (baselines are composed for it)")
-    ev.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
-    ev.add_argument("--seed-list", nargs="+", type=int, help="explicit seeds instead")
+    seeds = ev.add_mutually_exclusive_group()
+    seeds.add_argument("--seeds", type=int, help="seeds 0..N-1 (default 20)")
+    seeds.add_argument("--seed-list", nargs="+", type=int,
+                       help="explicit seeds instead: distinct integers >= 0")
     ev.add_argument("--duration", type=_finite_float, default=20.0, help="episode length (s)")
     ev.add_argument("--out", default="evaluation", help="output folder (default evaluation)")
-    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    ev.add_argument("--resume", action="store_true", help="skip episodes already in the CSV")
+    from .evaluation import WORKERS_PER_CORE, max_workers
+
+    ev.add_argument("--workers", type=int, default=2,
+                    help=f"worker processes, 1 to {max_workers()} ({WORKERS_PER_CORE} per core "
+                    "here); each runs seeds of one sweep cell (a policy, scenario, delay and "
+                    "graph) at a time (default 2)")
+    ev.add_argument("--resume", action="store_true",
+                    help="continue the sweep in --out: keeps its whole rows, runs the rest; "
+                    "refused if its manifest.json records other settings")
     ev.add_argument("--backend", choices=["process", "ray"], default="process",
                     help="local processes, or Ray tasks (the ray extra)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -484,6 +682,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except (ValueError, OSError) as exc:
         print(f"auv-formation: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:  # a size no check foresaw: still one line, not a traceback
+        print("auv-formation: error: out of memory; allowed: smaller sizes (see "
+              "docs/bad-inputs.md for the bounds)", file=sys.stderr)
         return 2
 
 

@@ -55,7 +55,7 @@ def test_permuting_the_slots_leaves_the_action_unchanged(trained_k4):
     from auv_formation_env.policies import resolve_policy
 
     policy = resolve_policy(f"ppo:{trained_k4}", 4, 2.0)
-    obs = observations(slots=6, n_followers=5)
+    obs = observations(slots=6, n_followers=6)
     layout = ObservationLayout(6)
     valid = layout.decode(obs)["valid"]
     assert valid.any(axis=1).all() and (valid.sum(axis=1) >= 2).any()  # something to permute
@@ -73,7 +73,7 @@ def test_an_invalid_slot_has_no_effect_whatever_its_content(trained_k4):
     from auv_formation_env.policies import resolve_policy
 
     policy = resolve_policy(f"ppo:{trained_k4}", 4, 2.0)
-    obs = observations(slots=6, n_followers=5)
+    obs = observations(slots=6, n_followers=6)
     layout = ObservationLayout(6)
     base = policy.predict(obs)[0]
     slots = obs[:, layout.own_size:].reshape(len(obs), 6, layout.slot_size).copy()

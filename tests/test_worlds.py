@@ -6,6 +6,7 @@ import pytest
 
 import auv_formation_env as afe
 from auv_formation_env.core.world import BatchedWorld
+from auv_formation_env.environment import ENDINGS
 from auv_formation_env.task.scenario import PRESETS, get_scenario
 
 sb3 = pytest.importorskip("stable_baselines3")
@@ -46,7 +47,7 @@ def test_vec_world_w_is_the_parallel_env_seeded_s_plus_w_over_two_episodes(prese
                 np.testing.assert_array_equal(
                     infos[k]["terminal_observation"],
                     obs[env.possible_agents[0]].astype(np.float32))
-                assert infos[k]["ended_by"] == info[env.possible_agents[0]]["ended_by"]
+                assert infos[k]["ended_by"] == ENDINGS[info[env.possible_agents[0]]["ended_by"]]
                 obs, _ = env.reset()  # unseeded: the stream's next episode
             observations[w] = obs
     conditions = venv.episode_conditions()
@@ -142,3 +143,53 @@ def test_randomised_conditions_differ_across_worlds_and_follow_each_worlds_seed(
 def test_neighbour_slots_smaller_than_a_drawable_in_degree_is_refused():
     with pytest.raises(ValueError, match="neighbour_slots: got 2; allowed: at least"):
         BatchedWorld(get_scenario("random-topology", neighbour_slots=2))
+
+
+@pytest.mark.parametrize("policy", ["paper-heterogeneous:symmetric", "random", "predictor"])
+def test_batched_episodes_equal_single_runs_bit_for_bit_including_early_ends(policy):
+    from auv_formation_env.environment import AUVFormationEnv
+    from auv_formation_env.policies import resolve_policy
+    from auv_formation_env.simulation import run_episode, run_episodes
+
+    preset = "paper-heterogeneous" if policy.startswith("paper-het") else "paper-random-delay"
+    scenario = get_scenario(preset, duration=3.0, region_radius=13.0)
+    seeds = [3, 4, 5, 6, 7, 8]
+
+    def make():
+        return resolve_policy(policy, scenario.neighbour_slots, scenario.max_acceleration,
+                              scenario)
+
+    batch = run_episodes(scenario, make(), seeds)
+    alone = [run_episode(AUVFormationEnv(scenario), make(), s) for s in seeds]
+    assert {e.ended_by for e in batch} == {"left_region", "horizon"}  # some end early
+    for a, b in zip(batch, alone, strict=True):
+        assert (a.ended_by, a.end_time, a.steps, a.end_detail) == (
+            b.ended_by, b.end_time, b.steps, b.end_detail)
+        for field in ("time", "leader", "followers", "reference", "offsets", "accelerations",
+                      "formation_error", "min_separation", "rewards"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+        assert a.conditions == b.conditions
+
+
+def test_worlds_of_one_batch_can_hold_different_delays_and_graphs():
+    base = get_scenario("paper-homogeneous", duration=2.0)
+    variants = [base.with_overrides(delay={"kind": "constant", "tau": tau},
+                                    topology={"kind": kind})
+                for tau, kind in ((0.0, "ring"), (1.0, "star"), (0.5, "paper"))]
+    world = BatchedWorld(base, batch=3, conditions=variants)
+    world.reset([4, 5, 6])
+    singles = [BatchedWorld(v, 1) for v in variants]
+    for w, single in enumerate(singles):
+        single.reset([4 + w])
+    rng = np.random.default_rng(2)
+    for _ in range(base.max_steps):
+        actions = rng.uniform(-1, 1, (3, 4, 3))
+        result = world.step(actions)
+        for w, single in enumerate(singles):
+            np.testing.assert_array_equal(result.observation[w],
+                                          single.step(actions[w:w + 1]).observation[0])
+    kinds = [c["topology"]["kind"] for c in world.episode_conditions()]
+    assert kinds == ["ring", "star", "paper"]
+    with pytest.raises(ValueError, match=r"conditions\[1\]: differs from the batch's scenario "
+                                         "in dt"):
+        BatchedWorld(base, batch=2, conditions=[base, base.with_overrides(dt=0.1)])

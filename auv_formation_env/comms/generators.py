@@ -5,6 +5,8 @@ Every random generator takes an explicit ``numpy.random.Generator``; none touche
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .topology import Topology
@@ -19,9 +21,27 @@ PAPER_ADJACENCY = np.array([
 ], dtype=float)
 
 
-def _check_n(n: int, minimum: int, kind: str) -> None:
-    if not (isinstance(n, (int, np.integer)) and n >= minimum):
-        raise ValueError(f"n: got {n!r}; allowed: an integer >= {minimum} for a {kind} graph")
+#: Most nodes of a generated graph. The generators and :class:`Topology` hold dense (n, n)
+#: float64 matrices (adjacency, Laplacian, pairwise distances), 8 n^2 bytes each: 0.75 GiB at
+#: this bound, 74.5 GiB at 100,000 nodes. It admits the largest scenario (10,000 followers and
+#: the leader).
+MAX_NODES = 10_001
+
+
+def dense_gib(n: int) -> float:
+    """Memory (GiB) of one dense (n, n) float64 matrix."""
+    return 8.0 * n * n / 2**30
+
+
+def _check_n(n: int, minimum: int, kind: str, name: str = "n") -> None:
+    ok = isinstance(n, (int, np.integer)) and not isinstance(n, (bool, np.bool_))
+    if not (ok and n >= minimum):
+        raise ValueError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
+                         "graph")
+    if n > MAX_NODES:
+        raise ValueError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
+                         f"graph (its dense (n, n) matrices would need {dense_gib(n):.1f} GiB "
+                         "each)")
 
 
 def paper() -> Topology:
@@ -104,6 +124,8 @@ def random_connected(
     _check_n(n, 2, "random")
     if not (0 < p <= 1):
         raise ValueError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
+    if not repair:
+        _check_connectable(n, p, max_tries)
     for _ in range(1 if repair else max_tries):
         upper = np.triu(rng.random((n, n)) < p, k=1)
         a = (upper | upper.T).astype(float)
@@ -121,6 +143,22 @@ def random_connected(
     return Topology(a, leader=0, name=f"random-{n}-p{p:g}-repaired")
 
 
+def _check_connectable(n: int, p: float, tries: int) -> None:
+    """Refuse a p so small that no draw of G(n, p) can be expected to be connected, instead of
+    redrawing ``tries`` times. A connected graph needs n - 1 edges; the edge count is binomial
+    with mean m = p n (n - 1) / 2, and by the Chernoff bound P(edges >= n - 1) <=
+    exp(-m) (e m / (n - 1))^(n - 1) when m < n - 1. Refused when ``tries`` times that is below
+    1e-6."""
+    need, mean = n - 1, p * n * (n - 1) / 2
+    if mean >= need:
+        return
+    log_bound = -mean + need * (1.0 + math.log(mean / need))
+    if math.log(tries) + log_bound < math.log(1e-6):
+        raise ValueError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
+                         f"connected graph needs {need}; allowed: p well above {2 / n:.3g} "
+                         "(about ln(n) / n), or repair=True")
+
+
 def _components(a: np.ndarray) -> np.ndarray:
     """Component label of each node of an undirected graph, 0 for node 0's component."""
     labels = -np.ones(len(a), dtype=int)
@@ -132,6 +170,17 @@ def _components(a: np.ndarray) -> np.ndarray:
         labels[reached & (labels < 0)] = label
         label += 1
     return labels
+
+
+def _check_hybrid(clusters: int, cluster_size: int) -> None:
+    if not (isinstance(clusters, (int, np.integer)) and not isinstance(clusters, bool)
+            and clusters >= 1):
+        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
+    if not (isinstance(cluster_size, (int, np.integer)) and not isinstance(cluster_size, bool)
+            and cluster_size >= 1):
+        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
+                         "(the pilot counts)")
+    _check_n(1 + clusters * cluster_size, 2, "hybrid", name="1 + clusters * cluster_size")
 
 
 def hybrid(
@@ -151,11 +200,7 @@ def hybrid(
     (within ``comm_range`` metres at ``positions``); optionally ``pilot_links`` between pilots
     (a ring), the inter-group exchange the paper also mentions. The leader reaches every node.
     """
-    if not (isinstance(clusters, (int, np.integer)) and clusters >= 1):
-        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
-    if not (isinstance(cluster_size, (int, np.integer)) and cluster_size >= 1):
-        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
-                         "(the pilot counts)")
+    _check_hybrid(clusters, cluster_size)
     if member_links not in ("none", "all", "range"):
         raise ValueError(f"member_links: got {member_links!r}; allowed: none, all, range")
     n = 1 + clusters * cluster_size
@@ -229,6 +274,7 @@ def from_kind(
     if kind == "paper":
         return paper(), circle_layout(5)
     if kind == "hybrid":
+        _check_hybrid(clusters, cluster_size)  # before the positions are drawn
         positions = clustered_positions(clusters, cluster_size, area, rng)
         topo = hybrid(clusters, cluster_size, member_links=member_links,
                       positions=positions, comm_range=comm_range)

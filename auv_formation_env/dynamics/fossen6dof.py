@@ -16,8 +16,15 @@ C_A removed, as the handbook does since no quadratic rotational damping balances
 damping (surge and sway fading with speed); hull lift and drag as a low-aspect wing in the
 vertical plane; cross-flow drag by strip theory in both the horizontal and the vertical plane
 (the handbook's file integrates the horizontal plane only; the hull is a body of revolution, so
-this model integrates both); rudder and stern-plane lift and induced drag; propeller thrust and
-torque from shaft speed and advance number; restoring forces of weight and buoyancy.
+this model integrates both), exactly or, per vehicle (``TorpedoSpec.crossflow = "strips"``), by
+the file's 21-node sum; rudder and stern-plane lift and induced drag; propeller thrust and
+torque from shaft speed and advance number; restoring forces of weight and buoyancy. The current
+is a full 3-D NED vector, rotated into body axes by the whole attitude (the file's is horizontal
+and rotated by the heading alone).
+
+Simplifications shared with the file: the propeller's advance speed comes from the ground speed,
+not the speed through the water (wrong in a current); fin lift ignores the local flow angle at
+the fin (v + x r); the Munk moments of C_A are removed.
 
 Sign conventions (Fossen 2021): positive rudder gives a positive yaw rate; positive stern plane
 pitches the nose down (so a vehicle under way dives).
@@ -32,6 +39,7 @@ from functools import cached_property
 import numpy as np
 
 from .frames import quaternion_from_euler, quaternion_to_euler
+from .integrate import POSITION_BOUND, RATE_BOUND, SPEED_BOUND
 from .layout import Layout
 from .vehicles import TorpedoSpec, derive_coefficients
 
@@ -58,6 +66,10 @@ COMMAND = Layout(
     fields=("rudder", "stern", "rpm"), units={"rudder": "rad", "stern": "rad", "rpm": "rpm"}
 )
 _QUAT = STATE.slice("quaternion")
+#: Physical bounds on |state| for the integrator's guard (see :mod:`.integrate`): positions,
+#: a unit quaternion (1 + slack), speeds, rates, fin angles (rad) and 1e5 rpm.
+BOUNDS = np.array([POSITION_BOUND] * 3 + [1.5] * 4 + [SPEED_BOUND] * 3 + [RATE_BOUND] * 3
+                  + [np.pi, np.pi, 1.0e5])
 (_X, _Y, _Z, _QW, _QX, _QY, _QZ, _U, _V, _W, _P, _Q, _R, _RUDDER, _STERN, _RPM) = (
     STATE.index(name) for name in STATE.fields
 )
@@ -90,6 +102,7 @@ class Fossen6DofParams:
     induced_drag_factor: np.ndarray
     cross_flow_factor: np.ndarray
     hull_length: np.ndarray
+    crossflow_strips: np.ndarray  # (agents,) bool: Fossen's 21-node sum instead of the integral
     rudder_factor: np.ndarray
     rudder_x: np.ndarray
     stern_factor: np.ndarray
@@ -147,6 +160,7 @@ class Fossen6DofParams:
             induced_drag_factor=stack("induced_drag_factor"),
             cross_flow_factor=stack("cross_flow_factor"),
             hull_length=np.array([spec.length for spec in specs], dtype=float),
+            crossflow_strips=np.array([spec.crossflow == "strips" for spec in specs]),
             rudder_factor=stack("rudder_factor"),
             rudder_x=stack("rudder_x"),
             stern_factor=stack("stern_factor"),
@@ -178,6 +192,13 @@ class Fossen6DofParams:
     def has_current(self) -> bool:
         """Whether any current is set; computed once, since the derivative asks every call."""
         return bool(np.any(self.current != 0))
+
+    @cached_property
+    def crossflow_mode(self) -> str:
+        """"exact", "strips" or "mixed" over the agents; computed once."""
+        if self.crossflow_strips.all():
+            return "strips"
+        return "mixed" if self.crossflow_strips.any() else "exact"
 
     @property
     def n_agents(self) -> int:
@@ -214,6 +235,42 @@ def cross_flow_integrals(
     f_cross = dg / r_safe
     n_cross = (dh - v * dg) / (r_safe * r_safe)
     return np.where(crossing, f_cross, f_plain), np.where(crossing, n_cross, n_plain)
+
+
+#: Fossen's strip sum: 21 nodes from -L/2 to L/2 in steps of L/20, each weighted L/20.
+STRIP_NODES = np.linspace(-0.5, 0.5, 21)
+STRIP_WEIGHT = 1.0 / 20.0
+
+
+def cross_flow_strips(
+    v: np.ndarray, r: np.ndarray, length: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The strip sums of Fossen's remus100 file (``crossFlowDrag``, 20 strips, 21 nodes):
+    ``F = dx sum |s_k| s_k`` and ``N = dx sum x_k |s_k| s_k`` with s_k = v + x_k r,
+    x_k = -L/2 + k dx, dx = L/20, k = 0..20.
+
+    Both end nodes are weighted in full, so against :func:`cross_flow_integrals` the sum gives
+    5 % more sway force for a pure sway velocity (21/20) and 21 % more yaw moment for a pure yaw
+    rate (sum |x_k|^3 dx = 0.0378 L^4 against the integral's L^4 / 32).
+    """
+    x = length[:, None] * STRIP_NODES  # (agents, 21)
+    s = v[..., None] + x * r[..., None]
+    f = np.abs(s) * s
+    dx = length * STRIP_WEIGHT
+    return dx * f.sum(axis=-1), dx * (x * f).sum(axis=-1)
+
+
+def cross_flow(v: np.ndarray, r: np.ndarray, params: Fossen6DofParams):
+    """The cross-flow integrals ``(F, N)`` of each agent by its ``crossflow`` choice."""
+    mode = params.crossflow_mode
+    if mode == "exact":
+        return cross_flow_integrals(v, r, params.hull_length)
+    strips = cross_flow_strips(v, r, params.hull_length)
+    if mode == "strips":
+        return strips
+    exact = cross_flow_integrals(v, r, params.hull_length)
+    pick = params.crossflow_strips
+    return np.where(pick, strips[0], exact[0]), np.where(pick, strips[1], exact[1])
 
 
 def _nonzero_entries(matrices: np.ndarray) -> tuple[tuple[int, int], ...]:
@@ -298,9 +355,10 @@ def derivative(state: np.ndarray, command: np.ndarray, params: Fossen6DofParams)
     x_hull = -ca * drag + sa * lift
     z_hull = -sa * drag - ca * lift
 
-    # Cross-flow drag by strip theory, horizontal and vertical planes, integrated in closed form.
-    y_cf, n_cf = cross_flow_integrals(vr, r, p_.hull_length)
-    z_cf, m_cf = cross_flow_integrals(wr, -q, p_.hull_length)
+    # Cross-flow drag by strip theory, horizontal and vertical planes, integrated in closed form
+    # (or summed over Fossen's 21 strips, the vehicle's ``crossflow`` choice).
+    y_cf, n_cf = cross_flow(vr, r, p_)
+    z_cf, m_cf = cross_flow(wr, -q, p_)
     y_cf, n_cf = -p_.cross_flow_factor * y_cf, -p_.cross_flow_factor * n_cf
     z_cf, m_cf = -p_.cross_flow_factor * z_cf, p_.cross_flow_factor * m_cf
 
