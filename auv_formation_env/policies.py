@@ -17,7 +17,7 @@ from baselines.composed import compose
 #: The trained policies shipped with the package (meta.json in each folder: the command that made
 #: it, the commit, the training time).
 SHIPPED = {name: Path(__file__).parent / "shipped" / name / "model.zip"
-           for name in ("ppo-generalist", "ppo-paper")}
+           for name in ("ppo-generalist", "ppo-paper", "ppo-remus")}
 
 
 class PPOPolicy:

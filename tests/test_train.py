@@ -46,7 +46,8 @@ def test_short_training_run_writes_its_folder_and_resumes(tmp_path):
     from auv_formation_env.cli import main
 
     out = tmp_path / "evaluation"
-    assert main(["evaluate", "--policies", f"ppo:{folder / 'model.zip'}", "zero", "--delays",
+    assert main(["evaluate", "--scenarios", "paper-homogeneous", "--policies",
+                 f"ppo:{folder / 'model.zip'}", "zero", "--delays",
                  "0.5", "--topologies", "paper", "--seeds", "2", "--duration", "3",
                  "--out", str(out), "--no-progress"]) == 0
     rows = (out / "episodes.csv").read_text().splitlines()
@@ -187,3 +188,34 @@ def test_shipped_generalist_beats_random_and_eq16_on_unseen_graphs_and_team_size
         learned = rms_error("ppo-generalist", **overrides)
         assert learned < rms_error("paper-consensus", **overrides)
         assert learned < 0.5 * rms_error("random", **overrides)
+
+
+def test_shipped_remus_policy_beats_eq16_and_random_on_the_6dof_fleet():
+    """ppo-remus on paper-remus (4 REMUS 100, tau = 0.5 s) on seeds it never trained on."""
+    import numpy as np
+
+    from auv_formation_env.policies import SHIPPED, resolve_policy
+    from auv_formation_env.vector import make_vec_env
+
+    if not SHIPPED["ppo-remus"].exists():
+        pytest.skip("no shipped ppo-remus in this checkout")
+
+    def rms_error(name):
+        env = make_vec_env("paper-remus", n_envs=2, seed=0, duration=30.0)
+        scenario = env.scenario
+        policy = resolve_policy(name, scenario.neighbour_slots, scenario.max_acceleration,
+                                scenario)
+        env.seed(2000)
+        obs, trace, state = env.reset(), [], None
+        while True:
+            actions, state = policy.predict(obs, state)
+            obs, _, done, _ = env.step(actions)
+            if done.all():
+                break
+            trace.append(env.last_formation_error.reshape(2, -1).mean(axis=1))
+        quarter = np.array(trace[int(0.75 * len(trace)):])
+        return float(np.mean(np.sqrt(np.mean(quarter**2, axis=0))))
+
+    learned = rms_error("ppo-remus")
+    assert learned < 0.5 * rms_error("paper-consensus")
+    assert learned < 0.2 * rms_error("random")

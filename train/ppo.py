@@ -373,12 +373,17 @@ def timed_classes():
         train_time = 0.0
         env_timer = None
 
+        rollout_env_time = 0.0
+
         def collect_rollouts(self, *a, **k):
             began = time.perf_counter()
+            env_before = self.env_timer.env_time if self.env_timer is not None else 0.0
             try:
                 return super().collect_rollouts(*a, **k)
             finally:
                 self.rollout_time += time.perf_counter() - began
+                if self.env_timer is not None:
+                    self.rollout_env_time += self.env_timer.env_time - env_before
 
         def train(self) -> None:
             began = time.perf_counter()
@@ -391,7 +396,7 @@ def timed_classes():
         def timing(self, eval_time: float) -> dict:
             """Wall time (s) by part: the environment's step, the rest of the rollout (policy
             forward passes, the rollout buffer, callbacks less evaluation) and the optimisation."""
-            env = self.env_timer.env_time if self.env_timer is not None else 0.0
+            env = self.rollout_env_time  # the steps inside rollouts (not the first reset)
             return {"environment": env,
                     "rollout_policy_and_buffer": self.rollout_time - env - eval_time,
                     "optimisation": self.train_time, "evaluation": eval_time}
