@@ -219,3 +219,19 @@ def test_shipped_remus_policy_beats_eq16_and_random_on_the_6dof_fleet():
     learned = rms_error("ppo-remus")
     assert learned < 0.5 * rms_error("paper-consensus")
     assert learned < 0.2 * rms_error("random")
+
+
+def test_the_delay_curriculum_bounds_the_delays_every_world_draws():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_ppo_curriculum", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script
+    spec.loader.exec_module(script)
+    args = script.parse_args(["--randomise", "--teams", "2", "3", "--n-envs", "3"])
+    venv = script.make_envs(args, args.n_envs, 0)
+    for world in script.worlds_of(venv):
+        script._set_curriculum(world, 1.5, 0.1)
+    venv.reset()
+    drawn = [c["delay"]["max_delay"] for part in venv.parts for c in part.episode_conditions()]
+    assert len(drawn) == 6 and max(drawn) <= 0.15 + 1e-12 and max(drawn) > 0

@@ -561,11 +561,16 @@ def _newest_checkpoint(folder: Path) -> Path | None:
 
 
 def _set_curriculum(world, tau_max: float, fraction: float) -> None:
-    """Draw delays up to ``fraction * tau_max`` from each world's next reset on."""
-    scenario = world.scenario
+    """Draw delays up to ``fraction * tau_max`` from each world's next reset on (every world
+    draws from its own ``conditions`` scenario)."""
     tau_range = (0.0, tau_max * fraction)
-    world.scenario = dataclasses.replace(
-        scenario, randomisation=dataclasses.replace(scenario.randomisation, tau_range=tau_range))
+
+    def bounded(scenario):
+        return dataclasses.replace(scenario, randomisation=dataclasses.replace(
+            scenario.randomisation, tau_range=tau_range))
+
+    world.scenario = bounded(world.scenario)
+    world.conditions = [bounded(c) for c in world.conditions]
 
 
 def _freeze_policy(model, frozen: bool) -> None:
