@@ -208,7 +208,16 @@ def _scenario_for(scenario: str, topology: str, delay, duration: float, override
                                        "topology_kinds": []}
     else:
         conditions["randomisation"] = {"topology_kinds": []}  # the sweep fixes the graph
-    return get_scenario(scenario, **conditions, **overrides)
+    return get_scenario(scenario_base(scenario), **conditions, **overrides)
+
+
+def scenario_base(name: str):
+    """A preset name as is, or the scenario of a TOML file (``save_toml`` writes one)."""
+    if name.endswith(".toml"):
+        from .task.scenario import load_toml
+
+        return load_toml(name)
+    return name
 
 
 def _observation_length(scenario) -> int:
@@ -231,6 +240,8 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
         scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
         lengths[name, topology, _delay_label(delay)] = _observation_length(scenario)
     for policy_name, policy in policies.items():
+        if getattr(policy, "any_slots", False):  # a set-extractor model reads any K
+            continue
         model = getattr(policy, "model", None)  # a trained model knows what it observes
         space = getattr(model, "observation_space", None)
         if space is None or space.shape is None:
@@ -471,7 +482,8 @@ def sweep_manifest(sweep: Sweep) -> dict:
                   "delays": [d if d == SCENARIO_DELAY else float(d) for d in sweep.delays],
                   "topologies": list(sweep.topologies), "seeds": [int(s) for s in sweep.seeds],
                   "duration": float(sweep.duration), "overrides": sweep.overrides},
-        "scenarios": {name: scenario_to_dict(get_scenario(name, **sweep.overrides))
+        "scenarios": {name: scenario_to_dict(get_scenario(scenario_base(name),
+                                                          **sweep.overrides))
                       for name in sweep.scenarios},
         "models": _model_files(sweep.policies),
     }
