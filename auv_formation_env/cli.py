@@ -634,7 +634,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="policies x delays x topologies x seeds, with a report")
     ev.add_argument("--policies", nargs="+", help="policy names (default: every baseline and "
-                    "ppo-paper); ppo:PATH for a trained model")
+                    "ppo-generalist); ppo:PATH for a trained model")
     ev.add_argument("--scenarios", nargs="+",
                     help="scenario presets (default paper-homogeneous paper-remus)")
     ev.add_argument("--delays", nargs="+", type=_delay_setting,

@@ -93,7 +93,7 @@ class Sweep:
     distinct non-negative integers; ``overrides`` are scenario fields applied to every scenario."""
 
     policies: tuple[str, ...] = ("paper-consensus", "paper-consensus:symmetric",
-                                 "leader-follower", "predictor", "random", "zero", "ppo-paper")
+                                 "leader-follower", "predictor", "random", "zero", "ppo-generalist")
     scenarios: tuple[str, ...] = ("paper-homogeneous", "paper-remus")
     delays: tuple[float | str, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
     topologies: tuple[str, ...] = ("paper", "ring", "star")

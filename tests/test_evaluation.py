@@ -10,7 +10,8 @@ import pytest
 
 from auv_formation_env.cli import main
 
-SMALL = ["--policies", "paper-consensus", "predictor", "zero", "--delays", "0", "0.5",
+SMALL = ["--scenarios", "paper-homogeneous", "--policies", "paper-consensus", "predictor", "zero",
+         "--delays", "0", "0.5",
          "--topologies", "paper", "--seeds", "3", "--duration", "4", "--no-progress"]
 
 

@@ -32,9 +32,13 @@ from auv_formation_env.evaluation import (
     run_unit,
 )
 
-TINY = ["--policies", "paper-consensus", "zero", "--delays", "0", "--topologies", "paper",
+TINY = ["--scenarios", "paper-homogeneous", "--policies", "paper-consensus", "zero",
+        "--delays", "0",
+        "--topologies", "paper",
         "--seeds", "3", "--duration", "2", "--no-progress", "--workers", "1"]
 TINY_JOBS = 6
+#: Sweeps here run the kinematic paper scenario only (the default suite adds paper-remus).
+HOMOGENEOUS = ("paper-homogeneous",)
 
 
 @pytest.fixture(scope="module")
@@ -232,7 +236,8 @@ def test_the_csv_is_written_once_and_rows_are_appended(tmp_path, monkeypatch):
         real(path, text)
 
     monkeypatch.setattr(evaluation, "atomic_write_text", recording)
-    sweep = Sweep(policies=("zero", "random"), delays=(0.0, 0.5), topologies=("paper",),
+    sweep = Sweep(scenarios=HOMOGENEOUS,
+                  policies=("zero", "random"), delays=(0.0, 0.5), topologies=("paper",),
                   seeds=(0, 1, 2), duration=1.0)
     evaluate(sweep, tmp_path / "o1", workers=1, progress=False)
     # 12 episodes: the working file is started once (its header), the CSV written once.
@@ -248,7 +253,8 @@ def test_the_unit_of_work_is_one_policy_and_scenario(tmp_path, monkeypatch):
         return real(jobs, duration, overrides)
 
     monkeypatch.setattr(evaluation, "run_unit", recording)
-    sweep = Sweep(policies=("zero", "random"), delays=(0.0, 0.5), topologies=("paper", "ring"),
+    sweep = Sweep(scenarios=HOMOGENEOUS,
+                  policies=("zero", "random"), delays=(0.0, 0.5), topologies=("paper", "ring"),
                   seeds=(3, 1, 2), duration=1.0)
     evaluate(sweep, tmp_path / "cells", workers=1, progress=False)
     assert len(calls) == 2  # one batch per policy: 2 delays x 2 graphs x 3 seeds worlds each
@@ -263,12 +269,14 @@ def test_the_unit_of_work_is_one_policy_and_scenario(tmp_path, monkeypatch):
 
 
 def test_fewer_cells_than_workers_are_cut_into_parts_of_one_cell():
-    sweep = Sweep(policies=("zero",), delays=(0.0,), topologies=("paper",), seeds=tuple(range(5)))
+    sweep = Sweep(scenarios=HOMOGENEOUS,
+                  policies=("zero",), delays=(0.0,), topologies=("paper",), seeds=tuple(range(5)))
     todo = evaluation.units(sweep.jobs())
     assert evaluation.work_units(todo, 1) == todo
     units = evaluation.work_units(todo, 2)
     assert [[job["seed"] for job in unit] for unit in units] == [[0, 1], [2, 3, 4]]
-    two = Sweep(policies=("zero", "random"), delays=(0.0,), topologies=("paper",),
+    two = Sweep(scenarios=HOMOGENEOUS,
+                policies=("zero", "random"), delays=(0.0,), topologies=("paper",),
                 seeds=tuple(range(5)))
     units = evaluation.work_units(evaluation.units(two.jobs()), 8)
     assert len(units) == 2 * 4 and all(len({cell_key(j) for j in u}) == 1 for u in units)
@@ -332,7 +340,8 @@ def test_a_ppo_model_trained_on_another_k_is_refused_before_work(tmp_path, capsy
 
 
 def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
-    sweep = Sweep(policies=("ppo-paper",), delays=(0.0,), topologies=("ring",), seeds=(0,),
+    sweep = Sweep(scenarios=HOMOGENEOUS,
+                  policies=("ppo-paper",), delays=(0.0,), topologies=("ring",), seeds=(0,),
                   duration=1.0, overrides={"neighbour_slots": 2})
     with pytest.raises(ValueError, match="ppo-paper observes 107 values, but scenario "
                                          "paper-homogeneous on the ring graph gives 63"):
@@ -422,7 +431,8 @@ def test_report_summary_names_the_best_policy_per_band(tmp_path):
         ("paper-consensus", 1.0): [(0, 19.0)] * n,
         ("predictor", 1.0): [(0, 3.0)] * n,
     })
-    sweep = Sweep(policies=("paper-consensus", "predictor"), delays=(0.0, 0.1, 0.5, 1.0),
+    sweep = Sweep(scenarios=HOMOGENEOUS,
+                  policies=("paper-consensus", "predictor"), delays=(0.0, 0.1, 0.5, 1.0),
                   topologies=("paper",), seeds=tuple(range(n)))
     tmp_path.mkdir(exist_ok=True)
     text = evaluation.write_report(sweep, rows, tmp_path).read_text()
