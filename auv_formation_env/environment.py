@@ -46,7 +46,7 @@ class AUVFormationEnv(ParallelEnv):
     naming the agent. ``infos[agent]`` holds every weighted reward term (``reward_<name>``), the
     true ``formation_error`` (m), ``min_separation`` (m), ``collision`` and ``steps``, and how
     the episode ended: ``ended_by`` (an index into :data:`ENDINGS`: 0 while running, then
-    horizon, collision or left_region), ``end_time`` (s; NaN while running) and
+    horizon, collision or left_region), ``end_time`` (s; -1 while running) and
     ``collision_pair`` (the two agents' indices, -1 for the virtual leader or while none). The
     keys are the same at reset and at every step, and every value is a number, so clients that
     tensorize infos (TorchRL) carry them all.
@@ -146,7 +146,7 @@ class AUVFormationEnv(ParallelEnv):
                "steps": int(snapshot.ticks[0])}
         if ended_by == "collision":
             pair = collision_pair(snapshot, 0, self.world.agent_nodes, self.possible_agents)
-            out["collision_pair"] = np.array([self._index(a) for a in pair])
+            out["collision_pair"] = [self._index(a) for a in pair]
         return out
 
     def _index(self, name: str) -> int:
@@ -161,8 +161,8 @@ class AUVFormationEnv(ParallelEnv):
         info["collision"] = bool(collision[0, i])
         info["steps"] = int(self.world.snapshot.ticks[0])
         info["ended_by"] = 0  # an index into ENDINGS: still running
-        info["end_time"] = float("nan")
-        info["collision_pair"] = np.array([-1, -1])
+        info["end_time"] = -1.0  # s; -1 while the episode runs
+        info["collision_pair"] = [-1, -1]
         return info
 
     def _action_array(self, actions) -> np.ndarray:
