@@ -694,17 +694,21 @@ def _progress(total: int, done: int, enabled: bool):
 CONFIDENCE = 0.95
 
 
+def _too_few(values: np.ndarray) -> tuple[float, float, float]:
+    """(mean, nan, nan) of fewer than two values: no interval; all NaN for none."""
+    mean = float(values[0]) if len(values) else math.nan
+    return mean, math.nan, math.nan
+
+
 def mean_interval(values: np.ndarray) -> tuple[float, float, float]:
     """Mean and its Student-t interval, over the finite values (for metrics that are roughly
     normal over seeds: formation error, settling time, energy, separation)."""
     from scipy import stats
 
     values = values[np.isfinite(values)]
-    if len(values) == 0:
-        return math.nan, math.nan, math.nan
+    if len(values) < 2:
+        return _too_few(values)
     mean = float(values.mean())
-    if len(values) == 1:
-        return mean, math.nan, math.nan
     half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, len(values) - 1) * values.std(ddof=1)
                  / math.sqrt(len(values)))
     return mean, mean - half, mean + half
@@ -728,11 +732,9 @@ def count_interval(values: np.ndarray) -> tuple[float, float, float]:
     from scipy import stats
 
     values = values[np.isfinite(values)]
-    if len(values) == 0:
-        return math.nan, math.nan, math.nan
+    if len(values) < 2:
+        return _too_few(values)
     mean = float(values.mean())
-    if len(values) == 1:
-        return mean, math.nan, math.nan
     ci = stats.bootstrap((values,), np.mean, confidence_level=CONFIDENCE, n_resamples=9999,
                          method="percentile", rng=np.random.default_rng(0)).confidence_interval
     return mean, float(ci.low), float(ci.high)
@@ -833,22 +835,20 @@ def _label_order(label: str) -> tuple:
     return (1, 0.0) if label == SCENARIO_DELAY else (0, float(label))
 
 
-def _interval(value: tuple[float, float, float], digits: int) -> str:
+def _interval(value: tuple[float, float, float], digits: int, bounds: bool = False) -> str:
+    """``mean ± half-width``, or with ``bounds`` ``mean [low, high]``; "–" without a mean."""
     mean, low, high = value
     if math.isnan(mean):
         return "–"
     if math.isnan(low):
         return f"{mean:.{digits}f}"
+    if bounds:
+        return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
     return f"{mean:.{digits}f} ± {(high - low) / 2:.{digits}f}"
 
 
 def _range(value: tuple[float, float, float], digits: int) -> str:
-    mean, low, high = value
-    if math.isnan(mean):
-        return "–"
-    if math.isnan(low):
-        return f"{mean:.{digits}f}"
-    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    return _interval(value, digits, bounds=True)
 
 
 def _seeds_text(seeds: tuple[int, ...]) -> str:

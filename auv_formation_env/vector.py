@@ -32,7 +32,33 @@ from .task.scenario import Scenario, get_scenario
 FLOAT32_LIMIT = float(np.finfo(np.float32).max) / 2
 
 
-class AUVFormationVecEnv(VecEnv):
+class OneObjectVecEnv(VecEnv):
+    """SB3's per-sub-environment attribute calls for a VecEnv that is one object (all its
+    sub-environments share it): the answer is repeated per index."""
+
+    def _indices(self, indices) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        value = getattr(self, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+
+class AUVFormationVecEnv(OneObjectVecEnv):
     """See the module docstring. Observations are float32 for the policy network."""
 
     def __init__(self, scenario: str | Scenario, n_envs: int = 1, seed: int | None = None,
@@ -130,27 +156,6 @@ class AUVFormationVecEnv(VecEnv):
 
     def close(self) -> None:
         return None
-
-    def _indices(self, indices) -> list[int]:
-        if indices is None:
-            return list(range(self.num_envs))
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        value = getattr(self, attr_name)
-        return [value for _ in self._indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
 
     def get_images(self):
         """One RGB frame per sub-environment (agents of a world share their world's frame), for

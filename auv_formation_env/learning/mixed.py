@@ -8,12 +8,11 @@ padding changes nothing a policy computes. Sub-environments are the parts' in or
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from ..vector import OneObjectVecEnv
 from .extractor import slots_of
 
 
@@ -30,7 +29,7 @@ def pad_slots(observation: np.ndarray, slots: int) -> np.ndarray:
     return np.concatenate((observation, pad), axis=-1)
 
 
-class MixedVecEnv(VecEnv):
+class MixedVecEnv(OneObjectVecEnv):
     """The parts' sub-environments end to end, observations padded to the largest K."""
 
     def __init__(self, parts: list[VecEnv]):
@@ -85,27 +84,6 @@ class MixedVecEnv(VecEnv):
     def close(self) -> None:
         for p in self.parts:
             p.close()
-
-    def _indices(self, indices) -> list[int]:
-        if indices is None:
-            return list(range(self.num_envs))
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        value = getattr(self, attr_name)
-        return [value for _ in self._indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
 
     def get_images(self):
         return [None for _ in range(self.num_envs)]
