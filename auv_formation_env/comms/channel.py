@@ -283,9 +283,8 @@ class Channel:
         delays = self._fixed[:, None] + distance * self._inv_speed[:, None]
         if self._span.any():
             u = uniforms(self._delay_keys, DELAY_STREAM, ticks, cap)
-            u = np.where(self._per_link[:, None], self._link_uniform, u)
-            delays = (self._fixed[:, None] + self._span[:, None] * u
-                      + distance * self._inv_speed[:, None])
+            delays = delays + self._span[:, None] * np.where(self._per_link[:, None],
+                                                             self._link_uniform, u)
         self.last_delays = delays  # this tick's delays, every link; diagnostics and tests
         if self._p_gb.any() or self._loss_good.any():
             switch = uniforms(self._loss_keys, LOSS_SWITCH_STREAM, ticks, cap)

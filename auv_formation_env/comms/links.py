@@ -63,11 +63,6 @@ class LinkPlan:
                    np.asarray(starts, dtype=np.int64), np.asarray(graphs, dtype=np.int64),
                    float(comm_range), pool[0].name)
 
-    def weights_at(self, tick: int) -> np.ndarray:
-        """Weights of the candidate links at ``tick``, before any range limit."""
-        segment = int(np.searchsorted(self.starts, tick, side="right")) - 1
-        return self.table[self.graphs[segment]]
-
     def in_degree(self, n_nodes: int) -> np.ndarray:
         return np.bincount(self.receivers, minlength=n_nodes)
 
@@ -134,10 +129,12 @@ class LinkTable:
 
     def weights(self, ticks: np.ndarray, distance: np.ndarray | None) -> np.ndarray:
         """``(worlds, capacity)`` weights now: the scheduled graph's, zero beyond range."""
-        segment = (self.starts <= ticks[:, None]).sum(axis=1) - 1
-        graph = self.seg_graph[np.arange(self.worlds), np.maximum(segment, 0)]
-        weights = self.table[np.arange(self.worlds), graph] if self.graphs > 1 else \
-            self.table[:, 0]
+        if self.graphs == 1:  # static graphs: no schedule to look up
+            weights = self.table[:, 0]
+        else:
+            segment = (self.starts <= ticks[:, None]).sum(axis=1) - 1
+            graph = self.seg_graph[np.arange(self.worlds), np.maximum(segment, 0)]
+            weights = self.table[np.arange(self.worlds), graph]
         if distance is not None and self.needs_distance:
             weights = np.where(distance <= self.comm_range[:, None], weights, 0.0)
         return weights

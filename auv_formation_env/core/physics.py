@@ -86,7 +86,6 @@ class Physics:
                  lead_agent: bool, max_delay: float | None = None):
         self.scenario, self.worlds = scenario, worlds
         self.agent_nodes, self.lead_agent = agent_nodes, lead_agent
-        self.n_agents = len(agent_nodes)
         self.fleet = make_fleet(scenario, worlds)
         self.reference = ReferenceTable(scenario.reference, scenario.dt)
         self.offsets_leader_frame = scenario.formation.leader_frame_offsets(
