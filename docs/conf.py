@@ -20,7 +20,7 @@ import auv_formation_env  # noqa: E402
 
 project = "auv-formation-env"
 author = "auv-formation-env developers"
-copyright = "2026, auv-formation-env developers"  # noqa: A001
+copyright = "2026, auv-formation-env developers"
 release = version = auv_formation_env.__version__
 
 extensions = [

@@ -20,10 +20,12 @@ import ast
 import dataclasses
 import importlib
 import inspect
+import itertools
 import math
 import re
 import textwrap
 from pathlib import Path
+from typing import ClassVar
 
 from docutils import nodes
 from docutils.parsers.rst import directives
@@ -110,6 +112,44 @@ def number(value: float) -> str:
     return f"{value:g}"
 
 
+def span(part: slice) -> str:
+    """``3`` or ``4–5``: the indices of a slice."""
+    last = part.stop - 1
+    return str(part.start) if last == part.start else f"{part.start}–{last}"
+
+
+def conditions(s) -> str:
+    """The graph, delay and loss of a scenario in words, with what is drawn per episode."""
+    t, d, loss, r = s.topology, s.delay, s.loss, s.randomisation
+    graph = t.kind
+    if r.topology_kinds:
+        graph = f"drawn per episode from {', '.join(r.topology_kinds)}"
+    if t.kind == "hybrid":
+        graph = f"hybrid, {t.clusters} clusters of {t.cluster_size}"
+    if t.switching != "none":
+        graph += (f", switching ({t.switching}) among {', '.join(t.switching_pool)} every "
+                  f"{number(t.mean_dwell)} s on average")
+    delay = {
+        "none": "no delay",
+        "constant": f"constant delay τ = {number(d.tau)} s",
+        "uniform": f"delay uniform in [{number(d.tau_min)}, {number(d.tau_max)}] s per message",
+        "per_link": f"delay per link in [{number(d.tau_min)}, {number(d.tau_max)}] s",
+        "acoustic": (f"acoustic delay (distance / {number(d.sound_speed)} m/s + "
+                     f"{number(d.message_bits)} bits / {number(d.bit_rate)} bit/s + "
+                     f"{number(d.processing)} s, lost beyond {number(d.max_range)} m)"),
+    }.get(d.kind, d.kind)
+    if r.delay_kinds:
+        low, high = r.tau_range
+        delay = (f"delay drawn per episode ({', '.join(r.delay_kinds)}, bound "
+                 f"U({number(low)}, {number(high)}) s)")
+    lost = {"none": "no loss", "bernoulli": f"Bernoulli loss p = {number(loss.p)}",
+            "gilbert_elliott": "Gilbert-Elliott (bursty) loss"}.get(loss.kind, loss.kind)
+    if r.loss_range[1] > 0:
+        lost = f"loss p ~ U({number(r.loss_range[0])}, {number(r.loss_range[1])})"
+    sends = "" if s.period is None else f"; sends every {number(s.period)} s ({s.phase})"
+    return f"{graph}; {delay}; {lost}{sends}"
+
+
 def short(value) -> str:
     """A compact repr: for a dataclass, only the fields that differ from its defaults."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
@@ -130,7 +170,7 @@ def _attribute_docstrings(cls) -> dict[str, str]:
         return {}
     body = tree.body[0].body
     out = {}
-    for node, after in zip(body, body[1:], strict=False):
+    for node, after in itertools.pairwise(body):
         if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
                 and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
                 and isinstance(after.value.value, str)):
@@ -215,7 +255,7 @@ class PresetDirective(SphinxDirective):
 class ObservationTable(SphinxDirective):
     """``afe-observation`` with ``:slots: K`` or ``:preset: NAME``."""
 
-    option_spec = {"slots": directives.positive_int, "preset": directives.unchanged}
+    option_spec: ClassVar[dict] = {"slots": directives.positive_int, "preset": directives.unchanged}
 
     def run(self):
         obs = importlib.import_module("auv_formation_env.task.observation")
@@ -226,12 +266,11 @@ class ObservationTable(SphinxDirective):
         meanings = observation_meanings()
         rows = []
         for name, part in layout.own.items():
-            rows.append([code(name), f"{part.start}–{part.stop - 1}", part.stop - part.start,
+            rows.append([code(name), span(part), part.stop - part.start,
                          self._meaning(meanings, name)])
         base, size = layout.own_size, layout.slot_size
         for name, part in layout.slot.items():
-            rows.append([code(f"slot k: {name}"),
-                         f"{base} + {size}k + {part.start}–{part.stop - 1}",
+            rows.append([code(f"slot k: {name}"), f"{base} + {size}k + {span(part)}",
                          part.stop - part.start, self._meaning(meanings, name)])
         caption = nodes.paragraph(
             text=f"K = {layout.slots} neighbour slots: {layout.own_size} + {size} K = "
@@ -271,7 +310,7 @@ class EnvironmentCard(PresetDirective):
             ["Vehicle model / action level", f"{s.model} / {s.action_level}"],
             ["Step, horizon", f"dt = {number(s.dt)} s, {number(s.duration)} s "
                               f"({steps} steps, then truncation)"],
-            ["Graph, delay, loss", f"{short(s.topology)}, {short(s.delay)}, {short(s.loss)}"],
+            ["Graph, delay, loss", conditions(s)],
             ["Render modes", ", ".join(env.metadata["render_modes"])],
         ]
         env.close()

@@ -1,0 +1,65 @@
+"""The README is the front door: its set-up commands stay what CI runs, its Python example runs,
+and every page it links to exists."""
+
+from __future__ import annotations
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+MAIN_JOB = ("python3 -m venv .venv && .venv/bin/python -m pip install torch==2.13.0 && "
+            ".venv/bin/python -m pip install -e '.[train]' && .venv/bin/auv-formation evaluate")
+TESTS = ("python3 -m venv .venv && .venv/bin/python -m pip install torch==2.13.0 && "
+         ".venv/bin/python -m pip install -e '.[dev,train,ray]' && .venv/bin/python -m pytest")
+
+
+def blocks(language: str) -> list[str]:
+    return re.findall(rf"^```{language}\n(.*?)^```", README, flags=re.M | re.S)
+
+
+def test_readme_leads_with_the_two_set_up_commands():
+    first, second = blocks("bash")[:2]
+    assert first.strip() == MAIN_JOB
+    assert second.strip() == TESTS
+    assert README.index(MAIN_JOB) < README.index("## What this is")
+
+
+def test_ci_runs_the_readme_test_command():
+    ci = ROOT / ".ci" / "run"
+    if not ci.exists():
+        pytest.skip("no .ci/run (an sdist)")
+    steps = [step.strip() for step in TESTS.split("&&")]
+    lines = ci.read_text(encoding="utf-8").splitlines()
+    for step in steps:
+        assert any(step.replace(" --quiet", "") == line.replace(" --quiet", "").strip()
+                   for line in lines), step
+
+
+def test_readme_python_example_runs(tmp_path):
+    (example,) = blocks("python")
+    assert len(example.strip().splitlines()) <= 10
+    out = subprocess.run([sys.executable, "-c", example], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300,
+                         env={"PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1",
+                              "PATH": "/usr/bin:/bin"})
+    assert out.returncode == 0, out.stderr
+    errors = ast.literal_eval(out.stdout.strip())  # the printed {agent: formation error}
+    assert set(errors) == {f"follower_{i}" for i in range(4)}
+    assert max(errors.values()) < 1.0  # the predictor forms the formation
+
+
+def test_readme_is_short_and_its_links_resolve():
+    assert len(README.splitlines()) <= 150
+    if not (ROOT / "docs" / "conf.py").exists():
+        pytest.skip("no docs/ (an sdist)")
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README)
+    assert targets
+    missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
+    assert not missing
