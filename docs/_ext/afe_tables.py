@@ -59,6 +59,14 @@ def _cell(value) -> nodes.entry:
     return entry
 
 
+def rich(text: str) -> nodes.paragraph:
+    """Plain text with ``literal`` spans, as docstrings write them."""
+    out = nodes.paragraph()
+    for k, part in enumerate(re.split(r"``(.+?)``", text)):
+        out += nodes.literal(text=part) if k % 2 else nodes.Text(part)
+    return out
+
+
 def code(text) -> nodes.paragraph:
     return nodes.paragraph("", "", nodes.literal(text=str(text)))
 
@@ -267,7 +275,7 @@ class ObservationTable(SphinxDirective):
         rows = []
         for name, part in layout.own.items():
             rows.append([code(name), span(part), part.stop - part.start,
-                         self._meaning(meanings, name)])
+                         rich(self._meaning(meanings, name))])
         base, size = layout.own_size, layout.slot_size
         for name, part in layout.slot.items():
             rows.append([code(f"slot k: {name}"), f"{base} + {size}k + {span(part)}",
@@ -381,7 +389,8 @@ class RewardTable(PresetDirective):
 
 
 class ArgumentTable(PresetDirective):
-    """``afe-arguments PRESET``: every Scenario field with the preset's value and its doc."""
+    """``afe-arguments PRESET``: every Scenario field with the preset's value and its doc; a
+    section (a dataclass field) is followed by its own fields as ``section.field``."""
 
     def build(self):
         module = _scenario_module()
@@ -390,13 +399,33 @@ class ArgumentTable(PresetDirective):
         rows = []
         for f in dataclasses.fields(module.Scenario):
             value, base = getattr(s, f.name), getattr(default, f.name)
+            if dataclasses.is_dataclass(value):
+                rows += self._section(f.name, value, base, docs.get(f.name, ""))
+                continue
             if f.name not in docs:
                 logger.warning(f"Scenario.{f.name} has no documentation",
                                location=self.get_location())
-            shown = short(value)
-            rows.append([code(f.name), code(shown if len(shown) < 60 else shown[:57] + "..."),
-                         "" if value == base else "changed", docs.get(f.name, "")])
-        return [table(["argument", "value in this preset", "", "meaning"], rows, [3, 4, 1, 8])]
+            rows.append(self._row(f.name, value, base, docs.get(f.name, "")))
+        return [table(["argument", "value in this preset", "vs default", "meaning"], rows,
+                      [3, 4, 1, 8])]
+
+    @staticmethod
+    def _row(name, value, base, doc) -> list:
+        shown = short(value)
+        shown = shown if len(shown) < 60 else shown[:57] + "..."
+        return [code(name), code(shown), "" if value == base else "changed", rich(doc)]
+
+    def _section(self, name, value, base, doc) -> list[list]:
+        """The section's row (its class's summary) and one row per field of it."""
+        cls = type(value)
+        summary = (inspect.getdoc(cls) or doc).split("\n\n")[0]
+        rows = [[code(name), code(cls.__name__), "" if value == base else "changed",
+                 rich(" ".join(summary.split()))]]
+        sub_docs = field_docs(cls)
+        for f in dataclasses.fields(cls):
+            rows.append(self._row(f"{name}.{f.name}", getattr(value, f.name),
+                                  getattr(base, f.name), sub_docs.get(f.name, "")))
+        return rows
 
 
 class StartingState(PresetDirective):
