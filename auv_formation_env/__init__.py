@@ -3,8 +3,10 @@
 ``auv_formation_env.parallel_env(scenario="paper-homogeneous", **overrides)`` is the PettingZoo
 ParallelEnv; ``auv_formation_env.env(...)`` its AEC form. Layers (each imports only those
 beneath it): ``dynamics`` (vehicle models, integrator), ``comms`` (graphs, delays, channel),
-``task`` (scenarios, formations, observations, rewards), ``core`` (the batched core: physics,
-task, episode set-up) and ``environment`` / ``vector``.
+``task`` (scenarios, formations, observations, rewards), ``core`` (the batched core: fleet,
+physics, task, episode set-up), ``environment`` / ``vector``, ``visual`` (frames and plots),
+``learning`` (networks for SB3) and ``app`` (command line, evaluation, reproduction).
+``tests/test_layers.py`` holds that order.
 Importing the package imports neither matplotlib nor pettingzoo until they are used.
 """
 
@@ -18,7 +20,7 @@ def __getattr__(name: str):
 
     if name in ("parallel_env", "env"):
         return getattr(importlib.import_module(f"{__name__}.environment"), name)
-    if name in ("vector", "environment", "core", "evaluation", "policies", "simulation"):
+    if name in ("vector", "environment", "core", "app", "visual", "learning", "analysis"):
         return importlib.import_module(f"{__name__}.{name}")
     if name in ("Scenario", "get_scenario", "PRESETS"):
         from .task import scenario as _scenario

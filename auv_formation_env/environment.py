@@ -230,13 +230,13 @@ class AUVFormationEnv(ParallelEnv):
             return None
         if not self._started:
             raise RuntimeError("render() called before reset()")
-        from .render import render_frame
+        from .visual.render import render_frame
 
         return render_frame(self, self.render_mode)
 
     def close(self) -> None:
         if self.render_mode == "human":
-            from .render import close_windows
+            from .visual.render import close_windows
 
             close_windows()
 

@@ -163,7 +163,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         if self.render_mode != "rgb_array":
             raise ValueError(f"render_mode: got {self.render_mode!r}; allowed: 'rgb_array' for "
                              "get_images()")
-        from .render import world_frame
+        from .visual.render import world_frame
 
         snapshot = self.world.snapshot
         frames = [world_frame(snapshot, w, self.world.episodes[w].plan.size,

@@ -6,8 +6,8 @@ with the same functions the environment applies at its acceleration level, fed f
 observation only:
 
 - point models (double integrator, Eq. 29) at the velocity level: the velocity set-point
-  ``v + a * VELOCITY_TIME_CONSTANT``, which the environment's velocity tracking turns back into
-  exactly ``a``;
+  ``v + a * VELOCITY_TIME_CONSTANT`` (``task.actions``), which the environment's velocity
+  tracking turns back into exactly ``a``;
 - vehicles with a heading (Eq. 11, 6-DoF) at the velocity level: ``acceleration_setpoint``, the
   6-DoF acceleration level's map (speed, heading loop, heave rate), with the heading, speed and
   rates from the observation's own-vehicle block;
@@ -28,7 +28,12 @@ import numpy as np
 from auv_formation_env.dynamics.autopilot import AutopilotGains, autopilot_from_measurements
 from auv_formation_env.dynamics.fossen6dof import Fossen6DofParams
 from auv_formation_env.dynamics.vehicles import get_vehicle
-from auv_formation_env.fleet import VELOCITY_TIME_CONSTANT, acceleration_setpoint
+from auv_formation_env.task.actions import (
+    acceleration_setpoint,
+    actuator_action,
+    point_velocity_action,
+    velocity_action,
+)
 
 from .policy import Policy, restart_rows
 
@@ -79,15 +84,14 @@ class ComposedPolicy(Policy):
         acceleration = np.clip(law_action, -1.0, 1.0) * self.max_acceleration
         velocity = fields["own_velocity"]
         if self.model in POINT_MODELS:
-            return (velocity + acceleration * VELOCITY_TIME_CONSTANT) / self.max_speed, (
+            return point_velocity_action(velocity, acceleration, self.max_speed), (
                 law_state, integrators)
         heading = np.arctan2(fields["own_heading"][:, 1], fields["own_heading"][:, 0])
         setpoint = acceleration_setpoint(velocity, heading, acceleration, self.max_speed,
                                          self.max_heave_rate, self.gains)
         if self.level == "velocity":
-            action = np.stack((2 * setpoint[:, 0] / self.max_speed - 1,
-                               setpoint[:, 1] / self.max_yaw_rate,
-                               setpoint[:, 2] / self.max_heave_rate), axis=-1)
+            action = velocity_action(setpoint, self.max_speed, self.max_yaw_rate,
+                                     self.max_heave_rate)
             return action, (law_state, integrators)
         return self._actuate(fields, setpoint, law_state, integrators, episode_start)
 
@@ -101,8 +105,7 @@ class ComposedPolicy(Policy):
             setpoint, fields["own_surge"], fields["own_pitch"], fields["own_pitch_rate"],
             fields["own_yaw_rate"], fields["own_velocity"][:, 2], integrators, p, self.gains,
             self.dt)
-        action = np.stack((command[:, 0] / p.rudder_max, command[:, 1] / p.stern_max,
-                           2 * command[:, 2] / p.rpm_max - 1), axis=-1)
+        action = actuator_action(command, p.rudder_max, p.stern_max, p.rpm_max)
         return action, (law_state, integrators)
 
     def act(self, fields):

@@ -11,8 +11,7 @@ import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import auv_formation_env as afe
-from auv_formation_env.environment import AUVFormationEnv
-from auv_formation_env.task.scenario import PRESETS, get_scenario, load_toml, save_toml
+from auv_formation_env.task.scenario import PRESETS
 
 SHORT = {"duration": 3.0}
 COMBINATIONS = [
@@ -202,105 +201,12 @@ def test_nan_action_names_the_agent_and_out_of_range_is_clipped():
         np.testing.assert_array_equal(ob[agent], ou[agent])
 
 
-@pytest.mark.parametrize(
-    "kwargs, fragment",
-    [
-        ({"scenario": "paper-nope"}, "allowed: paper-homogeneous"),
-        ({"speling": 3}, "unknown key speling; allowed: name"),
-        ({"delay": {"kind": "constant", "tua": 1}}, "unknown key tua"),
-        ({"neighbour_slots": 2}, "neighbour_slots: got 2; allowed: at least the largest"),
-        ({"formation": {"offsets": [[1, 0, 0]] * 3}}, "formation.offsets: got 3 slots"),
-        ({"delay": {"kind": "constant", "tau": -1}}, "tau"),
-        ({"model": "submarine"}, "model"),
-        ({"action_level": "actuator"}, "actuator only with fossen6dof"),
-    ],
-)
-def test_bad_configuration_raises_with_allowed_values(kwargs, fragment):
-    with pytest.raises(ValueError, match=fragment):
-        env = afe.parallel_env(**kwargs)
-        env.reset(seed=0)
-
-
-def test_scenario_round_trips_through_toml(tmp_path):
-    for name, scenario in PRESETS.items():
-        path = tmp_path / f"{name}.toml"
-        save_toml(scenario, path)
-        assert load_toml(path) == scenario
-    path.write_text("n_followers = 4\nwarp_drive = true\n")
-    with pytest.raises(ValueError, match="unknown key warp_drive"):
-        load_toml(path)
-
-
-def test_overrides_replace_fields_and_sections():
-    s = get_scenario("paper-homogeneous", dt=0.1, delay={"tau": 0.3})
-    assert s.dt == 0.1 and s.delay.kind == "constant" and s.delay.tau == 0.3
-
-
-def test_rgb_array_render_and_gif(tmp_path):
-    from auv_formation_env.render import write_episode
-
-    env = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array")
-    env.reset(seed=0)
-    frames = [env.render()]
-    for _ in range(3):
-        env.step({a: np.zeros(3) for a in env.agents})
-        frames.append(env.render())
-    assert frames[0].ndim == 3 and frames[0].shape[2] == 3 and frames[0].dtype == np.uint8
-    write_episode(frames, tmp_path / "episode.gif")
-    assert (tmp_path / "episode.gif").read_bytes()[:3] == b"GIF"
-    env.close()
-    env3d = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array", render_view="3d")
-    env3d.reset(seed=0)
-    env3d.step({a: np.zeros(3) for a in env3d.agents})
-    frame = env3d.render()
-    assert frame.shape[2] == 3 and frame.std() > 0
-    env3d.close()
-
-
 def test_importing_the_environment_does_not_import_matplotlib():
     code = ("import sys, auv_formation_env as a; e = a.parallel_env(); e.reset(seed=0); "
             "print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
-
-
-def test_nearest_distance_tree_matches_pairwise(rng):
-    from auv_formation_env.task import reward
-
-    positions = rng.uniform(-50, 50, size=(3, 150, 3))
-    positions[1, 7] = positions[1, 8] + 1e-3  # a near pair
-    tree = reward.nearest_distance(positions)
-    diff = positions[:, :, None] - positions[:, None]
-    dist = np.sqrt((diff**2).sum(-1))
-    dist[:, np.arange(150), np.arange(150)] = np.inf
-    np.testing.assert_allclose(tree, dist.min(axis=2), rtol=1e-9, atol=1e-9)
-
-
-def test_proximity_links_follow_the_vehicles():
-    env = afe.parallel_env("paper-homogeneous", delay={"kind": "none"},
-                           topology={"kind": "proximity", "comm_range": 12.0}, record=True)
-    env.reset(seed=0)
-    for _ in range(5):
-        obs = env.step({a: np.zeros(3) for a in env.agents})[0]
-    truth = neighbour_truth(env, -1)
-    for i, agent in enumerate(env.possible_agents):
-        f = env.layout.decode(obs[agent])
-        for k, sender in enumerate(env.slot_senders()[i]):
-            distance = np.linalg.norm(truth[sender, 0:3] - truth[i + 1, 0:3])
-            # zero delay: a fresh message arrives exactly while the link is in range
-            fresh = f["valid"][k] == 1 and f["age"][k] == 0
-            assert fresh == (distance <= 12.0)
-
-
-def test_random_switching_changes_the_weights_the_agents_see():
-    env = afe.parallel_env("switching-topology", duration=60.0)
-    env.reset(seed=3)
-    seen = set()
-    while env.agents:
-        obs = env.step({a: np.zeros(3) for a in env.agents})[0]
-        seen.add(tuple(env.layout.decode(obs["follower_0"])["weight"]))
-    assert len(seen) >= 2
 
 
 @pytest.mark.parametrize("model", ["kinematic", "fossen6dof", "delayed_nonlinear"])

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_formation_env.cli import main
+from auv_formation_env.app.cli import main
 from auv_formation_env.task.reward import PAIRWISE_LIMIT, nearest_distance
 from auv_formation_env.task.scenario import CHANNEL_MEMORY_LIMIT, channel_ticks, get_scenario
 
@@ -216,10 +216,10 @@ def _refuse_work(*args, **kwargs):
 def guard_work(monkeypatch) -> None:
     """Replace the first step of each command's real work with :class:`WorkStarted`, so a check
     that regresses fails the test at once instead of running (or allocating) for real."""
+    import auv_formation_env.app.reproduce as reproduce
     import auv_formation_env.comms.generators as generators
     import auv_formation_env.dynamics.maneuver as maneuver
     import auv_formation_env.environment as environment
-    import auv_formation_env.reproduce as reproduce
 
     monkeypatch.setattr(environment, "AUVFormationEnv", _refuse_work)
     monkeypatch.setattr(maneuver, "rk4_step", _refuse_work)
@@ -426,7 +426,7 @@ def test_maneuver_and_step_test_bounds_through_the_api():
 def test_atomic_write_errors_name_the_given_path_and_leave_the_old_file(tmp_path, monkeypatch):
     import os
 
-    from auv_formation_env import atomic
+    from auv_formation_env.util import atomic
 
     target = tmp_path / "out.csv"
     target.write_text("old\n")

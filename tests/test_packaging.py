@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import auv_formation_env
-from auv_formation_env.cli import main
+from auv_formation_env.app.cli import main
 from auv_formation_env.task.scenario import PRESETS, get_scenario, load_toml, save_toml
 
 if sys.version_info >= (3, 11):

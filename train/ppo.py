@@ -209,8 +209,8 @@ def main(argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from auv_formation_env.atomic import atomic_write_text
-    from auv_formation_env.runtime import keep_freed_memory
+    from auv_formation_env.util.atomic import atomic_write_text
+    from auv_formation_env.util.runtime import keep_freed_memory
 
     keep_freed_memory()
     torch.set_num_threads(args.torch_threads)
@@ -411,8 +411,8 @@ def imitate(model, venv, args: Args) -> list[dict]:
     the expert's action, and regresses the network's mean action on all labels so far."""
     import torch
 
+    from auv_formation_env.app.policies import resolve_policy
     from auv_formation_env.learning.extractor import slots_of
-    from auv_formation_env.policies import resolve_policy
 
     scenario = worlds_of(venv)[0].scenario
     slots = slots_of(venv.observation_space.shape[-1]).slots
@@ -524,7 +524,7 @@ def _plot_curve(csv_path: Path, png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from auv_formation_env.atomic import atomic_write_bytes
+    from auv_formation_env.util.atomic import atomic_write_bytes
 
     with csv_path.open() as handle:
         rows = list(csv.DictReader(handle))
@@ -584,7 +584,7 @@ def _freeze_policy(model, frozen: bool) -> None:
 
 
 def _append_eval(path: Path, row: dict) -> None:
-    from auv_formation_env.atomic import atomic_write_text
+    from auv_formation_env.util.atomic import atomic_write_text
 
     rows = []
     if path.exists():

@@ -14,12 +14,12 @@ import numpy as np
 
 from ..comms.channel import Channel, ChannelConfig, ChannelView, ring_ticks
 from ..comms.links import LinkTable
-from ..fleet import make_fleet
 from ..task.formation import offsets_in_ned
 from ..task.observation import PAYLOAD_DIM
 from ..task.reference import ReferencePath
 from ..task.scenario import Scenario
 from .episode import EpisodeSetup
+from .fleet import make_fleet
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ class Physics:
 
     def step(self, actions: np.ndarray) -> Snapshot:
         """One control step of every world; ``actions`` ``(worlds, agents, 3)``, finite and
-        clipped to [-1, 1] (:func:`~auv_formation_env.fleet.check_actions`)."""
+        clipped to [-1, 1] (:func:`~auv_formation_env.core.fleet.check_actions`)."""
         if self.state is None:
             raise RuntimeError("step() called before reset()")
         # Action adapter and dynamics: agent_pv is still that of the state being stepped.

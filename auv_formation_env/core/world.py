@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fleet import check_actions
 from ..task.scenario import Scenario, scenario_to_dict
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
+from .fleet import check_actions
 from .physics import Physics, Snapshot, scenario_max_delay
 from .seeding import SEED_LIMIT, check_seed
 from .task import Task

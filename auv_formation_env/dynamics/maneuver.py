@@ -229,54 +229,66 @@ def step_response(
     The vehicle starts in steady straight running at the test's initial speed, integrators zero;
     at t = 0 the set-point of one loop steps while the others hold their initial values.
     """
-    if loop not in STEP_TESTS:
-        raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
+    return step_responses(spec, [loop], gains, duration, dt)[0]
+
+
+def step_responses(
+    spec: TorpedoSpec,
+    loops: list[str] | tuple[str, ...] = tuple(STEP_TESTS),
+    gains: AutopilotGains | None = None,
+    duration: float = 120.0,
+    dt: float = 0.05,
+) -> list[dict]:
+    """:func:`step_response` of several loops at once: one vehicle per loop, all integrated as
+    one batch (the loops do not interact), so five tests cost about one."""
+    for loop in loops:
+        if loop not in STEP_TESTS:
+            raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
     if not (math.isfinite(duration) and dt <= duration <= MAX_STEP_DURATION):
         raise ValueError(f"duration: got {duration:g} s; allowed: {dt:g} to "
                          f"{MAX_STEP_DURATION:g} s (at least one step of {dt:g} s)")
     gains = gains or AutopilotGains()
-    speed0, step, unit = STEP_TESTS[loop]
-    params = fossen6dof.Fossen6DofParams.from_specs([spec])
-    x = fossen6dof.initial_state((1, 1), surge=speed0, rpm=float(steady_rpm(params, speed0)[0]))
-    integrators = np.zeros((1, 1, 3))
+    n = len(loops)
+    speed0, step = (np.array([STEP_TESTS[loop][k] for loop in loops]) for k in (0, 1))
+    is_loop = {name: np.array([loop == name for loop in loops]) for name in STEP_TESTS}
+    params = fossen6dof.Fossen6DofParams.from_specs([spec] * n)
+    x = fossen6dof.initial_state((1, n), surge=speed0, rpm=steady_rpm(params, speed0))
+    integrators = np.zeros((1, n, 3))
     s = fossen6dof.STATE
     steps = round(duration / dt)
-    measured = np.empty(steps + 1)
+    measured = np.empty((steps + 1, n))
 
-    def measure(state: np.ndarray) -> float:
-        if loop == "surge_speed":
-            return float(state[0, 0, s.index("u")])
-        if loop == "yaw_rate":
-            return float(state[0, 0, s.index("r")])
-        if loop == "heading":
-            return float(fossen6dof.euler_angles(state)[0, 0, 2])
-        if loop == "heave_rate":
-            return float(heave_rate(state)[0, 0])
-        return float(state[0, 0, s.index("z")])
+    def measure(state: np.ndarray) -> np.ndarray:
+        values = state[0, :, s.index("z")].copy()  # depth
+        for name, value in (("surge_speed", state[0, :, s.index("u")]),
+                            ("yaw_rate", state[0, :, s.index("r")]),
+                            ("heading", fossen6dof.euler_angles(state)[0, :, 2]),
+                            ("heave_rate", heave_rate(state)[0])):
+            values = np.where(is_loop[name], value, values)
+        return values
 
+    depth_target = np.where(is_loop["depth"], step, 0.0)
     measured[0] = measure(x)
     for k in range(steps):
-        setpoint = SETPOINT.zeros((1, 1))
-        setpoint[..., 0] = speed0 + (step if loop == "surge_speed" else 0.0)
-        if loop == "yaw_rate":
-            setpoint[..., 1] = step
-        elif loop == "heading":
-            heading = fossen6dof.euler_angles(x)[..., 2]
-            setpoint[..., 1] = heading_to_yaw_rate(heading, step, gains)
-        if loop == "heave_rate":
-            setpoint[..., 2] = step
-        else:  # depth test tracks the step; all others hold depth 0
-            target = step if loop == "depth" else 0.0
-            setpoint[..., 2] = depth_to_heave_rate(x[..., s.index("z")], target, gains)
+        setpoint = SETPOINT.zeros((1, n))
+        setpoint[..., 0] = speed0 + np.where(is_loop["surge_speed"], step, 0.0)
+        heading = fossen6dof.euler_angles(x)[..., 2]
+        setpoint[..., 1] = np.where(is_loop["yaw_rate"], step, np.where(
+            is_loop["heading"], heading_to_yaw_rate(heading, step, gains), 0.0))
+        # the depth test tracks its step; all others but heave_rate hold depth 0
+        setpoint[..., 2] = np.where(is_loop["heave_rate"], step, depth_to_heave_rate(
+            x[..., s.index("z")], depth_target, gains))
         command, integrators = autopilot_command(setpoint, x, integrators, params, gains, dt)
         x = rk4_step(fossen6dof.derivative, x, command, params, dt, 2, fossen6dof.normalise)
         measured[k + 1] = measure(x)
-    start = measured[0]
-    target = start + step
-    if loop == "heading":
-        measured = start + wrap_angle(measured - start)
-    return {"loop": loop, "unit": unit, "step": step, **_response_figures(measured, start,
-                                                                         target, dt)}
+    results = []
+    for j, loop in enumerate(loops):
+        y, start = measured[:, j], measured[0, j]
+        if loop == "heading":
+            y = start + wrap_angle(y - start)
+        results.append({"loop": loop, "unit": STEP_TESTS[loop][2], "step": float(step[j]),
+                        **_response_figures(y, start, start + step[j], dt)})
+    return results
 
 
 def _response_figures(y: np.ndarray, start: float, target: float, dt: float) -> dict:

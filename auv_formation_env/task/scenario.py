@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_write_text
 from ..comms import (
     AcousticDelay,
     BernoulliLoss,
@@ -32,6 +31,7 @@ from ..comms.generators import KINDS as TOPOLOGY_KINDS
 from ..comms.generators import MAX_NODES
 from ..dynamics.delayed_nonlinear import check_state_delay
 from ..dynamics.vehicles import VEHICLES
+from ..util.atomic import atomic_write_text
 from .formation import SHAPES, formation_offsets
 from .reference import ReferencePath
 

@@ -1,0 +1,34 @@
+"""The ``auv-formation`` command line.
+
+Every subcommand turns bad input into a one-line message on stderr and exit status 2, and writes
+its files atomically (a temporary file renamed into place), so nothing already written is damaged.
+Modules: ``parser`` (the subcommands and their flags), ``common`` (errors, argument types, output
+checks), and one module per group of commands: ``vehicles``, ``graphs``, ``episodes``, ``sweeps``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from .common import CliError
+from .parser import build_parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from ...util.runtime import keep_freed_memory
+
+    keep_freed_memory()
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except CliError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"auv-formation: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:  # a size no check foresaw: still one line, not a traceback
+        print("auv-formation: error: out of memory; allowed: smaller sizes (see "
+              "docs/bad-inputs.md for the bounds)", file=sys.stderr)
+        return 2

@@ -1,0 +1,133 @@
+"""Policy names, resolved for the application layer: the scripted baselines, trained PPO models
+given as ``ppo:PATH`` (a ``model.zip`` with its ``model.pkl`` normalisation beside it), and the
+shipped ``ppo-generalist`` (any K) and ``ppo-paper`` (K = 4). One evaluation path runs them all.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines import POLICIES, make_policy
+from baselines.composed import compose
+
+#: The trained policies shipped with the package (meta.json in each folder: the command that made
+#: it, the commit, the training time).
+SHIPPED = {name: Path(__file__).parents[1] / "shipped" / name / "model.zip"
+           for name in ("ppo-generalist", "ppo-paper", "ppo-remus")}
+
+
+class PPOPolicy:
+    """A trained SB3 PPO model with its observation normalisation, behind SB3's ``predict``."""
+
+    #: Rows per network evaluation (see ``predict``).
+    chunk_rows = 64
+
+    def __init__(self, path: str | Path):
+        path = Path(path)
+        if path.is_dir():
+            path = path / "model.zip"
+        if not path.exists():
+            raise ValueError(f"policy: no model at {path}; allowed: ppo:PATH to a model.zip "
+                             "written by train/ppo.py")
+        try:
+            from stable_baselines3 import PPO
+        except ImportError:
+            raise ValueError("policy: PPO models need the train extra "
+                             "(pip install -e '.[train]')") from None
+        try:
+            self.model = PPO.load(str(path), device="cpu")
+        except Exception as exc:  # a truncated or foreign file
+            raise ValueError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
+        self.model.policy.set_training_mode(False)
+        #: A set-extractor model reads any K; a flat MLP only the length it was trained on.
+        from ..learning.extractor import SlotSetExtractor
+
+        self.any_slots = isinstance(self.model.policy.features_extractor, SlotSetExtractor)
+        stats = path.with_suffix(".pkl")
+        self.normaliser = None
+        if stats.exists():
+            try:
+                with stats.open("rb") as handle:
+                    self.normaliser = pickle.load(handle)
+            except Exception as exc:
+                raise ValueError(f"policy: cannot load {stats}: {exc}") from None
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True):
+        if isinstance(observation, dict):
+            names = list(observation)
+            actions, _ = self.predict(np.stack([observation[a] for a in names]),
+                                      deterministic=deterministic)
+            return {a: actions[k] for k, a in enumerate(names)}, state
+        import torch
+
+        from ..learning.extractor import slots_of
+
+        obs = np.asarray(observation, dtype=np.float32)
+        length = obs.shape[-1]
+        if self.any_slots:
+            slots_of(length)  # any K, but a whole number of slots
+        elif length != self.model.observation_space.shape[-1]:
+            raise ValueError(f"observation: got length {length}; allowed: "
+                             f"{self.model.observation_space.shape[-1]}, the length this model "
+                             "was trained on (a different K, or a model from before the "
+                             "observation layout changed: retrain it)")
+        if self.normaliser is not None and self.normaliser.norm_obs:
+            obs = self.normaliser.normalize_obs(obs).astype(np.float32)
+        rows = obs.reshape(-1, length)
+        out = np.empty((len(rows), 3), dtype=np.float32)
+        # Fixed-size, zero-padded chunks: a matrix product's rounding can depend on how many
+        # rows it multiplies, so a row's action would depend on the batch it came in. With one
+        # chunk size, an agent acts alike alone and among the worlds of a batch, bit for bit.
+        chunk = np.zeros((self.chunk_rows, length), dtype=np.float32)
+        low, high = self.model.action_space.low, self.model.action_space.high
+        for start in range(0, len(rows), self.chunk_rows):
+            part = rows[start:start + self.chunk_rows]
+            chunk[:len(part)] = part
+            chunk[len(part):] = 0.0
+            # SB3's predict, less its check of the length against the training space (which
+            # the set extractor does not need): the same network call and the same clipping.
+            with torch.no_grad():
+                actions = self.model.policy._predict(torch.as_tensor(chunk), deterministic)
+            out[start:start + len(part)] = np.clip(actions.numpy(), low, high)[:len(part)]
+        return out.reshape(*obs.shape[:-1], 3), state
+
+
+def model_knowledge(scenario) -> dict:
+    """What the paper's heterogeneous law is told off-line about the vehicles: Eq. 36's A and B,
+    each agent's own state delay tau_i (in agent order: the followers, after a leader agent,
+    which has follower 0's, as the fleet gives it), and the control period its memory runs at.
+    Vehicles other than the Eq. 29 model have no such terms, so A = B = 0 there and the law is
+    pure consensus."""
+    eq29 = scenario.model == "delayed_nonlinear"
+    delays = tuple(float(v) for v in scenario.per_follower("state_delay"))
+    if scenario.leader == "agent":
+        delays = delays[:1] + delays
+    return {"gain": scenario.nonlinear_gain if eq29 else 0.0,
+            "delayed_gain": scenario.delayed_nonlinear_gain if eq29 else 0.0,
+            "state_delay": delays if eq29 else 0.0,
+            "dt": scenario.dt}
+
+
+def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None):
+    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``. With a ``scenario``, a
+    baseline gets the model knowledge it needs (:func:`model_knowledge`) and, at the velocity or
+    actuator level, is composed with the environment's mappings (``baselines.composed``);
+    trained models act at the level they were trained at."""
+    if name.startswith("ppo:"):
+        return PPOPolicy(name[4:])
+    if name in SHIPPED:
+        return PPOPolicy(SHIPPED[name])
+    if name in POLICIES:
+        options = model_knowledge(scenario) if (
+            scenario is not None and name.startswith("paper-heterogeneous")) else {}
+        if name == "random" and scenario is not None:
+            options = {"n_agents": scenario.n_followers + int(scenario.leader == "agent")}
+        law = make_policy(name, slots, max_acceleration, **options)
+        return law if scenario is None else compose(law, scenario)
+    known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])
+    raise ValueError(f"policy: got {name!r}; allowed: {known}")

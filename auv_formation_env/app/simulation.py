@@ -1,0 +1,250 @@
+"""Run one episode of a policy and summarise it: the application layer behind ``simulate``.
+
+It drives the environment through its public API only (observations in, actions out, infos for
+the true metrics), so a learned policy and a baseline are run by the same code.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..environment import ENDINGS, AUVFormationEnv
+from ..util.atomic import atomic_write_text
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Everything recorded from one episode, as arrays over steps."""
+
+    time: np.ndarray  # (T + 1,)
+    leader: np.ndarray  # (T + 1, 6) node 0: position and velocity
+    followers: np.ndarray  # (T + 1, N, 6)
+    reference: np.ndarray  # (T + 1, 6)
+    offsets: np.ndarray  # (T + 1, N, 3)
+    accelerations: np.ndarray  # (T, agents, 3) commanded, m/s^2 (actions x max_acceleration)
+    formation_error: np.ndarray  # (T, agents) m, from infos
+    min_separation: np.ndarray  # (T, agents) m, from infos
+    rewards: np.ndarray  # (T, agents)
+    agents: list[str]
+    ended_by: str = "horizon"  # horizon, collision, left_region (or error, see run_episodes)
+    end_time: float = 0.0  # s
+    steps: int = 0
+    end_detail: tuple[str, ...] = ()  # the colliding pair, or the agents that left the region
+    conditions: dict | None = None  # the episode's seed and drawn conditions
+
+
+def _frame(snapshot, world: int) -> tuple:
+    nodes = np.concatenate((snapshot.node_position[world], snapshot.node_velocity[world]),
+                           axis=-1)
+    return (float(snapshot.time[world]), nodes[0].copy(), nodes[1:].copy(),
+            np.concatenate((snapshot.reference_position[world],
+                            snapshot.reference_velocity[world])),
+            snapshot.node_offset[world, 1:].copy())
+
+
+def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
+    """Roll out ``policy`` (anything with SB3's ``predict``) for one episode."""
+    obs, _ = env.reset(seed=seed)
+    conditions = env.episode_conditions()
+    names = list(env.agents)
+    frames = [_frame(env.snapshot, 0)]
+    actions_log, errors, separations, rewards = [], [], [], []
+    memory, start = None, True  # a policy's own state, handed back as SB3's recurrent API does
+    infos: dict = {}
+    while env.agents:
+        actions, memory = policy.predict(obs, state=memory, episode_start=start,
+                                         deterministic=True)
+        start = False
+        obs, reward, _, _, infos = env.step(actions)
+        frames.append(_frame(env.snapshot, 0))
+        actions_log.append([np.clip(np.asarray(actions[a], dtype=float), -1, 1) for a in names])
+        errors.append([infos[a]["formation_error"] for a in names])
+        separations.append([infos[a]["min_separation"] for a in names])
+        rewards.append([reward[a] for a in names])
+    end = infos[names[0]]
+    ended_by = ENDINGS[end["ended_by"]]
+    detail: tuple = ()
+    if ended_by == "collision":
+        detail = tuple(sorted("virtual_leader" if k < 0 else env.possible_agents[k]
+                              for k in end["collision_pair"]))
+    elif ended_by == "left_region":
+        detail = _left(env.snapshot, 0, names, env.scenario.region_radius)
+    return _episode(frames, actions_log, errors, separations, rewards, names,
+                    env.scenario.max_acceleration, ended_by, end["end_time"],
+                    end["steps"], detail, conditions)
+
+
+def _left(snapshot, world: int, names: list[str], radius: float) -> tuple[str, ...]:
+    """Agents of one world farther than the region radius from the reference point now."""
+    distance = np.linalg.norm(snapshot.agent_position[world]
+                              - snapshot.reference_position[world], axis=-1)
+    return tuple(a for a, d in zip(names, distance, strict=True) if d > radius)
+
+
+def _episode(frames, actions_log, errors, separations, rewards, names, max_acceleration,
+             ended_by, end_time, steps, detail, conditions) -> Episode:
+    time, leader, followers, reference, offsets = (np.array(x) for x in zip(*frames,
+                                                                            strict=True))
+    return Episode(time=time, leader=leader, followers=followers, reference=reference,
+                   offsets=offsets, accelerations=np.array(actions_log) * max_acceleration,
+                   formation_error=np.array(errors), min_separation=np.array(separations),
+                   rewards=np.array(rewards), agents=names, ended_by=ended_by,
+                   end_time=float(end_time), steps=int(steps), end_detail=tuple(detail),
+                   conditions=conditions)
+
+
+def run_episodes(scenario: Any, policy: Any, seeds: list[int],
+                 conditions: list | None = None) -> list[Episode]:
+    """One episode per seed, run as the worlds of one batch: each equals, bit for bit,
+    :func:`run_episode` with that seed (worlds are independent, and a policy's memory is per
+    row). ``conditions`` optionally gives each world its own scenario, differing only in its
+    delay, loss and graph (see :class:`~.core.world.BatchedWorld`). A world that ends early is
+    restarted with its own seed and its later steps are ignored, so it stays finite while the
+    others finish."""
+    from ..core.task import collision_pair
+    from ..core.world import BatchedWorld
+
+    world = BatchedWorld(scenario, batch=len(seeds), conditions=conditions)
+    obs = world.reset(list(seeds))
+    conditions = world.episode_conditions()
+    batch, agents = len(seeds), world.n_agents
+    names = (["leader"] if world.lead_agent else []) + [
+        f"follower_{i}" for i in range(scenario.n_followers)]
+    log: dict[str, list] = {k: [] for k in ("time", "nodes", "reference", "offsets", "actions",
+                                            "errors", "separations", "rewards")}
+
+    def record_frame(snapshot) -> None:  # the whole batch at once; sliced per world at the end
+        log["time"].append(snapshot.time.copy())
+        log["nodes"].append(np.concatenate((snapshot.node_position, snapshot.node_velocity),
+                                           axis=-1))
+        log["reference"].append(np.concatenate((snapshot.reference_position,
+                                                snapshot.reference_velocity), axis=-1))
+        log["offsets"].append(snapshot.node_offset[:, 1:].copy())
+
+    record_frame(world.snapshot)
+    ends: list[tuple | None] = [None] * batch
+    running = np.ones(batch, dtype=bool)
+    memory, start = None, np.ones(batch * agents, dtype=bool)
+    while running.any():
+        actions, memory = policy.predict(obs.reshape(batch * agents, -1), state=memory,
+                                         episode_start=start, deterministic=True)
+        start = np.zeros(batch * agents, dtype=bool)
+        actions = np.asarray(actions).reshape(batch, agents, 3)
+        result = world.step(actions, agent_names=names)
+        snapshot = world.snapshot
+        record_frame(snapshot)
+        log["actions"].append(np.clip(actions.astype(float), -1, 1))
+        log["errors"].append(result.formation_error.copy())
+        log["separations"].append(result.min_separation.copy())
+        log["rewards"].append(result.reward.copy())
+        ended = np.nonzero(running & (result.terminated | result.truncated))[0]
+        for w in ended:  # once per episode end, not per step
+            how = str(result.ended_by[w])
+            detail = (collision_pair(snapshot, w, world.agent_nodes, names)
+                      if how == "collision" else
+                      _left(snapshot, w, names, scenario.region_radius)
+                      if how == "left_region" else ())
+            ends[w] = (how, float(snapshot.time[w]), int(snapshot.ticks[w]), tuple(detail))
+        if len(ended):
+            running[ended] = False
+            obs = world.reset_worlds(ended, [seeds[w] for w in ended])
+            start = np.repeat(~running, agents)
+        else:
+            obs = result.observation
+    log = {k: np.stack(v) for k, v in log.items()}
+    out = []
+    for w in range(batch):
+        how, end_time, steps, detail = ends[w]
+        frames = list(zip(log["time"][:steps + 1, w], log["nodes"][:steps + 1, w, 0],
+                          log["nodes"][:steps + 1, w, 1:], log["reference"][:steps + 1, w],
+                          log["offsets"][:steps + 1, w], strict=True))
+        out.append(_episode(frames, log["actions"][:steps, w], log["errors"][:steps, w],
+                            log["separations"][:steps, w], log["rewards"][:steps, w], names,
+                            scenario.max_acceleration, how, end_time, steps, detail,
+                            conditions[w]))
+    return out
+
+
+def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:
+    """Summary figures; the formation error is the mean over agents of the distance to the slot.
+
+    ``settling_time``: the first time after which the formation error stays below ``threshold``
+    (m) to the end (None if it never does); ``converged``: settled, and the error over the last
+    quarter never exceeded the threshold; ``control_energy``: sum over agents and steps of
+    |u|^2 dt with u the commanded acceleration (m^2/s^3); ``rms_last_quarter``: RMS formation error
+    over the last quarter of the steps that ran. ``ended_by``, ``end_time`` and ``steps`` say how
+    and when the episode ended; ``converged`` is defined only for an episode that reached the
+    horizon, and is None (JSON null) for one that ended early (``ended_by`` says why).
+    """
+    error = episode.formation_error.mean(axis=1)
+    t = episode.time[1:]
+    above = np.nonzero(error >= threshold)[0]
+    if len(above) == 0:
+        settling = float(t[0])
+    elif above[-1] == len(error) - 1:
+        settling = None
+    else:
+        settling = float(t[above[-1] + 1])
+    quarter = error[int(0.75 * len(error)):]
+    return {
+        "threshold_m": threshold,
+        "final_formation_error": float(error[-1]),
+        "max_formation_error": float(error.max()),
+        "rms_last_quarter": float(np.sqrt(np.mean(quarter**2))),
+        "settling_time": settling,
+        "converged": (bool(settling is not None and quarter.max() < threshold)
+                      if episode.ended_by == "horizon" else None),
+        "ended_by": episode.ended_by,
+        "end_time": episode.end_time,
+        "steps": episode.steps,
+        "end_detail": list(episode.end_detail),
+        "control_energy": float(np.sum(episode.accelerations**2) * dt),
+        "min_separation": float(episode.min_separation.min()),
+        "return_mean": float(episode.rewards.sum(axis=0).mean()),
+    }
+
+
+def end_summary(episode: Episode) -> str:
+    """One line on how the episode ended: ``ended_by=horizon end_time=60 s steps=1200`` and, for
+    an early end, who was involved."""
+    text = f"ended_by={episode.ended_by} end_time={episode.end_time:g} s steps={episode.steps}"
+    if episode.ended_by == "collision":
+        text += f" (collision between {' and '.join(episode.end_detail)})"
+    elif episode.ended_by == "left_region":
+        text += f" ({', '.join(episode.end_detail)} left the region)"
+    return text
+
+
+def write_trajectories(episode: Episode, path: Path) -> None:
+    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z,
+    after one comment line saying how the episode ended (:func:`end_summary`)."""
+    buffer = io.StringIO()
+    buffer.write(f"# {end_summary(episode)}\n")
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["t", "vehicle", "x", "y", "z", "vx", "vy", "vz", "slot_x", "slot_y",
+                     "slot_z"])
+    for k, t in enumerate(episode.time):
+        writer.writerow([f"{t:.6g}", "leader", *(f"{v:.9g}" for v in episode.leader[k]),
+                         *(f"{v:.9g}" for v in episode.reference[k, 0:3])])
+        slots = episode.reference[k, None, 0:3] + episode.offsets[k]
+        for i, state in enumerate(episode.followers[k]):
+            writer.writerow([f"{t:.6g}", f"follower_{i}", *(f"{v:.9g}" for v in state),
+                             *(f"{v:.9g}" for v in slots[i])])
+    atomic_write_text(path, buffer.getvalue())
+
+
+def write_outputs(episode: Episode, metrics: dict, out: Path, title: str) -> list[Path]:
+    """Trajectories CSV, metrics JSON and the figures; returns the files written."""
+    from ..visual.episode_plots import episode_figures
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_trajectories(episode, out / "trajectories.csv")
+    atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    return [out / "trajectories.csv", out / "metrics.json", *episode_figures(episode, out, title)]

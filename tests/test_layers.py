@@ -1,0 +1,60 @@
+"""The package's layers hold by test: no module imports a layer above its own, and the baselines
+read only the task and dynamics (never the fleet, the world, the environment or the VecEnv)."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Lowest first; a module may import its own layer and those below it.
+LAYERS = [{"util", "validation", "kernels"}, {"dynamics", "comms"}, {"task", "analysis"},
+          {"core"}, {"visual"}, {"environment", "vector", "subproc_vector", "envs"},
+          {"learning"}, {"app", "__main__"}]
+RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
+BASELINES_FORBIDDEN = ("core", "environment", "vector", "subproc_vector", "app", "learning")
+
+
+def imports(path: Path) -> set[str]:
+    """Absolute names of what ``path`` imports (relative imports resolved)."""
+    package = path.relative_to(ROOT).with_suffix("").parts[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - node.level + 1] if node.level else ()
+            module = ".".join((*base, *(node.module.split(".") if node.module else ())))
+            found |= {module} | {f"{module}.{alias.name}" for alias in node.names}
+    return found
+
+
+def layer(name: str) -> str | None:
+    parts = name.split(".")
+    return parts[1] if parts[0] == "auv_formation_env" and len(parts) > 1 else None
+
+
+def modules(top: str) -> list[Path]:
+    return sorted((ROOT / top).rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_module_imports_a_layer_above_its_own(path):
+    own = layer(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    if own is None or own == "__init__":
+        return
+    upward = sorted(name for name in imports(path) if layer(name) in RANK
+                    and RANK[layer(name)] > RANK[own])
+    assert not upward, f"{path.relative_to(ROOT)} ({own}) imports upward: {upward}"
+
+
+@pytest.mark.parametrize("path", modules("baselines"), ids=lambda p: str(p.relative_to(ROOT)))
+def test_baselines_read_only_task_and_dynamics(path):
+    bad = sorted(name for name in imports(path) if layer(name) in BASELINES_FORBIDDEN)
+    assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+def test_every_package_folder_has_a_layer():
+    folders = {p.stem for p in (ROOT / "auv_formation_env").iterdir()
+               if (p.suffix == ".py" or (p / "__init__.py").exists()) and p.stem != "__init__"}
+    assert folders <= set(RANK), f"no layer for {sorted(folders - set(RANK))}"

@@ -1,0 +1,26 @@
+"""Frames of the environment: RGB arrays in 2-D and 3-D, and episodes written as GIFs."""
+
+import numpy as np
+
+from auv_formation_env.environment import AUVFormationEnv
+
+
+def test_rgb_array_render_and_gif(tmp_path):
+    from auv_formation_env.visual.render import write_episode
+
+    env = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array")
+    env.reset(seed=0)
+    frames = [env.render()]
+    for _ in range(3):
+        env.step({a: np.zeros(3) for a in env.agents})
+        frames.append(env.render())
+    assert frames[0].ndim == 3 and frames[0].shape[2] == 3 and frames[0].dtype == np.uint8
+    write_episode(frames, tmp_path / "episode.gif")
+    assert (tmp_path / "episode.gif").read_bytes()[:3] == b"GIF"
+    env.close()
+    env3d = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array", render_view="3d")
+    env3d.reset(seed=0)
+    env3d.step({a: np.zeros(3) for a in env3d.agents})
+    frame = env3d.render()
+    assert frame.shape[2] == 3 and frame.std() > 0
+    env3d.close()
