@@ -95,16 +95,6 @@ def table(headers: list[str], rows: list[list], widths: list[int] | None = None)
     return out
 
 
-def _module(*names: str):
-    """The first of ``names`` that imports (modules move between releases)."""
-    for name in names:
-        try:
-            return importlib.import_module(name)
-        except ImportError:
-            continue
-    raise ImportError(f"none of {names} imports")
-
-
 def _scenario_module():
     return importlib.import_module("auv_formation_env.task.scenario")
 
@@ -330,7 +320,7 @@ class ActionTable(PresetDirective):
 
     def build(self):
         s = self.scenario
-        fleet = _module("auv_formation_env.core.fleet", "auv_formation_env.fleet")
+        fleet = importlib.import_module("auv_formation_env.task.actions")
         acc = number(s.max_acceleration)
         rows = [
             ["acceleration", "0, 1, 2", f"a = action × {acc} m/s² (north, east, down)",
