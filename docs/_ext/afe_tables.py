@@ -9,6 +9,8 @@
 - ``afe-rewards PRESET``: reward terms with the preset's weights.
 - ``afe-arguments PRESET``: every Scenario field, its value in the preset, its default and its
   documentation.
+- ``afe-start PRESET`` and ``afe-ending PRESET``: the starting state, and the termination and
+  truncation settings, in words with the preset's values.
 - ``afe-presets``: every preset with its description and model.
 - ``afe-versions PRESET``: the registered, versioned environment module of the preset.
 - ``optional-toctree``: a toctree that lists only the documents that exist.
@@ -143,7 +145,8 @@ def conditions(s) -> str:
     lost = {"none": "no loss", "bernoulli": f"Bernoulli loss p = {number(loss.p)}",
             "gilbert_elliott": "Gilbert-Elliott (bursty) loss"}.get(loss.kind, loss.kind)
     if r.loss_range[1] > 0:
-        lost = f"loss p ~ U({number(r.loss_range[0])}, {number(r.loss_range[1])})"
+        kinds = ", ".join(r.loss_kinds) if r.loss_kinds else "Bernoulli"
+        lost = f"{kinds} loss, mean ~ U({number(r.loss_range[0])}, {number(r.loss_range[1])})"
     sends = "" if s.period is None else f"; sends every {number(s.period)} s ({s.phase})"
     return f"{graph}; {delay}; {lost}{sends}"
 
@@ -444,6 +447,22 @@ class StartingState(PresetDirective):
         return [nodes.paragraph("", "", nodes.literal(text=s.name), text)]
 
 
+class EpisodeEnd(PresetDirective):
+    """``afe-ending PRESET``: this preset's termination and truncation settings."""
+
+    def build(self):
+        s = self.scenario
+        collision = ("ends the episode (termination)" if s.terminate_on_collision
+                     else "is penalised and counted, and the episode goes on")
+        text = (f": a follower farther than region_radius = {number(s.region_radius)} m from "
+                f"the leader terminates the episode; a collision (closer than "
+                f"collision_distance = {number(s.collision_distance)} m) {collision}; "
+                f"truncation at duration = {number(s.duration)} s "
+                f"({round(s.duration / s.dt)} steps of {number(s.dt)} s). Success: a formation "
+                f"error below success_threshold = {number(s.success_threshold)} m.")
+        return [nodes.paragraph("", "", nodes.literal(text=s.name), nodes.Text(text))]
+
+
 class PresetTable(SphinxDirective):
     """``afe-presets``: every preset, linked to its page through ``:pages:`` lines
     ``preset: document``."""
@@ -513,6 +532,7 @@ def setup(app):
     app.add_directive("afe-rewards", RewardTable)
     app.add_directive("afe-arguments", ArgumentTable)
     app.add_directive("afe-start", StartingState)
+    app.add_directive("afe-ending", EpisodeEnd)
     app.add_directive("afe-presets", PresetTable)
     app.add_directive("afe-versions", VersionTable)
     app.add_directive("optional-toctree", OptionalTocTree)
