@@ -75,6 +75,7 @@ class AUVFormationEnv(ParallelEnv):
             overrides = {**overrides, "duration": max_cycles * base.dt}
         self.render_mode = render_mode
         self.render_view = render_view
+        self._renderer = None  # visual.render.Renderer, made on the first frame
         self.record = bool(record) or render_mode is not None
         self.scenario = get_scenario(scenario, **overrides)
         self.metadata = {**self.metadata, "name": _env_name(self.scenario)}
@@ -230,15 +231,16 @@ class AUVFormationEnv(ParallelEnv):
             return None
         if not self._started:
             raise RuntimeError("render() called before reset()")
-        from .visual.render import render_frame
+        if self._renderer is None:
+            from .visual.render import Renderer
 
-        return render_frame(self, self.render_mode)
+            self._renderer = Renderer(self.render_mode, self.render_view)
+        return self._renderer.frame(self)
 
     def close(self) -> None:
-        if self.render_mode == "human":
-            from .visual.render import close_windows
-
-            close_windows()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 def _env_name(scenario: Scenario) -> str:

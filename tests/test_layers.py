@@ -17,9 +17,9 @@ BASELINES_FORBIDDEN = ("core", "environment", "vector", "subproc_vector", "app",
 
 def imports(path: Path) -> set[str]:
     """Absolute names of what ``path`` imports (relative imports resolved)."""
-    package = path.relative_to(ROOT).with_suffix("").parts[:-1]
+    package = path.with_suffix("").parts[:-1]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(ast.parse((ROOT / path).read_text())):
         if isinstance(node, ast.Import):
             found |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom):
@@ -35,23 +35,24 @@ def layer(name: str) -> str | None:
 
 
 def modules(top: str) -> list[Path]:
-    return sorted((ROOT / top).rglob("*.py"))
+    """The package's modules, relative to the checkout (so test ids read as paths)."""
+    return sorted(p.relative_to(ROOT) for p in (ROOT / top).rglob("*.py"))
 
 
-@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=Path.as_posix)
 def test_no_module_imports_a_layer_above_its_own(path):
-    own = layer(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    own = layer(".".join(path.with_suffix("").parts))
     if own is None or own == "__init__":
         return
     upward = sorted(name for name in imports(path) if layer(name) in RANK
                     and RANK[layer(name)] > RANK[own])
-    assert not upward, f"{path.relative_to(ROOT)} ({own}) imports upward: {upward}"
+    assert not upward, f"{path} ({own}) imports upward: {upward}"
 
 
-@pytest.mark.parametrize("path", modules("baselines"), ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("path", modules("baselines"), ids=Path.as_posix)
 def test_baselines_read_only_task_and_dynamics(path):
     bad = sorted(name for name in imports(path) if layer(name) in BASELINES_FORBIDDEN)
-    assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+    assert not bad, f"{path} imports {bad}"
 
 
 def test_every_package_folder_has_a_layer():

@@ -134,16 +134,41 @@ class Topology:
         """Nodes that ``root``'s information never reaches (empty: a spanning tree rooted there)."""
         return [int(k) for k in np.nonzero(~self.reachable_from(root))[0]]
 
-    def require_connected(self) -> Topology:
-        """Raise ``ValueError`` naming the cut-off nodes unless the graph is connected (undirected)
-        or has a spanning tree rooted at the leader (directed, or whenever a leader is set)."""
+    def cut_off(self) -> tuple[int, list[int]]:
+        """The root the graph must reach from (the leader, else node 0) and the nodes it does not:
+        directed graphs, and any graph with a leader, need a spanning tree rooted there;
+        undirected ones only need to be connected."""
         root = 0 if self.leader is None else self.leader
-        if self.directed or self.leader is not None:
-            cut = self.cut_off_from(root)
-            what = f"rooted at the leader {root}"
+        if self.directed or self.leader is not None or not self.is_connected:
+            return root, self.cut_off_from(root)
+        return root, []
+
+    def summary(self) -> dict:
+        """A JSON-ready description: nodes, links, connectivity, Laplacian spectrum (rounded to
+        12 digits so the text is stable across platforms)."""
+        eig = self.eigenvalues
+        if np.all(np.abs(np.imag(eig)) < 1e-9):
+            eigenvalues = [round(float(v), 12) + 0.0 for v in np.real(eig)]
         else:
-            cut = [] if self.is_connected else self.cut_off_from(root)
-            what = "connected"
+            eigenvalues = [[round(float(v.real), 12), round(float(v.imag), 12)] for v in eig]
+        _, cut = self.cut_off()
+        return {
+            "name": self.name,
+            "nodes": self.n,
+            "directed": self.directed,
+            "leader": self.leader,
+            "edges": [[i, j, w] for i, j, w in self.edges],
+            "connected": self.is_connected if not self.directed else not cut,
+            "cut_off": cut,
+            "eigenvalues": eigenvalues,
+            "algebraic_connectivity": round(self.algebraic_connectivity, 12),
+        }
+
+    def require_connected(self) -> Topology:
+        """Raise ``ValueError`` naming the cut-off nodes unless :meth:`cut_off` finds none."""
+        root, cut = self.cut_off()
+        rooted = self.directed or self.leader is not None
+        what = f"rooted at the leader {root}" if rooted else "connected"
         if cut:
             raise ValueError(
                 f"topology{f' {self.name!r}' if self.name else ''}: not {what}; nodes {cut} "

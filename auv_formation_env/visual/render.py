@@ -9,8 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-_figures: dict = {}
-
 
 def _plt(mode: str = "rgb_array"):
     """pyplot with a backend for the mode: off-screen (Agg) for frames, matplotlib's own choice of
@@ -115,32 +113,37 @@ def world_frame(snapshot, world: int, links: int, title: str) -> np.ndarray:
     return frame
 
 
-def render_frame(env, mode: str):
-    plt = _plt(mode)
-    view = getattr(env, "render_view", "top")
-    key = (id(env), view)
-    if key not in _figures:
-        if view == "3d":
-            fig = plt.figure(figsize=(6, 6), dpi=80)
-            _figures[key] = (fig, fig.add_subplot(projection="3d"))
-        else:
-            _figures[key] = plt.subplots(figsize=(6, 6), dpi=80)
-    fig, ax = _figures[key]
-    ax.clear()
-    (draw_3d_view if view == "3d" else draw_top_view)(ax, env)
-    fig.canvas.draw()
-    frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    if mode == "human":
-        plt.pause(0.001)
-        return None
-    return frame
+class Renderer:
+    """The figure an environment draws into, kept by that environment (one per instance, so two
+    environments never share or leak a figure); made on the first frame, closed by :meth:`close`."""
 
+    def __init__(self, mode: str, view: str):
+        self.mode, self.view = mode, view
+        self._figure = None
 
-def close_windows() -> None:
-    plt = _plt()
-    for fig, _ in _figures.values():
-        plt.close(fig)
-    _figures.clear()
+    def frame(self, env) -> np.ndarray | None:
+        """Draw ``env`` now: an RGB array in "rgb_array" mode, a window update (None) in "human"."""
+        plt = _plt(self.mode)
+        if self._figure is None:
+            if self.view == "3d":
+                fig = plt.figure(figsize=(6, 6), dpi=80)
+                self._figure = (fig, fig.add_subplot(projection="3d"))
+            else:
+                self._figure = plt.subplots(figsize=(6, 6), dpi=80)
+        fig, ax = self._figure
+        ax.clear()
+        (draw_3d_view if self.view == "3d" else draw_top_view)(ax, env)
+        fig.canvas.draw()
+        frame = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        if self.mode == "human":
+            plt.pause(0.001)
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._figure is not None:
+            _plt(self.mode).close(self._figure[0])
+            self._figure = None
 
 
 def write_episode(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> None:

@@ -233,7 +233,7 @@ def test_resume_without_a_manifest_is_refused(tmp_path, capsys, reference):
 
 def test_the_csv_is_written_once_and_rows_are_appended(tmp_path, monkeypatch):
     written: list[str] = []
-    real = evaluation.atomic_write_text
+    real = runner.atomic_write_text
 
     def recording(path, text):
         written.append(Path(path).name)

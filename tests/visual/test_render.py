@@ -24,3 +24,20 @@ def test_rgb_array_render_and_gif(tmp_path):
     frame = env3d.render()
     assert frame.shape[2] == 3 and frame.std() > 0
     env3d.close()
+
+
+def test_each_environment_keeps_its_own_figure_and_close_frees_it():
+    import matplotlib.pyplot as plt
+
+    before = len(plt.get_fignums())
+    a = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array")
+    b = AUVFormationEnv("paper-homogeneous", render_mode="rgb_array", render_view="3d")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    top, side = a.render(), b.render()
+    assert len(plt.get_fignums()) == before + 2 and top.shape == side.shape
+    a.close()
+    assert len(plt.get_fignums()) == before + 1
+    np.testing.assert_array_equal(b.render(), side)  # b's figure is untouched by a's close
+    b.close()
+    assert len(plt.get_fignums()) == before

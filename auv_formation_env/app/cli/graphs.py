@@ -11,31 +11,6 @@ from pathlib import Path
 from .common import CliError, check_output_file
 
 
-def _topology_summary(topo) -> dict:
-    import numpy as np
-
-    eig = topo.eigenvalues
-    if np.all(np.abs(np.imag(eig)) < 1e-9):
-        eigenvalues = [round(float(v), 12) + 0.0 for v in np.real(eig)]
-    else:
-        eigenvalues = [[round(float(v.real), 12), round(float(v.imag), 12)] for v in eig]
-    root = 0 if topo.leader is None else topo.leader
-    rooted = topo.directed or topo.leader is not None
-    cut = topo.cut_off_from(root) if rooted else ([] if topo.is_connected else
-                                                   topo.cut_off_from(root))
-    return {
-        "name": topo.name,
-        "nodes": topo.n,
-        "directed": topo.directed,
-        "leader": topo.leader,
-        "edges": [[i, j, w] for i, j, w in topo.edges],
-        "connected": topo.is_connected if not topo.directed else not cut,
-        "cut_off": cut,
-        "eigenvalues": eigenvalues,
-        "algebraic_connectivity": round(topo.algebraic_connectivity, 12),
-    }
-
-
 def _load_adjacency(path: str):
     import numpy as np
 
@@ -91,7 +66,7 @@ def cmd_topology(args: argparse.Namespace) -> int:
             comm_range=args.range, area=args.area, clusters=args.clusters,
             cluster_size=args.cluster_size, member_links=args.member_links,
         )
-    summary = _topology_summary(topo)
+    summary = topo.summary()
     if args.plot:
         from ...visual.graph import draw_topology
 
@@ -119,7 +94,9 @@ def cmd_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ...analysis import margins
-    from ...analysis.margins import closed_loop, stderr_progress, sweep_points
+    from ...analysis.loop import closed_loop
+    from ...analysis.margins import stderr_progress
+    from ...analysis.sweep import sweep_points
     from ...comms.generators import from_kind
 
     if args.adjacency:
