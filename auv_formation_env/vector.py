@@ -154,6 +154,11 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         """One dict per world: the current episode's seed and drawn conditions."""
         return self.world.episode_conditions()
 
+    def episode_steps(self) -> np.ndarray:
+        """``(n_envs,)`` control steps each world has taken in its current episode (0 right after
+        its reset), a copy."""
+        return self.world.ticks.copy()
+
     def close(self) -> None:
         return None
 

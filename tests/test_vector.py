@@ -42,7 +42,7 @@ def test_auto_reset_with_terminal_observation_and_truncation_flag():
     for info in infos:
         assert info["TimeLimit.truncated"] is True
         assert info["terminal_observation"].shape == venv.observation_space.shape
-    assert (venv.world.ticks == 0).all()  # auto-reset happened
+    assert (venv.episode_steps() == 0).all()  # auto-reset happened
     assert not np.array_equal(obs[0], infos[0]["terminal_observation"])
 
 
@@ -60,7 +60,7 @@ def test_termination_is_not_reported_as_truncation_and_only_that_world_resets():
             assert info["TimeLimit.truncated"] is False and info["ended_by"] == "left_region"
         else:
             assert info == {}
-    ticks = venv.world.ticks
+    ticks = venv.episode_steps()
     assert np.all(ticks[ended] == 0) and np.all(ticks[~ended] == 1)
 
 
