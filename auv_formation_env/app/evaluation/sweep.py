@@ -1,0 +1,241 @@
+"""What a sweep is: its jobs (one per policy, scenario, delay, topology and seed), the cells
+the report averages over, the units of work that run as one batch, and the checks made before
+anything runs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = (
+    "job", "policy", "scenario", "delay", "topology", "seed", "formation_error",
+    "final_formation_error", "max_formation_error", "settling_time", "success",
+    "control_energy", "min_separation", "collision_steps", "ended_by", "end_time", "steps",
+    "delay_kind", "delay_bound", "loss_rate", "graph", "margin",
+)
+#: How an episode ended, as the CSV says it (see ``ended_by``); only "horizon" episodes enter the
+#: cell means of the formation error, settling time and energy, the others are counted apart.
+ENDINGS = ("horizon", "collision", "left_region")
+METRICS = ("formation_error", "settling_time", "success", "control_energy", "min_separation",
+           "collision_steps")
+
+#: The delay setting that keeps each scenario's own delay and loss model, randomisation included
+#: (for example ``paper-random-delay``: a delay model and bound drawn per episode from the seed).
+SCENARIO_DELAY = "scenario"
+
+#: Files of a sweep folder: the result, the rows appended while it runs, and what the sweep is.
+EPISODES = "episodes.csv"
+WORKING = "episodes.partial.csv"
+MANIFEST = "manifest.json"
+#: Version of the manifest's layout (raise it when the manifest's keys change).
+MANIFEST_FORMAT = 1
+
+#: Worker processes allowed per core. Cells are CPU-bound, so more than one per core gains nothing;
+#: the margin leaves room for cores that idle on I/O, and stops ``--workers 10000`` from forking the
+#: machine to a halt.
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """The most worker processes :func:`evaluate` starts: ``WORKERS_PER_CORE`` per core."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def delay_label(delay) -> str:
+    return delay if delay == SCENARIO_DELAY else f"{delay:g}"
+
+
+def _job_id(policy: str, scenario: str, topology: str, delay, seed: int) -> str:
+    return f"{policy}|{scenario}|{topology}|tau={delay_label(delay)}|seed={seed}"
+
+
+def _duplicates(values, key=lambda v: v) -> list:
+    seen, out = set(), []
+    for value in values:
+        k = key(value)
+        if k in seen and value not in out:
+            out.append(value)
+        seen.add(k)
+    return out
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What to evaluate. ``delays`` are constant delays (s), or "scenario" for each scenario's own
+    delay and loss models (random ones included); ``topologies`` are graph kinds; ``seeds`` are
+    distinct non-negative integers; ``overrides`` are scenario fields applied to every scenario."""
+
+    policies: tuple[str, ...] = ("paper-consensus", "paper-consensus:symmetric",
+                                 "leader-follower", "predictor", "random", "zero", "ppo-generalist")
+    scenarios: tuple[str, ...] = ("paper-homogeneous", "paper-remus")
+    delays: tuple[float | str, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
+    topologies: tuple[str, ...] = ("paper", "ring", "star")
+    seeds: tuple[int, ...] = tuple(range(20))
+    duration: float = 20.0
+    overrides: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("policies", "scenarios", "delays", "topologies", "seeds"):
+            if len(getattr(self, name)) == 0:
+                raise ValueError(f"{name}: got an empty list; allowed: at least one value")
+        for name in ("policies", "scenarios", "topologies"):
+            bad = [v for v in getattr(self, name) if not isinstance(v, str)
+                   or "\n" in v or "\r" in v]
+            if bad:
+                raise ValueError(f"{name}: got {bad}; allowed: names without line breaks")
+        bad = [d for d in self.delays if d != SCENARIO_DELAY
+               and not (isinstance(d, (int, float)) and not isinstance(d, bool)
+                        and math.isfinite(d) and d >= 0)]
+        if bad:
+            raise ValueError(f"delays: got {bad}; allowed: finite delays >= 0 s, or "
+                             f"{SCENARIO_DELAY!r}")
+        bad = [s for s in self.seeds if not isinstance(s, (int, np.integer))
+               or isinstance(s, bool) or s < 0]
+        if bad:
+            raise ValueError(f"seeds: got {bad}; allowed: integers >= 0")
+        # Job ids carry the delay as %g: two delays with one label would share their rows.
+        for name, key in (("policies", None), ("scenarios", None), ("topologies", None),
+                          ("seeds", int), ("delays", delay_label)):
+            repeated = _duplicates(getattr(self, name), key or (lambda v: v))
+            if repeated:
+                what = "distinct values" if name != "delays" else \
+                    "distinct delays (to 6 significant digits, as job ids write them)"
+                raise ValueError(f"{name}: got {', '.join(map(str, repeated))} more than once; "
+                                 f"allowed: {what}")
+        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
+                and self.duration > 0):
+            raise ValueError(f"duration: got {self.duration!r}; allowed: > 0 s")
+        if not isinstance(self.overrides, dict):
+            raise ValueError(f"overrides: got {self.overrides!r}; allowed: a dict of scenario "
+                             "fields")
+
+    def jobs(self) -> list[dict]:
+        """Every episode, in canonical order (the order of the CSV's rows)."""
+        out = []
+        for scenario, topology, delay, seed, policy in itertools.product(
+                self.scenarios, self.topologies, self.delays, self.seeds, self.policies):
+            out.append({"job": _job_id(policy, scenario, topology, delay, int(seed)),
+                        "policy": policy, "scenario": scenario, "delay": delay,
+                        "topology": topology, "seed": int(seed)})
+        return out
+
+
+def cell_key(job: dict) -> tuple:
+    """The sweep cell of a job: what its episodes share apart from the seed."""
+    return (job["policy"], job["scenario"], delay_label(job["delay"]), job["topology"])
+
+
+def cells(jobs: list[dict]) -> list[list[dict]]:
+    """``jobs`` grouped by sweep cell, cells in the order of their first job, jobs in order."""
+    groups: dict[tuple, list[dict]] = {}
+    for job in jobs:
+        groups.setdefault(cell_key(job), []).append(job)
+    return list(groups.values())
+
+
+def unit_key(job: dict) -> tuple:
+    """What the worlds of one batch share: the policy and the scenario (delays, graphs and seeds
+    are each world's own conditions)."""
+    return (job["policy"], job["scenario"])
+
+
+#: Most worlds in one batch: bounds a worker's memory and lets a sweep spread over workers.
+MAX_BATCH = 256
+
+
+def units(jobs: list[dict]) -> list[list[dict]]:
+    """``jobs`` grouped by policy and scenario, in order, each group cut into consecutive parts of
+    at most :data:`MAX_BATCH` worlds: the batches that workers run."""
+    groups: dict[tuple, list[dict]] = {}
+    for job in jobs:
+        groups.setdefault(unit_key(job), []).append(job)
+    out = []
+    for group in groups.values():
+        out += [group[k:k + MAX_BATCH] for k in range(0, len(group), MAX_BATCH)]
+    return out
+
+
+def work_units(todo: list[list[dict]], workers: int) -> list[list[dict]]:
+    """The lists of jobs handed to workers: the given units (:func:`units`), or, when there are
+    fewer than workers, each cut into near-equal consecutive parts so that every worker has one.
+    A part of a unit is still a unit (one policy and scenario)."""
+    if not todo or len(todo) >= workers:
+        return todo
+    parts = math.ceil(workers / len(todo))
+    units = []
+    for cell in todo:
+        count = min(parts, len(cell))  # near-equal consecutive parts
+        bounds = [k * len(cell) // count for k in range(count + 1)]
+        units += [cell[a:b] for a, b in itertools.pairwise(bounds)]
+    return units
+
+
+def _scenario_for(scenario: str, topology: str, delay, duration: float, overrides: dict):
+    """The scenario one cell runs: the sweep's graph and delay setting over the preset."""
+    from ...task.scenario import get_scenario
+
+    conditions = {"topology": {"kind": topology}, "duration": duration}
+    if delay != SCENARIO_DELAY:
+        conditions["delay"] = {"kind": "constant", "tau": float(delay)}
+        conditions["randomisation"] = {"delay_kinds": [], "loss_range": [0.0, 0.0],
+                                       "topology_kinds": []}
+    else:
+        conditions["randomisation"] = {"topology_kinds": []}  # the sweep fixes the graph
+    return get_scenario(scenario_base(scenario), **conditions, **overrides)
+
+
+def scenario_base(name: str):
+    """A preset name as is, or the scenario of a TOML file (``save_toml`` writes one)."""
+    if name.endswith(".toml"):
+        from ...task.scenario import load_toml
+
+        return load_toml(name)
+    return name
+
+
+def _observation_length(scenario) -> int:
+    from ...environment import AUVFormationEnv
+
+    env = AUVFormationEnv(scenario)
+    return int(env.observation_space(env.possible_agents[0]).shape[-1])
+
+
+def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
+    """Fail before any work: unknown policies or scenarios, unreadable checkpoints, a trained model
+    whose observation length does not fit a scenario, an output folder that cannot be written, or
+    one that holds a sweep already (without ``resume``)."""
+    from ..policies import resolve_policy
+
+    policies = {name: resolve_policy(name, 4, 2.0) for name in sweep.policies}
+    lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
+    for name, topology, delay in itertools.product(sweep.scenarios, sweep.topologies,
+                                                   sweep.delays):
+        scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
+        lengths[name, topology, delay_label(delay)] = _observation_length(scenario)
+    for policy_name, policy in policies.items():
+        if getattr(policy, "any_slots", False):  # a set-extractor model reads any K
+            continue
+        model = getattr(policy, "model", None)  # a trained model knows what it observes
+        space = getattr(model, "observation_space", None)
+        if space is None or space.shape is None:
+            continue
+        for (name, topology, _), length in lengths.items():
+            if space.shape[-1] != length:
+                raise ValueError(
+                    f"policies: {policy_name} observes {space.shape[-1]} values, but scenario "
+                    f"{name} on the {topology} graph gives {length}; allowed: a model trained "
+                    "on this scenario's observation layout (the same neighbour slots K)")
+    target = out if out.exists() else out.parent
+    if target.exists() and not os.access(target, os.W_OK):
+        raise OSError(f"output folder is not writable: {target}")
+    if not resume:
+        for name in (EPISODES, WORKING, MANIFEST):
+            if (out / name).exists():
+                raise ValueError(f"{out / name} exists; allowed: --resume to continue it, or "
+                                 "another --out")
