@@ -302,6 +302,7 @@ class EnvironmentCard(PresetDirective):
         names = (f"{agents[0]} … {agents[-1]}" if len(agents) > 2 else ", ".join(agents))
         steps = round(s.duration / s.dt)
         rows = [
+            ["Preset", code(s.name)],
             ["Import", code(f"from auv_formation_env.envs import {module}")],
             ["Environment name", code(env.metadata["name"])],
             ["Agents", f"{len(agents)} ({names})"],
