@@ -500,9 +500,7 @@ def _names_epilog() -> str:
     """The scenario presets and policy names, for ``--help``."""
     import textwrap
 
-    from baselines import POLICIES
-
-    from .policies import SHIPPED
+    from .policies import POLICIES  # the registry, with the trained models registered
     from .task.scenario import PRESETS
 
     def block(title: str, names: Sequence[str]) -> str:
@@ -511,7 +509,7 @@ def _names_epilog() -> str:
 
     return "\n".join((
         block("scenarios (--scenario, --scenarios; or a TOML file)", list(PRESETS)),
-        block("policies (--policy, --policies)", [*POLICIES, *SHIPPED, "ppo:PATH"]),
+        block("policies (--policy, --policies)", list(POLICIES)),
         "outputs: simulate, demo, maneuver --csv, topology --plot and reproduce-paper refuse to "
         "replace\nearlier outputs unless --overwrite is given; evaluate continues one with "
         "--resume.",

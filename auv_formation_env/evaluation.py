@@ -231,14 +231,19 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     """Fail before any work: unknown policies or scenarios, unreadable checkpoints, a trained model
     whose observation length does not fit a scenario, an output folder that cannot be written, or
     one that holds a sweep already (without ``resume``)."""
-    from .policies import resolve_policy
+    from .policies import build_policy, check_policy
 
-    policies = {name: resolve_policy(name, 4, 2.0) for name in sweep.policies}
+    for name in sweep.policies:
+        check_policy(name)  # the names first; nothing is built with made-up arguments
     lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
+    first = None
     for name, topology, delay in itertools.product(sweep.scenarios, sweep.topologies,
                                                    sweep.delays):
         scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
+        first = first or scenario
         lengths[name, topology, _delay_label(delay)] = _observation_length(scenario)
+    # Built for a real scenario of the sweep: a trained model's checkpoint is read here.
+    policies = {name: build_policy(name, first) for name in sweep.policies} if first else {}
     for policy_name, policy in policies.items():
         if getattr(policy, "any_slots", False):  # a set-extractor model reads any K
             continue

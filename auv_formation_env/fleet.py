@@ -37,7 +37,9 @@ from .dynamics.autopilot import (
 )
 from .dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
 from .dynamics.integrate import rk4_step
+from .dynamics.models import MODELS, register_model
 from .dynamics.vehicles import get_vehicle
+from .registry import Registry
 from .task.scenario import Scenario
 
 #: 6-DoF acceleration level: the autopilots track v + a * LEAD_TIME (s).
@@ -297,13 +299,22 @@ class DelayedNonlinearFleet(Fleet):
         return state[..., 0:6]
 
 
-FLEETS = {
-    "double_integrator": DoubleIntegratorFleet,
-    "delayed_nonlinear": DelayedNonlinearFleet,
-    "kinematic": KinematicFleet,
-    "fossen6dof": Fossen6DofFleet,
-}
+#: Fleet classes by vehicle model name (``Scenario.model``, registered in ``dynamics.models``).
+FLEETS: Registry[type] = Registry("scenario.model", Fleet)
+
+
+def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity")) -> type:
+    """Register a vehicle model: its name (with the action levels it takes) and its fleet."""
+    if name not in MODELS:
+        register_model(name, action_levels)
+    return FLEETS.register(name, cls)
+
+
+register_fleet("double_integrator", DoubleIntegratorFleet)
+register_fleet("delayed_nonlinear", DelayedNonlinearFleet)
+register_fleet("kinematic", KinematicFleet)
+register_fleet("fossen6dof", Fossen6DofFleet)
 
 
 def make_fleet(scenario: Scenario, batch: int) -> Fleet:
-    return FLEETS[scenario.model](scenario, batch)
+    return FLEETS.get(scenario.model)(scenario, batch)

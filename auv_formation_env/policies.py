@@ -1,6 +1,7 @@
 """Policy names, resolved for the application layer: the scripted baselines, trained PPO models
 given as ``ppo:PATH`` (a ``model.zip`` with its ``model.pkl`` normalisation beside it), and the
-shipped ``ppo-generalist`` (any K) and ``ppo-paper`` (K = 4). One evaluation path runs them all.
+shipped ``ppo-generalist`` (any K) and ``ppo-paper`` (K = 4), registered in the baselines' policy
+registry (``baselines.POLICIES``) beside the scripted laws. One evaluation path runs them all.
 """
 
 from __future__ import annotations
@@ -11,8 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from baselines import POLICIES, make_policy
-from baselines.composed import compose
+from baselines import (
+    POLICIES,
+    build_policy,
+    check_policy,
+    model_knowledge,
+    policy_factory,
+    register_policy,
+)
 
 #: The trained policies shipped with the package (meta.json in each folder: the command that made
 #: it, the commit, the training time).
@@ -97,37 +104,30 @@ class PPOPolicy:
         return out.reshape(*obs.shape[:-1], 3), state
 
 
-def model_knowledge(scenario) -> dict:
-    """What the paper's heterogeneous law is told off-line about the vehicles: Eq. 36's A and B,
-    each agent's own state delay tau_i (in agent order: the followers, after a leader agent,
-    which has follower 0's, as the fleet gives it), and the control period its memory runs at.
-    Vehicles other than the Eq. 29 model have no such terms, so A = B = 0 there and the law is
-    pure consensus."""
-    eq29 = scenario.model == "delayed_nonlinear"
-    delays = tuple(float(v) for v in scenario.per_follower("state_delay"))
-    if scenario.leader == "agent":
-        delays = delays[:1] + delays
-    return {"gain": scenario.nonlinear_gain if eq29 else 0.0,
-            "delayed_gain": scenario.delayed_nonlinear_gain if eq29 else 0.0,
-            "state_delay": delays if eq29 else 0.0,
-            "dt": scenario.dt}
+class TrainedPolicy:
+    """The factory of a trained model at a fixed ``path`` (a shipped one), or, with none, at the
+    ``path`` of a ``ppo:PATH`` name. Trained models act at the level they were trained at, so
+    the scenario changes nothing."""
+
+    def __init__(self, path: Path | None = None):
+        self.path = path
+
+    def __call__(self, slots: int, max_acceleration: float, scenario=None, path=None,
+                 **options) -> PPOPolicy:
+        return PPOPolicy(self.path if path is None else path)
+
+
+for _name, _path in SHIPPED.items():
+    register_policy(_name, TrainedPolicy(_path))
+register_policy("ppo:PATH", TrainedPolicy())
 
 
 def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None):
-    """A policy by name: a baseline, ``ppo-paper`` or ``ppo:PATH``. With a ``scenario``, a
-    baseline gets the model knowledge it needs (:func:`model_knowledge`) and, at the velocity or
-    actuator level, is composed with the environment's mappings (``baselines.composed``);
-    trained models act at the level they were trained at."""
-    if name.startswith("ppo:"):
-        return PPOPolicy(name[4:])
-    if name in SHIPPED:
-        return PPOPolicy(SHIPPED[name])
-    if name in POLICIES:
-        options = model_knowledge(scenario) if (
-            scenario is not None and name.startswith("paper-heterogeneous")) else {}
-        if name == "random" and scenario is not None:
-            options = {"n_agents": scenario.n_followers + int(scenario.leader == "agent")}
-        law = make_policy(name, slots, max_acceleration, **options)
-        return law if scenario is None else compose(law, scenario)
-    known = ", ".join([*POLICIES, *SHIPPED, "ppo:PATH"])
-    raise ValueError(f"policy: got {name!r}; allowed: {known}")
+    """A policy by registered name (a baseline, a shipped model or ``ppo:PATH``); with a
+    ``scenario``, built for it (``baselines.build_policy``)."""
+    factory, options = policy_factory(name)
+    return factory(slots, max_acceleration, scenario=scenario, **options)
+
+
+__all__ = ["POLICIES", "SHIPPED", "PPOPolicy", "TrainedPolicy", "build_policy", "check_policy",
+           "model_knowledge", "resolve_policy"]

@@ -129,3 +129,19 @@ class PaperHeterogeneous(Policy):
 
     def act(self, fields):
         return self.act_with_state(fields, None, None)[0]
+
+
+def model_knowledge(scenario) -> dict:
+    """What the paper's heterogeneous law is told off-line about the vehicles: Eq. 36's A and B,
+    each agent's own state delay tau_i (in agent order: the followers, after a leader agent,
+    which has follower 0's, as the fleet gives it), and the control period its memory runs at.
+    Vehicles other than the Eq. 29 model have no such terms, so A = B = 0 there and the law is
+    pure consensus."""
+    eq29 = scenario.model == "delayed_nonlinear"
+    delays = tuple(float(v) for v in scenario.per_follower("state_delay"))
+    if scenario.leader == "agent":
+        delays = delays[:1] + delays
+    return {"gain": scenario.nonlinear_gain if eq29 else 0.0,
+            "delayed_gain": scenario.delayed_nonlinear_gain if eq29 else 0.0,
+            "state_delay": delays if eq29 else 0.0,
+            "dt": scenario.dt}

@@ -141,12 +141,12 @@ def test_loss_kind_randomisation_draws_bursty_channels_with_the_drawn_mean():
     for seed in range(40):
         drawn = draw_conditions(scenario, np.random.default_rng(seed)).loss
         kinds.append(drawn.kind)
-        means.append(drawn.build().mean_loss)
+        means.append(drawn.mean_loss)
         # Independent replication of the draw: mean first, then the kind.
         rng = np.random.default_rng(seed)
         mean = rng.uniform(0.0, 0.2)
         kind = ("bernoulli", "gilbert_elliott")[int(rng.integers(2))]
-        assert drawn.kind == kind and drawn.build().mean_loss == pytest.approx(mean, rel=1e-12)
+        assert drawn.kind == kind and drawn.mean_loss == pytest.approx(mean, rel=1e-12)
         if kind == "gilbert_elliott":
             assert (drawn.loss_bad, drawn.loss_good, drawn.p_bad_to_good) == (1.0, 0.0, 0.3)
     assert set(kinds) == {"bernoulli", "gilbert_elliott"} and max(means) <= 0.2
@@ -166,7 +166,7 @@ def test_presets_without_loss_kinds_draw_as_before():
         kind = r.delay_kinds[int(rng.integers(len(r.delay_kinds)))]
         tau = rng.uniform(*r.tau_range)
         p = rng.uniform(*r.loss_range)
-        assert (drawn.delay.kind, drawn.delay.tau, drawn.loss.kind, drawn.loss.p) == (
+        assert (drawn.delay.kind, drawn.delay.max_delay, drawn.loss.kind, drawn.loss.p) == (
             kind, tau, "bernoulli", p)
 
 

@@ -6,6 +6,8 @@ and how old it is. See :mod:`.channel` for the tick grid and its rounding rule.
 
 from .channel import Channel, ChannelConfig, ChannelView, delay_ticks, ring_ticks
 from .delay import (
+    DELAYS,
+    LOSSES,
     AcousticDelay,
     BernoulliLoss,
     ConstantDelay,
@@ -16,11 +18,15 @@ from .delay import (
     NoLoss,
     PerLinkDelay,
     UniformDelay,
+    register_delay,
+    register_loss,
 )
 from .links import LinkPlan, LinkTable
 from .topology import LinkSet, Topology
 
 __all__ = [
+    "DELAYS",
+    "LOSSES",
     "AcousticDelay",
     "BernoulliLoss",
     "Channel",
@@ -39,5 +45,7 @@ __all__ = [
     "Topology",
     "UniformDelay",
     "delay_ticks",
+    "register_delay",
+    "register_loss",
     "ring_ticks",
 ]

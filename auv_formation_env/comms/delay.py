@@ -19,29 +19,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from ..registry import Registry
+from ..validation import nonneg, positive, probability
 
 #: How the uniform part of a delay is drawn.
 PER_MESSAGE, PER_LINK = "message", "link"
-
-
-def _finite_nonneg(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a finite number >= 0")
+#: Probability per tick of leaving the lossy (bad) state of the drawn bursty channel
+#: (``GilbertElliottLoss.with_mean``): a mean burst of 1 / 0.3 = 3.3 ticks (chosen; acoustic
+#: fades last a few packets).
+BURST_EXIT = 0.3
 
 
 def _delay_bounds(owner: str, tau_min: float, tau_max: float) -> None:
-    _finite_nonneg(owner, "tau_min", tau_min)
-    _finite_nonneg(owner, "tau_max", tau_max)
+    nonneg(owner, "tau_min", tau_min)
+    nonneg(owner, "tau_max", tau_max)
     if tau_min > tau_max:
         raise ValueError(f"{owner}.tau_min: got {tau_min} > tau_max {tau_max}; allowed: "
                          "tau_min <= tau_max")
-
-
-def _probability(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and 0.0 <= value <= 1.0):
-        raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a probability in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -87,16 +83,21 @@ class NoDelay:
     def form(self) -> DelayForm:
         return DelayForm()
 
+    @classmethod
+    def with_bound(cls, tau: float) -> NoDelay:
+        """Drawn under randomisation: the drawn bound is ignored."""
+        return cls()
+
 
 @dataclass(frozen=True)
 class ConstantDelay:
     """Every message takes ``tau`` seconds (the paper's §4.1 uses tau = 0.5 s)."""
 
-    tau: float
+    tau: float = 0.5
     kind = "constant"
 
     def __post_init__(self) -> None:
-        _finite_nonneg("ConstantDelay", "tau", self.tau)
+        nonneg("ConstantDelay", "tau", self.tau)
 
     @property
     def max_delay(self) -> float:
@@ -105,13 +106,18 @@ class ConstantDelay:
     def form(self) -> DelayForm:
         return DelayForm(fixed=float(self.tau))
 
+    @classmethod
+    def with_bound(cls, tau: float) -> ConstantDelay:
+        """Drawn under randomisation (``Randomisation.tau_range``): tau is the drawn bound."""
+        return cls(tau)
+
 
 @dataclass(frozen=True)
 class _BoundedDelay:
     """Delays drawn from U[tau_min, tau_max] (s): validation and the bound they share."""
 
-    tau_min: float
-    tau_max: float
+    tau_min: float = 0.0
+    tau_max: float = 1.0
 
     def __post_init__(self) -> None:
         _delay_bounds(type(self).__name__, self.tau_min, self.tau_max)
@@ -119,6 +125,11 @@ class _BoundedDelay:
     @property
     def max_delay(self) -> float:
         return float(self.tau_max)
+
+    @classmethod
+    def with_bound(cls, tau: float):
+        """Drawn under randomisation: U[0, tau] with tau the drawn bound."""
+        return cls(0.0, tau)
 
 
 @dataclass(frozen=True)
@@ -168,12 +179,9 @@ class AcousticDelay:
 
     def __post_init__(self) -> None:
         for name in ("sound_speed", "bit_rate", "max_range"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"AcousticDelay.{name}: got {value!r}; allowed: a finite "
-                                 "number > 0")
-        _finite_nonneg("AcousticDelay", "message_bits", self.message_bits)
-        _finite_nonneg("AcousticDelay", "processing", self.processing)
+            positive("AcousticDelay", name, getattr(self, name))
+        nonneg("AcousticDelay", "message_bits", self.message_bits)
+        nonneg("AcousticDelay", "processing", self.processing)
 
     @property
     def fixed_delay(self) -> float:
@@ -188,7 +196,17 @@ class AcousticDelay:
                          range_limit=float(self.max_range))
 
 
-DelayModel = NoDelay | ConstantDelay | UniformDelay | PerLinkDelay | AcousticDelay
+@runtime_checkable
+class DelayModel(Protocol):
+    """What the channel reads of a delay model. A model that can be drawn per episode
+    (``Randomisation.delay_kinds``) also has a classmethod ``with_bound(tau)`` (s)."""
+
+    kind: str
+
+    @property
+    def max_delay(self) -> float: ...
+
+    def form(self) -> DelayForm: ...
 
 
 # --- losses -------------------------------------------------------------------------------
@@ -211,11 +229,11 @@ class NoLoss:
 class BernoulliLoss:
     """Each message is dropped independently with probability ``p``."""
 
-    p: float
+    p: float = 0.0
     kind = "bernoulli"
 
     def __post_init__(self) -> None:
-        _probability("BernoulliLoss", "p", self.p)
+        probability("BernoulliLoss", "p", self.p)
 
     @property
     def mean_loss(self) -> float:
@@ -223,6 +241,11 @@ class BernoulliLoss:
 
     def form(self) -> LossForm:
         return LossForm(loss_good=float(self.p), loss_bad=float(self.p))
+
+    @classmethod
+    def with_mean(cls, mean: float) -> BernoulliLoss:
+        """Drawn under randomisation (``Randomisation.loss_range``): p is the drawn mean."""
+        return cls(mean)
 
 
 @dataclass(frozen=True)
@@ -240,15 +263,15 @@ class GilbertElliottLoss:
         loss_bad: drop probability in the bad state.
     """
 
-    p_good_to_bad: float
-    p_bad_to_good: float
+    p_good_to_bad: float = 0.05
+    p_bad_to_good: float = 0.3
     loss_good: float = 0.0
     loss_bad: float = 1.0
     kind = "gilbert_elliott"
 
     def __post_init__(self) -> None:
         for name in ("p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
-            _probability("GilbertElliottLoss", name, getattr(self, name))
+            probability("GilbertElliottLoss", name, getattr(self, name))
         if self.p_good_to_bad + self.p_bad_to_good == 0:
             raise ValueError("GilbertElliottLoss: p_good_to_bad + p_bad_to_good is 0; allowed: "
                              "a chain that can move (their sum > 0)")
@@ -266,5 +289,52 @@ class GilbertElliottLoss:
         return LossForm(float(self.p_good_to_bad), float(self.p_bad_to_good),
                         float(self.loss_good), float(self.loss_bad))
 
+    @classmethod
+    def with_mean(cls, mean: float) -> GilbertElliottLoss:
+        """A channel (every packet lost in the bad state, none in the good one) whose stationary
+        loss, p_gb / (p_gb + p_bg), equals ``mean``, left at BURST_EXIT per tick."""
+        return cls(p_good_to_bad=mean * BURST_EXIT / (1.0 - mean), p_bad_to_good=BURST_EXIT,
+                   loss_good=0.0, loss_bad=1.0)
 
-LossModel = NoLoss | BernoulliLoss | GilbertElliottLoss
+
+@runtime_checkable
+class LossModel(Protocol):
+    """What the channel reads of a loss model. A model that can be drawn per episode
+    (``Randomisation.loss_kinds``) also has a classmethod ``with_mean(p)``."""
+
+    kind: str
+
+    @property
+    def mean_loss(self) -> float: ...
+
+    def form(self) -> LossForm: ...
+
+
+# --- registries: a scenario's [delay] and [loss] sections build these by kind ---------------
+
+#: Delay models by kind; ``register_delay(MyDelay)`` adds one (its ``kind`` is the name).
+DELAYS: Registry[type] = Registry("delay.kind", DelayModel)
+#: Loss models by kind.
+LOSSES: Registry[type] = Registry("loss.kind", LossModel)
+
+
+def register_delay(cls: type) -> type:
+    """Register a delay model class under its ``kind`` (usable as a class decorator)."""
+    return DELAYS.register(cls.kind, cls)
+
+
+def register_loss(cls: type) -> type:
+    """Register a loss model class under its ``kind`` (usable as a class decorator)."""
+    return LOSSES.register(cls.kind, cls)
+
+
+for _cls in (NoDelay, ConstantDelay, UniformDelay, PerLinkDelay, AcousticDelay):
+    register_delay(_cls)
+for _cls in (NoLoss, BernoulliLoss, GilbertElliottLoss):
+    register_loss(_cls)
+
+
+def drawable(registry: Registry, hook: str) -> tuple[str, ...]:
+    """The kinds of ``registry`` that randomisation can draw (they have the classmethod
+    ``hook``: ``with_bound`` for delays, ``with_mean`` for losses)."""
+    return tuple(name for name, cls in registry.items() if hasattr(cls, hook))

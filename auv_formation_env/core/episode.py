@@ -13,12 +13,13 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from ..comms.delay import DELAYS, LOSSES
 from ..comms.generators import complete, from_kind, knn, proximity
 from ..comms.links import LinkPlan
 from ..comms.random import episode_keys
 from ..comms.topology import Topology
 from ..task.formation import offsets_in_ned
-from ..task.scenario import DelaySpec, LossSpec, Scenario, TopologySpec
+from ..task.scenario import Scenario, TopologySpec
 
 #: Kinds whose graph is fixed by the scenario alone (no draw): their in-degree is checked once.
 DETERMINISTIC_KINDS = ("paper", "line", "ring", "star", "complete", "hybrid")
@@ -50,7 +51,7 @@ class EpisodeSetup:
     def conditions(self) -> dict:
         """The drawn conditions as plain data (``episode_conditions()`` of the environments)."""
         s = self.scenario
-        delay, loss = s.delay.build(), s.loss.build()
+        delay, loss = s.delay, s.loss
         topology = {"kind": s.topology.kind, "name": self.topology.name,
                     "adjacency": self.topology.adjacency.tolist()}
         if s.topology.switching != "none":
@@ -71,28 +72,15 @@ def draw_conditions(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     if r.delay_kinds:
         kind = r.delay_kinds[int(rng.integers(len(r.delay_kinds)))]
         tau = float(rng.uniform(*r.tau_range))
-        changes["delay"] = DelaySpec(kind=kind, tau=tau, tau_min=0.0, tau_max=tau)
+        changes["delay"] = DELAYS.get(kind).with_bound(tau)
     if r.loss_range[1] > 0:
         mean = float(rng.uniform(*r.loss_range))
         kind = r.loss_kinds[int(rng.integers(len(r.loss_kinds)))] if r.loss_kinds else "bernoulli"
-        changes["loss"] = bursty_loss(mean) if kind == "gilbert_elliott" else LossSpec(
-            kind="bernoulli", p=mean)
+        changes["loss"] = LOSSES.get(kind).with_mean(mean)
     if r.topology_kinds:
         kind = r.topology_kinds[int(rng.integers(len(r.topology_kinds)))]
         changes["topology"] = replace(scenario.topology, kind=kind)
     return replace(scenario, **changes)
-
-
-#: Probability per tick of leaving the lossy (bad) state of the drawn bursty channel: a mean
-#: burst of 1 / 0.3 = 3.3 ticks (chosen; acoustic fades last a few packets).
-BURST_EXIT = 0.3
-
-
-def bursty_loss(mean: float) -> LossSpec:
-    """A Gilbert-Elliott channel (every packet lost in the bad state, none in the good one) whose
-    stationary loss, p_gb / (p_gb + p_bg), equals ``mean``."""
-    return LossSpec(kind="gilbert_elliott", p_good_to_bad=mean * BURST_EXIT / (1.0 - mean),
-                    p_bad_to_good=BURST_EXIT, loss_good=0.0, loss_bad=1.0)
 
 
 def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,

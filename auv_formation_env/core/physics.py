@@ -72,7 +72,7 @@ class ReferenceTable:
 
 def scenario_max_delay(scenario: Scenario) -> float:
     """The largest delay any episode of the scenario can draw (s)."""
-    bound = scenario.delay.build().max_delay
+    bound = scenario.delay.max_delay
     r = scenario.randomisation
     if r.delay_kinds:
         bound = max(bound, r.tau_range[1])
@@ -116,7 +116,7 @@ class Physics:
         capacity = self.links.capacity
         for world, setup in zip(rows, setups, strict=True):
             self.links.load(int(world), setup.plan)
-            delay, loss = setup.scenario.delay.build(), setup.scenario.loss.build()
+            delay, loss = setup.scenario.delay, setup.scenario.loss
             self.channel.configure(int(world), delay.form(), loss.form(), setup.delay_key,
                                    setup.loss_key)
         if self.links.capacity > capacity:

@@ -1,0 +1,123 @@
+"""Scenario serialisation: plain dicts and TOML files, both ways.
+
+Unknown keys are an error listing the allowed ones. The ``[delay]`` and ``[loss]`` tables hold
+``kind`` and that registered model's fields; older files, which listed every kind's keys, still
+load (see :func:`.sections.build_registered`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import atomic_write_text
+from ..comms.delay import DELAYS, LOSSES
+from .reference import ReferencePath
+from .scenario_spec import Scenario
+from .sections import (
+    FormationSpec,
+    Randomisation,
+    RewardWeights,
+    TopologySpec,
+    build_registered,
+    section_dict,
+)
+
+#: Sections that are one dataclass each.
+_SECTIONS = {
+    "topology": TopologySpec,
+    "formation": FormationSpec,
+    "reference": ReferencePath,
+    "rewards": RewardWeights,
+    "randomisation": Randomisation,
+}
+#: Sections that are a registered component chosen by ``kind``.
+_REGISTERED = {"delay": DELAYS, "loss": LOSSES}
+
+
+def merge(base: dict, overrides: dict) -> dict:
+    """``base`` with ``overrides``; a section given as a dict updates the base's section, except
+    that a registered section whose ``kind`` changes starts afresh from the new kind's
+    defaults (the old kind's fields mean nothing to it)."""
+    out = dict(base)
+    for key, value in overrides.items():
+        old = out.get(key)
+        if key in (*_SECTIONS, *_REGISTERED) and isinstance(value, dict) and isinstance(old, dict):
+            fresh = key in _REGISTERED and value.get("kind", old.get("kind")) != old.get("kind")
+            out[key] = dict(value) if fresh else {**old, **value}
+        else:
+            out[key] = value
+    return out
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: got {data!r}; allowed: a table of keys")
+    allowed = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ValueError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(unknown)}; allowed: {', '.join(allowed)}")
+    kwargs = {}
+    for key, value in data.items():
+        if cls is Scenario and key in _REGISTERED:
+            if not isinstance(value, dict) and getattr(value, "kind", None) in _REGISTERED[key]:
+                kwargs[key] = value  # a model object as is; the Scenario checks its class
+                continue
+            value = build_registered(_REGISTERED[key], value, key)
+        elif cls is Scenario and key in _SECTIONS:
+            value = _build(_SECTIONS[key], value, key)
+        elif isinstance(value, list):
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: dict) -> Scenario:
+    """Build a :class:`Scenario` from plain data; unknown keys are an error listing allowed ones."""
+    return _build(Scenario, data, "scenario")
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """Plain data; the delay and loss sections as their kind and fields."""
+    data = dataclasses.asdict(scenario)
+    for key in _REGISTERED:
+        data[key] = section_dict(getattr(scenario, key))
+    return data
+
+
+def _plain(value: Any) -> Any:
+    """Plain TOML data: numpy scalars as Python numbers, tuples as lists, ``None`` left out."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def save_toml(scenario: Scenario, path: str | Path) -> None:
+    """Write the scenario as TOML (atomically, with tomli-w, so any string round-trips);
+    ``None`` values are left out."""
+    import tomli_w
+
+    atomic_write_text(path, tomli_w.dumps(_plain(scenario_to_dict(scenario))))
+
+
+def load_toml(path: str | Path) -> Scenario:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    with open(path, "rb") as handle:
+        try:
+            data = tomllib.load(handle)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data)

@@ -1,0 +1,217 @@
+"""Scenario sections: the graph, the formation, the reward weights and the randomisation.
+
+The ``[delay]`` and ``[loss]`` sections have no class of their own: they are the registered comms
+models (:data:`..comms.delay.DELAYS`, :data:`..comms.delay.LOSSES`), built by
+:func:`build_registered` from ``kind`` and that model's fields.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass, fields
+
+import numpy as np
+
+from ..comms.delay import DELAYS, LOSSES, drawable
+from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..registry import Registry
+from ..validation import choice, integer, nonneg, positive
+from .formation import SHAPES, formation_offsets
+
+
+@dataclass(frozen=True)
+class TopologySpec:
+    """Communication graph over the leader (node 0) and the followers (nodes 1..N).
+
+    Attributes:
+        kind: paper, line, ring, star, complete, knn, random, proximity or hybrid.
+        k: neighbours for knn. p: edge probability for random.
+        comm_range: range (m) for proximity, knn placement and hybrid member links.
+        clusters, cluster_size: hybrid layout (cluster_size counts the pilot);
+            clusters * cluster_size must equal the number of followers.
+        member_links: hybrid member links none | all | range.
+        switching: "none", or "random": during the episode the graph switches among
+            ``switching_pool`` (graph kinds; empty means the kinds of this spec only) after
+            exponential dwell times of mean ``mean_dwell`` seconds, each world on its own schedule.
+        proximity graphs are always recomputed from positions every step (links exist while two
+        vehicles are within comm_range); every other node is then a candidate neighbour, so
+        neighbour_slots must be at least n_followers.
+    """
+
+    kind: str = "paper"
+    k: int = 2
+    p: float = 0.5
+    comm_range: float = 400.0
+    clusters: int = 4
+    cluster_size: int = 12
+    member_links: str = "none"
+    switching: str = "none"
+    switching_pool: tuple[str, ...] = ()
+    mean_dwell: float = 10.0
+
+    def __post_init__(self) -> None:
+        choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
+        choice("topology", "member_links", self.member_links, ("none", "all", "range"))
+        choice("topology", "switching", self.switching, ("none", "random"))
+        for kind in self.switching_pool:
+            choice("topology", "switching_pool", kind, TOPOLOGY_KINDS)
+        if self.switching == "random" and self.kind == "proximity":
+            raise ValueError("topology.switching: got 'random' with kind 'proximity'; allowed: "
+                             "'none' (proximity links already change with the positions)")
+        positive("topology", "comm_range", self.comm_range)
+        positive("topology", "mean_dwell", self.mean_dwell)
+        for name in ("k", "clusters", "cluster_size"):
+            object.__setattr__(self, name, integer("topology", name, getattr(self, name), 1))
+        if isinstance(self.p, (bool, np.bool_)):
+            raise ValueError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
+                             "(0, 1]")
+
+
+@dataclass(frozen=True)
+class FormationSpec:
+    """Formation shape (see :func:`formation_offsets`), spacing and depth spacing (m), or explicit
+    ``offsets``: one (ahead, starboard, down) triple per follower in the leader's frame (m), which
+    then replace the shape."""
+
+    shape: str = "line_abreast"
+    spacing: float = 5.0
+    depth_spacing: float = 0.0
+    offsets: tuple[tuple[float, float, float], ...] = ()
+
+    def leader_frame_offsets(self, n: int) -> np.ndarray:
+        if self.offsets:
+            return np.asarray(self.offsets, dtype=float)
+        return formation_offsets(self.shape, n, self.spacing, self.depth_spacing)
+
+    def __post_init__(self) -> None:
+        choice("formation", "shape", self.shape, SHAPES)
+        positive("formation", "spacing", self.spacing)
+        if not math.isfinite(self.depth_spacing):
+            raise ValueError(f"formation.depth_spacing: got {self.depth_spacing!r}; allowed: "
+                             "a finite number (m)")
+        if self.offsets:
+            arr = np.asarray(self.offsets, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+                raise ValueError(f"formation.offsets: got {self.offsets!r}; allowed: finite "
+                                 "(ahead, starboard, down) triples, one per follower")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the named reward terms; each weighted term is reported in ``infos``.
+
+    Attributes:
+        formation_leader: per metre of distance to the agent's slot (leader + offset).
+        formation_neighbours: per metre of mean relative-offset error to true graph neighbours.
+        velocity_consensus: per m/s of velocity error against the reference f(t).
+        control_effort: per squared normalised action.
+        near_miss: per step while another vehicle is closer than near_miss_distance.
+        collision: once, on a collision (closer than collision_distance).
+        success: per step while the formation error is below success_threshold.
+    """
+
+    formation_leader: float = 1.0
+    formation_neighbours: float = 0.5
+    velocity_consensus: float = 0.1
+    control_effort: float = 0.01
+    near_miss: float = 1.0
+    collision: float = 100.0
+    success: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            nonneg("rewards", f.name, getattr(self, f.name))
+
+
+@dataclass(frozen=True)
+class Randomisation:
+    """Conditions drawn per episode from the episode's generator (for training and evaluation
+    under random delays and topologies). Empty tuples leave the scenario's own setting.
+
+    Attributes:
+        delay_kinds: delay model kinds to draw from (uniformly): the registered delay models
+            with a ``with_bound`` classmethod (none, constant, uniform, per_link).
+        tau_range: (low, high) of tau (constant) or tau_max (uniform, per_link), uniform (s).
+        loss_range: (low, high) of the mean drop probability.
+        loss_kinds: loss model kinds to draw from (uniformly): bernoulli (p = the drawn mean) or
+            gilbert_elliott (bursty: a lost bad state left with probability 0.3 per tick, a mean
+            burst of 3.3 ticks, chosen; the good-to-bad rate set so the stationary loss is the
+            drawn mean). Empty means bernoulli without a draw, so the older presets draw alike.
+        topology_kinds: graph kinds to draw from (uniformly).
+    """
+
+    delay_kinds: tuple[str, ...] = ()
+    tau_range: tuple[float, float] = (0.0, 1.0)
+    loss_range: tuple[float, float] = (0.0, 0.0)
+    topology_kinds: tuple[str, ...] = ()
+    loss_kinds: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for kind in self.delay_kinds:
+            choice("randomisation", "delay_kinds", kind, drawable(DELAYS, "with_bound"))
+        for kind in self.topology_kinds:
+            choice("randomisation", "topology_kinds", kind, TOPOLOGY_KINDS)
+        for kind in self.loss_kinds:
+            choice("randomisation", "loss_kinds", kind, drawable(LOSSES, "with_mean"))
+        if self.loss_kinds and self.loss_range[1] >= 1.0:
+            raise ValueError(f"randomisation.loss_range: got {self.loss_range}; allowed: high < 1 "
+                             "with loss_kinds (a bursty channel that never recovers has no rate)")
+        for name, bounds, top in (("tau_range", self.tau_range, math.inf),
+                                  ("loss_range", self.loss_range, 1.0)):
+            lo, hi = bounds
+            if not (0 <= lo <= hi <= top and math.isfinite(hi)):
+                raise ValueError(f"randomisation.{name}: got {bounds}; allowed: 0 <= low <= "
+                                 f"high{' <= 1' if top == 1.0 else ''}")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.delay_kinds or self.topology_kinds or self.loss_range[1] > 0)
+
+
+def build_registered(registry: Registry, data, where: str):
+    """The registered component ``data["kind"]`` (default "none") built from the rest of
+    ``data``, the keys being the fields of that kind's class.
+
+    The old serialised form of a ``[delay]`` or ``[loss]`` table listed every kind's keys; a key
+    of another registered kind is still accepted when it holds that kind's default (what
+    ``save_toml`` wrote for it), and refused otherwise, naming the kind it belongs to.
+    """
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: got {data!r}; allowed: a table of keys")
+    cls = registry.get(data.get("kind", "none"))
+    own = {f.name for f in fields(cls)}
+    kwargs = {}
+    for key, value in data.items():
+        if key == "kind":
+            continue
+        if isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{where}.{key}: got {value!r}; allowed: a number")
+        if key in own:
+            kwargs[key] = tuple(value) if isinstance(value, list) else value
+            continue
+        owner = _owner_default(registry, key)
+        if owner is None:
+            allowed = ", ".join(sorted(set().union(*(
+                {f.name for f in fields(c)} for _, c in registry.items())) | {"kind"}))
+            raise ValueError(f"{where}: unknown key {key}; allowed: {allowed}")
+        kind, default = owner
+        if value != default:
+            raise ValueError(f"{where}.{key}: got {value!r} with kind {cls.kind!r}; allowed: "
+                             f"the keys of kind {cls.kind!r} ({', '.join(sorted(own)) or 'none'})"
+                             f"; {key} belongs to kind {kind!r}")
+    return cls(**kwargs)
+
+
+def _owner_default(registry: Registry, key: str) -> tuple[str, object] | None:
+    """The first registered kind with field ``key``, and that field's default (None: no kind)."""
+    for kind, cls in registry.items():
+        for f in fields(cls):
+            if f.name == key:
+                return kind, (None if f.default is MISSING else f.default)
+    return None
+
+
+def section_dict(component) -> dict:
+    """A registered component as plain data: its kind and its fields."""
+    return {"kind": component.kind, **{f.name: getattr(component, f.name)
+                                       for f in fields(component)}}
