@@ -12,9 +12,8 @@ import time
 
 import numpy as np
 
+from ..dynamics.models import MODELS
 from ..environment import AUVFormationEnv
-
-MODELS = ("double_integrator", "kinematic", "fossen6dof", "delayed_nonlinear")
 
 
 def _scenario(model: str, n: int) -> dict:

@@ -6,9 +6,13 @@ Every random generator takes an explicit ``numpy.random.Generator``; none touche
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..registry import Registry
 from .topology import Topology
 
 #: The paper's §4 adjacency (1 leader, node 0, and 4 followers), undirected, as printed.
@@ -249,7 +253,71 @@ def circle_layout(n: int, radius: float = 1.0) -> np.ndarray:
     return radius * np.stack((np.cos(angle), np.sin(angle)), axis=-1)
 
 
-KINDS = ("paper", "line", "ring", "star", "complete", "knn", "random", "proximity", "hybrid")
+# --- the registry of graph kinds (TopologySpec.kind) --------------------------------------
+
+@runtime_checkable
+class GraphGenerator(Protocol):
+    """Builds a graph of ``n`` nodes (node 0 the leader) and the node positions it used (m)."""
+
+    draws: bool  # whether it draws from rng (else the scenario alone fixes the graph)
+
+    def __call__(self, n: int, rng: np.random.Generator, **options) -> tuple[Topology,
+                                                                          np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class GraphKind:
+    """A registered generator: ``build(n, rng, **options)``; options are TopologySpec's k, p,
+    comm_range, clusters, cluster_size, member_links and the placement ``area`` (m)."""
+
+    build: Callable[..., tuple[Topology, np.ndarray]]
+    draws: bool = False
+
+    def __call__(self, n: int, rng: np.random.Generator, **options):
+        return self.build(n, rng, **options)
+
+
+#: Graph generators by kind.
+KINDS: Registry[GraphKind] = Registry("kind", GraphGenerator)
+
+
+def register_graph(name: str, build: Callable, draws: bool = False) -> GraphKind:
+    """Register a graph generator ``build(n, rng, **options) -> (Topology, positions)``."""
+    return KINDS.register(name, GraphKind(build, draws))
+
+
+def _hybrid(n, rng, *, comm_range, area, clusters, cluster_size, member_links, **_):
+    _check_hybrid(clusters, cluster_size)  # before the positions are drawn
+    positions = clustered_positions(clusters, cluster_size, area, rng)
+    topo = hybrid(clusters, cluster_size, member_links=member_links, positions=positions,
+                  comm_range=comm_range)
+    return topo, positions
+
+
+def _placed(kind: str):
+    """knn or proximity over positions drawn uniformly in an area x area square (m)."""
+    def build(n, rng, *, k, comm_range, area, **_):
+        _check_n(n, 2, kind)
+        positions = rng.uniform(0, area, size=(n, 2))
+        topo = knn(positions, k) if kind == "knn" else proximity(positions, comm_range)
+        return topo, positions
+    return build
+
+
+def _fixed(make: Callable[[int], Topology]):
+    return lambda n, rng, **_: (make(n), circle_layout(n))
+
+
+register_graph("paper", lambda n, rng, **_: (paper(), circle_layout(5)))
+register_graph("line", _fixed(line))
+register_graph("ring", _fixed(ring))
+register_graph("star", _fixed(star))
+register_graph("complete", _fixed(complete))
+register_graph("knn", _placed("knn"), draws=True)
+register_graph("random", lambda n, rng, *, p, **_: (random_connected(n, p, rng),
+                                                    circle_layout(n)), draws=True)
+register_graph("proximity", _placed("proximity"), draws=True)
+register_graph("hybrid", _hybrid)
 
 
 def from_kind(
@@ -268,23 +336,7 @@ def from_kind(
 
     Random kinds draw positions uniformly in an ``area`` x ``area`` square (m) from ``rng``.
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind: got {kind!r}; allowed: {', '.join(KINDS)}")
+    generator = KINDS.get(kind)
     rng = rng if rng is not None else np.random.default_rng(0)
-    if kind == "paper":
-        return paper(), circle_layout(5)
-    if kind == "hybrid":
-        _check_hybrid(clusters, cluster_size)  # before the positions are drawn
-        positions = clustered_positions(clusters, cluster_size, area, rng)
-        topo = hybrid(clusters, cluster_size, member_links=member_links,
-                      positions=positions, comm_range=comm_range)
-        return topo, positions
-    if kind in ("knn", "proximity"):
-        _check_n(n, 2, kind)
-        positions = rng.uniform(0, area, size=(n, 2))
-        topo = knn(positions, k) if kind == "knn" else proximity(positions, comm_range)
-        return topo, positions
-    builders = {"line": line, "ring": ring, "star": star, "complete": complete}
-    if kind == "random":
-        return random_connected(n, p, rng), circle_layout(n)
-    return builders[kind](n), circle_layout(n)
+    return generator(n, rng, k=k, p=p, comm_range=comm_range, area=area, clusters=clusters,
+                     cluster_size=cluster_size, member_links=member_links)

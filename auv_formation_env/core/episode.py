@@ -14,15 +14,12 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from ..comms.delay import DELAYS, LOSSES
-from ..comms.generators import complete, from_kind, knn, proximity
+from ..comms.generators import KINDS, complete, from_kind, knn, proximity
 from ..comms.links import LinkPlan
 from ..comms.random import episode_keys
 from ..comms.topology import Topology
 from ..task.formation import offsets_in_ned
 from ..task.scenario import Scenario, TopologySpec
-
-#: Kinds whose graph is fixed by the scenario alone (no draw): their in-degree is checked once.
-DETERMINISTIC_KINDS = ("paper", "line", "ring", "star", "complete", "hybrid")
 
 
 @dataclass(frozen=True)
@@ -193,7 +190,7 @@ def check_slots_for_every_draw(scenario: Scenario, agent_nodes: np.ndarray) -> N
                 raise ValueError(f"neighbour_slots: got {scenario.neighbour_slots}; allowed: at "
                                  f"least {needed} (every other node) for proximity links")
             continue
-        if kind not in DETERMINISTIC_KINDS:
+        if KINDS.get(kind).draws:  # only a graph fixed by the scenario is checked once
             continue
         rng = np.random.default_rng(0)
         topology, _ = from_kind(kind, n=n, rng=rng, k=spec.k, p=spec.p,

@@ -9,58 +9,109 @@ read as line abreast, followers at -2s, -s, +s, +2s abeam of the leader (PAPER-N
 
 from __future__ import annotations
 
+from typing import Protocol, runtime_checkable
+
 import numpy as np
 
-SHAPES = ("line_abreast", "column", "wedge", "circle", "grid", "helix", "stacked_line")
+from ..registry import Registry
+
+
+@runtime_checkable
+class FormationShape(Protocol):
+    """Offsets ``(n, 3)`` of ``n`` followers in the leader frame (ahead, starboard, down; m)."""
+
+    def __call__(self, n: int, spacing: float, depth_spacing: float) -> np.ndarray: ...
+
+
+#: Formation shapes by name (FormationSpec.shape).
+SHAPES: Registry[FormationShape] = Registry("formation.shape", FormationShape)
+
+
+def register_shape(name: str, shape: FormationShape) -> FormationShape:
+    """Register ``shape(n, spacing, depth_spacing) -> (n, 3)`` offsets (m)."""
+    return SHAPES.register(name, shape)
+
+
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index, pair rank (1, 1, 2, 2, ...) and side (+1 starboard, -1 port) of each follower."""
+    k = np.arange(n)
+    return k, k // 2 + 1, np.where(k % 2 == 0, 1.0, -1.0)
+
+
+def line_abreast(n, spacing, depth_spacing):
+    """Abeam of the leader, alternating starboard/port: +s, -s, +2s, -2s, ..."""
+    _, rank, side = _pairs(n)
+    out = np.zeros((n, 3))
+    out[:, 1] = side * rank * spacing
+    return out
+
+
+def stacked_line(n, spacing, depth_spacing):
+    """Line abreast with alternate followers depth_spacing deeper (3-D)."""
+    out = line_abreast(n, spacing, depth_spacing)
+    out[:, 2] = (np.arange(n) % 2) * depth_spacing
+    return out
+
+
+def column(n, spacing, depth_spacing):
+    """Astern in a line: -s, -2s, ... along x."""
+    out = np.zeros((n, 3))
+    out[:, 0] = -(np.arange(n) + 1) * spacing
+    return out
+
+
+def wedge(n, spacing, depth_spacing):
+    """A V trailing the leader: k-th pair at (-k s, +-k s)."""
+    _, rank, side = _pairs(n)
+    out = np.zeros((n, 3))
+    out[:, 0] = -rank * spacing
+    out[:, 1] = side * rank * spacing
+    return out
+
+
+def circle(n, spacing, depth_spacing):
+    """Evenly on a circle of radius s around the leader."""
+    angle = 2 * np.pi * np.arange(n) / n
+    out = np.zeros((n, 3))
+    out[:, 0] = spacing * np.cos(angle)
+    out[:, 1] = spacing * np.sin(angle)
+    return out
+
+
+def helix(n, spacing, depth_spacing):
+    """The circle, with depth offsets k * depth_spacing (a 3-D shape)."""
+    out = circle(n, spacing, depth_spacing)
+    out[:, 2] = np.arange(n) * depth_spacing
+    return out
+
+
+def grid(n, spacing, depth_spacing):
+    """Rows of ceil(sqrt(n)) astern of the leader, centred abeam."""
+    k = np.arange(n)
+    cols = int(np.ceil(np.sqrt(n)))
+    row, col = k // cols, k % cols
+    out = np.zeros((n, 3))
+    out[:, 0] = -(row + 1) * spacing
+    out[:, 1] = (col - (cols - 1) / 2) * spacing
+    return out
+
+
+for _shape in (line_abreast, column, wedge, circle, grid, helix, stacked_line):
+    register_shape(_shape.__name__, _shape)
 
 
 def formation_offsets(
     shape: str, n: int, spacing: float, depth_spacing: float = 0.0
 ) -> np.ndarray:
-    """Offsets ``(n, 3)`` of ``n`` followers for a named shape (leader frame, metres).
-
-    Shapes:
-        line_abreast: abeam of the leader, alternating starboard/port: +s, -s, +2s, -2s, ...
-        column: astern in a line: -s, -2s, ... along x.
-        wedge: a V trailing the leader: k-th pair at (-k s, +-k s).
-        circle: evenly on a circle of radius s around the leader.
-        grid: rows of ceil(sqrt(n)) astern of the leader, centred abeam.
-        helix: the circle, with depth offsets k * depth_spacing (a 3-D shape).
-        stacked_line: line abreast with alternate followers depth_spacing deeper (3-D).
-    """
-    if shape not in SHAPES:
-        raise ValueError(f"formation.shape: got {shape!r}; allowed: {', '.join(SHAPES)}")
+    """Offsets ``(n, 3)`` of ``n`` followers for a registered shape (leader frame, metres)."""
+    build = SHAPES.get(shape)
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise ValueError(f"formation: n must be an integer >= 1, got {n!r}")
     if not (np.isfinite(spacing) and spacing > 0):
         raise ValueError(f"formation.spacing: got {spacing!r}; allowed: a finite number > 0 (m)")
     if not np.isfinite(depth_spacing):
         raise ValueError(f"formation.depth_spacing: got {depth_spacing!r}; allowed: finite (m)")
-    k = np.arange(n)
-    out = np.zeros((n, 3))
-    rank = k // 2 + 1
-    side = np.where(k % 2 == 0, 1.0, -1.0)
-    if shape in ("line_abreast", "stacked_line"):
-        out[:, 1] = side * rank * spacing
-        if shape == "stacked_line":
-            out[:, 2] = (k % 2) * depth_spacing
-    elif shape == "column":
-        out[:, 0] = -(k + 1) * spacing
-    elif shape == "wedge":
-        out[:, 0] = -rank * spacing
-        out[:, 1] = side * rank * spacing
-    elif shape in ("circle", "helix"):
-        angle = 2 * np.pi * k / n
-        out[:, 0] = spacing * np.cos(angle)
-        out[:, 1] = spacing * np.sin(angle)
-        if shape == "helix":
-            out[:, 2] = k * depth_spacing
-    elif shape == "grid":
-        cols = int(np.ceil(np.sqrt(n)))
-        row, col = k // cols, k % cols
-        out[:, 0] = -(row + 1) * spacing
-        out[:, 1] = (col - (cols - 1) / 2) * spacing
-    return out
+    return build(int(n), spacing, depth_spacing)
 
 
 def offsets_in_ned(offsets: np.ndarray, heading: np.ndarray) -> np.ndarray:

@@ -8,10 +8,29 @@ but never states it; the presets say which path they use.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-KINDS = ("straight", "circle", "lawnmower", "waypoints")
+from ..registry import Registry
+
+
+@runtime_checkable
+class PathShape(Protocol):
+    """Displacement from the start, velocity f(t) and acceleration f'(t), each ``(3,)`` NED
+    (m, m/s, m/s^2), of ``path`` at time ``t`` (s)."""
+
+    def __call__(self, path: ReferencePath, t: float) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray]: ...
+
+
+#: Reference path kinds (ReferencePath.kind); each reads the fields of the path it needs.
+KINDS: Registry[PathShape] = Registry("reference.kind", PathShape)
+
+
+def register_path(name: str, shape: PathShape) -> PathShape:
+    """Register a path kind ``shape(path, t) -> (displacement, velocity, acceleration)``."""
+    return KINDS.register(name, shape)
 
 
 @dataclass(frozen=True)
@@ -40,8 +59,7 @@ class ReferencePath:
     waypoints: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f"reference.kind: got {self.kind!r}; allowed: {', '.join(KINDS)}")
+        KINDS.get(self.kind)  # a registered kind, or the error listing them
         for name in ("speed", "radius", "leg", "spacing"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -69,23 +87,24 @@ class ReferencePath:
         return float(np.arctan2(v[1], v[0]))
 
     def _single(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        h = np.radians(self.heading_deg)
-        u = self.speed
-        if self.kind == "straight":
-            v = np.array([u * np.cos(h), u * np.sin(h), self.depth_rate])
-            return v * t, v, np.zeros(3)
-        if self.kind == "circle":
-            w = u / self.radius  # turning to starboard
-            ang = h + w * t
-            p = self.radius * np.array([np.sin(ang) - np.sin(h), np.cos(h) - np.cos(ang), 0.0])
-            v = u * np.array([np.cos(ang), np.sin(ang), 0.0])
-            a = u * w * np.array([-np.sin(ang), np.cos(ang), 0.0])
-            return p, v, a
-        if self.kind == "lawnmower":
-            return self._lawnmower(t, h)
-        return self._waypoints(t)
+        return KINDS.get(self.kind)(self, t)
 
-    def _lawnmower(self, t: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _straight(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h, u = np.radians(self.heading_deg), self.speed
+        v = np.array([u * np.cos(h), u * np.sin(h), self.depth_rate])
+        return v * t, v, np.zeros(3)
+
+    def _circle(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h, u = np.radians(self.heading_deg), self.speed
+        w = u / self.radius  # turning to starboard
+        ang = h + w * t
+        p = self.radius * np.array([np.sin(ang) - np.sin(h), np.cos(h) - np.cos(ang), 0.0])
+        v = u * np.array([np.cos(ang), np.sin(ang), 0.0])
+        a = u * w * np.array([-np.sin(ang), np.cos(ang), 0.0])
+        return p, v, a
+
+    def _lawnmower(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h = np.radians(self.heading_deg)
         r = self.spacing / 2
         turn = np.pi * r
         period = 2 * (self.leg + turn)
@@ -123,3 +142,9 @@ class ReferencePath:
         k = int(np.searchsorted(cumulative, s, side="right") - 1)
         direction = legs[k] / lengths[k] if lengths[k] > 0 else np.zeros(3)
         return points[k] + direction * (s - cumulative[k]), direction * self.speed, np.zeros(3)
+
+
+register_path("straight", ReferencePath._straight)
+register_path("circle", ReferencePath._circle)
+register_path("lawnmower", ReferencePath._lawnmower)
+register_path("waypoints", ReferencePath._waypoints)

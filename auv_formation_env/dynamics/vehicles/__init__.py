@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ...registry import Registry
 from .torpedo import FinSpec, PropellerSpec, TorpedoCoefficients, TorpedoSpec, derive_coefficients
 
 #: REMUS 100 as formulated in Fossen (2021), §8.4.2 and the handbook's remus100 vehicle file:
@@ -30,17 +31,23 @@ REMUS600_SCALED = TorpedoSpec(
     propeller=PropellerSpec(diameter=0.14 * _SCALE, max_rpm=929.0),
 )
 
-VEHICLES: dict[str, TorpedoSpec] = {spec.name: spec for spec in (REMUS100, REMUS600_SCALED)}
+#: Vehicle parameter sets by name (``Scenario.vehicles``).
+VEHICLES: Registry[TorpedoSpec] = Registry("vehicle", TorpedoSpec)
+
+
+def register_vehicle(spec: TorpedoSpec) -> TorpedoSpec:
+    """Register a parameter set under its ``name``; a scenario may then fly it
+    (``vehicles=(spec.name,)`` with the fossen6dof model)."""
+    return VEHICLES.register(spec.name, spec)
+
+
+register_vehicle(REMUS100)
+register_vehicle(REMUS600_SCALED)
 
 
 def get_vehicle(name: str) -> TorpedoSpec:
     """The parameter set called ``name``; ``ValueError`` listing the known ones otherwise."""
-    try:
-        return VEHICLES[name]
-    except KeyError:
-        raise ValueError(
-            f"vehicle: got {name!r}; allowed: {', '.join(sorted(VEHICLES))}"
-        ) from None
+    return VEHICLES.get(name)
 
 
 __all__ = [
@@ -53,4 +60,5 @@ __all__ = [
     "TorpedoSpec",
     "derive_coefficients",
     "get_vehicle",
+    "register_vehicle",
 ]
