@@ -216,7 +216,8 @@ class Fossen6DofFleet(Fleet):
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
-        names = [scenario.vehicles[k % len(scenario.vehicles)] for k in range(self.n)]
+        names = [scenario.vehicle.vehicles[k % len(scenario.vehicle.vehicles)]
+                 for k in range(self.n)]
         self.params = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(v) for v in names])
         self.gains = AutopilotGains()
         self._vehicle = slice(0, fossen6dof.STATE.size)
@@ -280,8 +281,8 @@ class DelayedNonlinearFleet(Fleet):
         super().__init__(scenario, batch)
         s = scenario
         self.params = delayed_nonlinear.DelayedNonlinearParams.build(
-            self.per_vehicle("linear_damping"), np.full(self.n, s.nonlinear_gain),
-            np.full(self.n, s.delayed_nonlinear_gain), self.per_vehicle("state_delay"),
+            self.per_vehicle("linear_damping"), np.full(self.n, s.vehicle.nonlinear_gain),
+            np.full(self.n, s.vehicle.delayed_nonlinear_gain), self.per_vehicle("state_delay"),
             s.dt / s.substeps)
         self.state_dim = delayed_nonlinear.state_size(self.params)
 

@@ -21,8 +21,10 @@ from .registry import (
     make_policy,
     policy_factory,
     register_policy,
+    scripted,
 )
 
 __all__ = ["POLICIES", "Baseline", "LeaderFollower", "PaperConsensus", "PaperHeterogeneous",
            "Policy", "PolicyFactory", "Predictor", "RandomPolicy", "ZeroPolicy", "build_policy",
-           "check_policy", "make_policy", "model_knowledge", "policy_factory", "register_policy"]
+           "check_policy", "make_policy", "model_knowledge", "policy_factory", "register_policy",
+           "scripted"]

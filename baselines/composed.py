@@ -60,7 +60,8 @@ class ComposedPolicy(Policy):
     def for_scenario(cls, law: Policy, scenario) -> ComposedPolicy:
         return cls(law, scenario.action_level, scenario.model, scenario.max_speed,
                    scenario.max_yaw_rate_deg, scenario.max_heave_rate, scenario.dt,
-                   scenario.vehicles, scenario.n_followers + int(scenario.leader == "agent"))
+                   getattr(scenario.vehicle, "vehicles", ("remus100",)),
+                   scenario.n_followers + int(scenario.leader == "agent"))
 
     def params(self, rows: int) -> Fossen6DofParams:
         """The vehicles' parameters for ``rows`` observations (agents repeated per world)."""

@@ -137,11 +137,11 @@ def model_knowledge(scenario) -> dict:
     which has follower 0's, as the fleet gives it), and the control period its memory runs at.
     Vehicles other than the Eq. 29 model have no such terms, so A = B = 0 there and the law is
     pure consensus."""
-    eq29 = scenario.model == "delayed_nonlinear"
+    if scenario.model != "delayed_nonlinear":
+        return {"gain": 0.0, "delayed_gain": 0.0, "state_delay": 0.0, "dt": scenario.dt}
     delays = tuple(float(v) for v in scenario.per_follower("state_delay"))
     if scenario.leader == "agent":
         delays = delays[:1] + delays
-    return {"gain": scenario.nonlinear_gain if eq29 else 0.0,
-            "delayed_gain": scenario.delayed_nonlinear_gain if eq29 else 0.0,
-            "state_delay": delays if eq29 else 0.0,
-            "dt": scenario.dt}
+    return {"gain": scenario.vehicle.nonlinear_gain,
+            "delayed_gain": scenario.vehicle.delayed_nonlinear_gain,
+            "state_delay": delays, "dt": scenario.dt}

@@ -73,6 +73,11 @@ def policy_factory(name: str) -> tuple[PolicyFactory, dict]:
     return POLICIES.get(name), {}  # raises, listing the names
 
 
+def scripted() -> tuple[str, ...]:
+    """The names of the registered scripted laws (factories that are :class:`Baseline`)."""
+    return tuple(name for name, factory in POLICIES.items() if isinstance(factory, Baseline))
+
+
 def check_policy(name: str) -> None:
     """``ValueError`` unless ``name`` is registered (nothing is built)."""
     policy_factory(name)

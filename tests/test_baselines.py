@@ -11,7 +11,7 @@ from scipy.linalg import expm
 
 import auv_formation_env as afe
 from auv_formation_env.comms.generators import paper
-from baselines import POLICIES, make_policy
+from baselines import make_policy, scripted
 
 #: Model knowledge of the heterogeneous law in the tests that build policies by name.
 KNOWLEDGE = {"paper-heterogeneous": {"gain": -0.3, "delayed_gain": 0.2,
@@ -109,9 +109,9 @@ def test_policies_read_only_their_observations(tmp_path):
     obs, _ = env.reset(seed=5)
     records = []
     policies = {name: make_policy(name, env.scenario.neighbour_slots,
-                                  **KNOWLEDGE.get(name, {})) for name in POLICIES}
-    actions = {name: [] for name in POLICIES}
-    memory = dict.fromkeys(POLICIES)
+                                  **KNOWLEDGE.get(name, {})) for name in scripted()}
+    actions = {name: [] for name in scripted()}
+    memory = dict.fromkeys(scripted())
     for _ in range(30):
         batch = np.stack([obs[a] for a in env.agents])
         records.append(batch)
@@ -122,9 +122,9 @@ def test_policies_read_only_their_observations(tmp_path):
                        .predict(obs)[0])[0]
     np.save(tmp_path / "obs.npy", np.array(records))
     code = (
-        "import sys, json, numpy as np; from baselines import make_policy, POLICIES; "
+        "import sys, json, numpy as np; from baselines import make_policy, scripted; "
         f"obs = np.load({str(tmp_path / 'obs.npy')!r}); out = {{}}; knowledge = {KNOWLEDGE!r}\n"
-        "for name in POLICIES:\n"
+        "for name in scripted():\n"
         "    p = make_policy(name, 4, **knowledge.get(name, {})); out[name] = []; m = None\n"
         "    for o in obs:\n"
         "        a, m = p.predict(o, m); out[name].append(a.tolist())\n"
@@ -135,7 +135,7 @@ def test_policies_read_only_their_observations(tmp_path):
     result = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
                                        text=True, check=True).stdout)
     assert result.pop("loaded") == []
-    for name in POLICIES:
+    for name in scripted():
         np.testing.assert_array_equal(np.array(result[name], dtype=np.float32),
                                       np.array(actions[name]))
 

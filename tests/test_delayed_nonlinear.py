@@ -104,8 +104,8 @@ def test_state_delay_must_be_whole_steps():
         afe.parallel_env("paper-heterogeneous", nonlinear_gain=float("nan"))
     with pytest.raises(ValueError, match=r"linear_damping: got 'x'"):
         afe.parallel_env("paper-heterogeneous", linear_damping="x")
-    assert afe.parallel_env("paper-heterogeneous", linear_damping=0.2).scenario.linear_damping \
-        == (0.2,)
+    env = afe.parallel_env("paper-heterogeneous", linear_damping=0.2)
+    assert env.scenario.vehicle.linear_damping == (0.2,)
 
 
 def test_environment_integrates_the_model_and_reports_its_state():

@@ -179,7 +179,7 @@ def test_the_add_your_own_examples_run_as_written(tmp_path, monkeypatch):
             exec(compile(block, str(DOC), "exec"), namespace)
         csv = namespace["csv"].read_text().splitlines()
         assert len(csv) == 2 and "match-reference" in csv[1]
-        assert namespace["env"].scenario.vehicles == ("remus100-long", "remus100")
+        assert namespace["env"].scenario.vehicle.vehicles == ("remus100-long", "remus100")
         assert all(np.all(np.isfinite(o)) for o in namespace["observations"].values())
     finally:
         for registry, name in ((comms_delay.DELAYS, "modem_slot"),

@@ -6,6 +6,12 @@ from dataclasses import replace
 from typing import Any
 
 from ..comms.delay import AcousticDelay, BernoulliLoss, ConstantDelay
+from ..dynamics.models import (
+    DelayedNonlinearParameters,
+    DoubleIntegratorParameters,
+    Fossen6DofParameters,
+    KinematicParameters,
+)
 from .reference import ReferencePath
 from .scenario_spec import Scenario
 from .sections import FormationSpec, Randomisation, TopologySpec
@@ -38,20 +44,24 @@ PRESETS: dict[str, Scenario] = {
                     "c_i = 0.04-0.10 1/s and own-state delays 0.05-0.2 s, A = -0.3, B = 0.2 "
                     "m/s^2 (values chosen; the paper gives none), tau = 0.5 s",
         model="delayed_nonlinear",
-        linear_damping=(0.04, 0.06, 0.08, 0.10),
-        nonlinear_gain=-0.3,
-        delayed_nonlinear_gain=0.2,
-        state_delay=(0.05, 0.10, 0.15, 0.20),
+        vehicle=DelayedNonlinearParameters(
+            linear_damping=(0.04, 0.06, 0.08, 0.10),  # 1/s
+            nonlinear_gain=-0.3,  # m/s^2
+            delayed_nonlinear_gain=0.2,  # m/s^2
+            state_delay=(0.05, 0.10, 0.15, 0.20),  # s
+        ),
     ),
     "heterogeneous-kinematic": replace(
         PAPER_HOMOGENEOUS,
         name="heterogeneous-kinematic",
         description="The §4.1 setting with a heterogeneous Eq. 11 group (per-follower time "
                     "constants and hand-point distances), tau = 0.5 s",
-        lambda_v=(0.5, 1.0, 1.5, 2.0),
-        lambda_r=(0.3, 0.5, 0.7, 0.9),
-        lambda_z=(0.6, 0.8, 1.0, 1.2),
-        hand_distance=(0.4, 0.5, 0.6, 0.7),
+        vehicle=KinematicParameters(
+            lambda_v=(0.5, 1.0, 1.5, 2.0),  # s
+            lambda_r=(0.3, 0.5, 0.7, 0.9),  # s
+            lambda_z=(0.6, 0.8, 1.0, 1.2),  # s
+            hand_distance=(0.4, 0.5, 0.6, 0.7),  # m
+        ),
     ),
     "paper-double-integrator": replace(
         PAPER_HOMOGENEOUS,
@@ -59,6 +69,7 @@ PRESETS: dict[str, Scenario] = {
         description="The paper's graph and delay on the double integrator of Eq. 15, where "
                     "its theory is exact",
         model="double_integrator",
+        vehicle=DoubleIntegratorParameters(),
     ),
     "paper-random-delay": replace(
         PAPER_HOMOGENEOUS,
@@ -95,7 +106,7 @@ PRESETS: dict[str, Scenario] = {
                     "(6-DoF, acceleration level through the autopilots) at 1.5 m/s and 20 m "
                     "depth, spacing 10 m",
         model="fossen6dof",
-        vehicles=("remus100",),
+        vehicle=Fossen6DofParameters(vehicles=("remus100",)),
         duration=120.0,
         initial_depth=20.0,  # m, clear of the surface for a 1.6 m hull
         initial_speed=1.5,  # m/s, REMUS 100 cruise (top speed 2.5 m/s at 1525 rpm)
@@ -122,7 +133,7 @@ PRESETS: dict[str, Scenario] = {
         dt=0.1,
         substeps=1,
         duration=300.0,
-        vehicles=("remus100",),
+        vehicle=Fossen6DofParameters(vehicles=("remus100",)),
         initial_depth=20.0,
         initial_speed=1.5,
         follower_spread=3.0,

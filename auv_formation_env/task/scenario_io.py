@@ -2,7 +2,11 @@
 
 Unknown keys are an error listing the allowed ones. The ``[delay]`` and ``[loss]`` tables hold
 ``kind`` and that registered model's fields; older files, which listed every kind's keys, still
-load (see :func:`.sections.build_registered`).
+load (see :func:`.sections.build_registered`). The ``[vehicle]`` table holds the parameters of
+the scenario's ``model``. Older files and overrides give them as top-level keys (``lambda_v``,
+``state_delay``, ``vehicles``, ...): those are moved into ``[vehicle]`` when they belong to the
+model, and accepted at their default when they belong to another model (what older files held
+for every model); see :func:`migrate_flat_vehicle_keys`.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import numpy as np
 
 from ..atomic import atomic_write_text
 from ..comms.delay import DELAYS, LOSSES
+from ..dynamics.models import MODELS, parameter_names
 from .reference import ReferencePath
 from .scenario_spec import Scenario
 from .sections import (
@@ -40,6 +45,41 @@ _SECTIONS = {
 _REGISTERED = {"delay": DELAYS, "loss": LOSSES}
 
 
+def migrate_flat_vehicle_keys(data: dict) -> dict:
+    """``data`` with the old top-level model parameters moved into its ``vehicle`` table."""
+    model = data.get("model", "kinematic")
+    if model not in MODELS:
+        return data  # the Scenario names the bad model
+    own = parameter_names(model)
+    flat = {key for _, m in MODELS.items() for key in parameter_names(m.name)} - {"model"}
+    moved = {key: data[key] for key in data if key in flat}
+    if not moved:
+        return data
+    out = {k: v for k, v in data.items() if k not in moved}
+    table = dict(out.get("vehicle") or {})
+    for key, value in moved.items():
+        if key in own:
+            table[key] = value
+            continue
+        owner = next(m for _, m in MODELS.items() if key in parameter_names(m.name))
+        default = next(f.default for f in fields(owner.parameters) if f.name == key)
+        if not _same_value(value, default):
+            raise ValueError(f"{key}: got {value!r} with model {model!r}; allowed: the "
+                             f"parameters of model {model!r} ({', '.join(own) or 'none'}); "
+                             f"{key} belongs to model {owner.name!r}")
+    out["vehicle"] = table
+    return out
+
+
+def _same_value(value: Any, default: Any) -> bool:
+    """An old file's value equals a default (a list for a tuple, a number for a 1-tuple)."""
+    if isinstance(value, list):
+        value = tuple(value)
+    if isinstance(default, tuple) and not isinstance(value, tuple):
+        value = (value,)
+    return value == default
+
+
 def merge(base: dict, overrides: dict) -> dict:
     """``base`` with ``overrides``; a section given as a dict updates the base's section, except
     that a registered section whose ``kind`` changes starts afresh from the new kind's
@@ -47,11 +87,15 @@ def merge(base: dict, overrides: dict) -> dict:
     out = dict(base)
     for key, value in overrides.items():
         old = out.get(key)
-        if key in (*_SECTIONS, *_REGISTERED) and isinstance(value, dict) and isinstance(old, dict):
+        tables = (*_SECTIONS, *_REGISTERED, "vehicle")
+        if key in tables and isinstance(value, dict) and isinstance(old, dict):
             fresh = key in _REGISTERED and value.get("kind", old.get("kind")) != old.get("kind")
             out[key] = dict(value) if fresh else {**old, **value}
         else:
             out[key] = value
+    if "model" in overrides and overrides["model"] != base.get("model") and (
+            "vehicle" not in overrides):
+        out["vehicle"] = None  # another model: its own default parameters
     return out
 
 
@@ -70,6 +114,11 @@ def _build(cls, data: dict, where: str):
                 kwargs[key] = value  # a model object as is; the Scenario checks its class
                 continue
             value = build_registered(_REGISTERED[key], value, key)
+        elif cls is Scenario and key == "vehicle" and isinstance(value, dict):
+            model = data.get("model", "kinematic")
+            if model not in MODELS:
+                continue  # the Scenario names the bad model
+            value = _build(MODELS.get(model).parameters, value, "vehicle")
         elif cls is Scenario and key in _SECTIONS:
             value = _build(_SECTIONS[key], value, key)
         elif isinstance(value, list):
@@ -80,12 +129,15 @@ def _build(cls, data: dict, where: str):
 
 def scenario_from_dict(data: dict) -> Scenario:
     """Build a :class:`Scenario` from plain data; unknown keys are an error listing allowed ones."""
+    if isinstance(data, dict):
+        data = migrate_flat_vehicle_keys(data)
     return _build(Scenario, data, "scenario")
 
 
 def scenario_to_dict(scenario: Scenario) -> dict:
     """Plain data; the delay and loss sections as their kind and fields."""
     data = dataclasses.asdict(scenario)
+    data["vehicle"] = dataclasses.asdict(scenario.vehicle)
     for key in _REGISTERED:
         data[key] = section_dict(getattr(scenario, key))
     return data

@@ -16,9 +16,7 @@ import numpy as np
 
 from ..comms.delay import DELAYS, LOSSES, DelayModel, LossModel, NoDelay, NoLoss
 from ..comms.generators import MAX_NODES
-from ..dynamics.delayed_nonlinear import check_state_delay
 from ..dynamics.models import ACTION_LEVELS, MODELS
-from ..dynamics.vehicles import VEHICLES
 from ..validation import choice, integer, is_number, nonneg, positive
 from .reference import ReferencePath
 from .sections import FormationSpec, Randomisation, RewardWeights, TopologySpec
@@ -31,9 +29,8 @@ MAX_FOLLOWERS = MAX_NODES - 1
 MAX_STEPS = 10_000_000
 #: Most memory one world's channel may keep (bytes); see :attr:`Scenario.channel_bytes`.
 CHANNEL_MEMORY_LIMIT = 2 * 2**30
-#: Fields that take one value for every follower or one per follower.
-PER_FOLLOWER = ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "linear_damping",
-                "state_delay")
+#: Model parameters that take one value for every follower or one per follower.
+PER_FOLLOWER = tuple(name for _, m in MODELS.items() for name in m.parameters.PER_FOLLOWER)
 
 
 @dataclass(frozen=True)
@@ -58,27 +55,6 @@ class Scenario:
     """RK4 sub-steps per control step."""
     duration: float = 60.0
     """Episode length (s); truncation at duration / dt steps."""
-    vehicles: tuple[str, ...] = ("remus100",)
-    """fossen6dof parameter sets (names in ``dynamics.vehicles.VEHICLES``), cycled over
-    the followers."""
-    lambda_v: tuple[float, ...] = (1.0,)
-    """Kinematic surge time constant (s); one value for all or one per follower. The paper
-    gives none."""
-    lambda_r: tuple[float, ...] = (0.5,)
-    """Kinematic yaw-rate time constant (s); one value or one per follower."""
-    lambda_z: tuple[float, ...] = (1.0,)
-    """Kinematic heave time constant (s); one value or one per follower."""
-    hand_distance: tuple[float, ...] = (0.5,)
-    """Kinematic hand-point distance (m); one value or one per follower."""
-    linear_damping: tuple[float, ...] = (0.1,)
-    """The Eq. 29 model's c_i (1/s); one value or one per follower."""
-    nonlinear_gain: float = -0.3
-    """The Eq. 29 model's A (m/s^2)."""
-    delayed_nonlinear_gain: float = 0.2
-    """The Eq. 29 model's B (m/s^2)."""
-    state_delay: tuple[float, ...] = (0.1,)
-    """The Eq. 29 model's own-state delay tau_i (s); one value or one per follower,
-    whole multiples of dt / substeps."""
     leader_spread: float = 4.0
     """Initial leader position uniform in (-spread, spread) per axis (m); the paper's 4."""
     follower_spread: float = 8.0
@@ -129,6 +105,9 @@ class Scenario:
     """"virtual" (node 0 is a scripted leader that follows the reference path exactly)
     or "agent" (node 0 is a vehicle of the followers' model, controlled as agent ``leader``
     and rewarded for tracking the reference point)."""
+    vehicle: Any = None
+    """The model's parameter section (``[vehicle]``), an instance of
+    ``MODELS[model].parameters``; None means that model's defaults."""
     topology: TopologySpec = field(default_factory=TopologySpec)
     """The communication graph (:class:`TopologySpec`)."""
     delay: DelayModel = field(default_factory=NoDelay)
@@ -151,6 +130,12 @@ class Scenario:
         choice("scenario", "model", self.model, MODELS)
         choice("scenario", "action_level", self.action_level, ACTION_LEVELS)
         self._check_components()
+        parameters = MODELS.get(self.model).parameters
+        if self.vehicle is None:
+            object.__setattr__(self, "vehicle", parameters())
+        if type(self.vehicle) is not parameters:
+            raise ValueError(f"scenario.vehicle: got {self.vehicle!r} with model {self.model!r}; "
+                             f"allowed: a {parameters.__name__} (the model's parameters)")
         choice("scenario", "limits", self.limits, LIMITS)
         if self.action_level not in MODELS.get(self.model).action_levels:
             takers = [n for n, m in MODELS.items() if self.action_level in m.action_levels]
@@ -182,31 +167,7 @@ class Scenario:
                              f"1..{self.n_followers} (a follower hears at most the "
                              f"n_followers = {self.n_followers} other nodes)")
         object.__setattr__(self, "neighbour_slots", int(k))
-        for name in PER_FOLLOWER:
-            values = getattr(self, name)
-            if isinstance(values, (int, float)) and not isinstance(values, bool):
-                values = (values,)  # one number means one value for every follower
-            elif isinstance(values, list):
-                values = tuple(values)
-            if not isinstance(values, tuple):
-                raise ValueError(f"{name}: got {values!r}; allowed: a number > 0 or a list of "
-                                 f"one per follower ({self.n_followers})")
-            object.__setattr__(self, name, values)
-            if len(values) not in (1, self.n_followers) or not all(
-                is_number(v) and math.isfinite(v) and v > 0 for v in values
-            ):
-                raise ValueError(f"{name}: got {values!r}; allowed: one value > 0 or one per "
-                                 f"follower ({self.n_followers})")
-        for name in ("nonlinear_gain", "delayed_nonlinear_gain"):
-            value = getattr(self, name)
-            if not (is_number(value) and math.isfinite(value)):
-                raise ValueError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
-        if self.model == "delayed_nonlinear":
-            check_state_delay(self.state_delay, self.dt / self.substeps)
-        unknown = [v for v in self.vehicles if v not in VEHICLES]
-        if not self.vehicles or unknown:
-            raise ValueError(f"vehicles: got {self.vehicles!r}; allowed: names from "
-                             f"{', '.join(sorted(VEHICLES))}")
+        self.vehicle.check(self.n_followers, self.dt / self.substeps)
         choice("scenario", "phase", self.phase, ("none", "tdma"))
         choice("scenario", "initial_layout", self.initial_layout, ("uniform", "around_slots"))
         choice("scenario", "leader", self.leader, ("virtual", "agent"))
@@ -267,7 +228,8 @@ class Scenario:
         return channel_ticks(self) * channel_bytes_per_tick(self)
 
     def per_follower(self, name: str) -> np.ndarray:
-        values = np.asarray(getattr(self, name), dtype=float)
+        """A per-follower field of the model's parameters, one value per follower."""
+        values = np.asarray(getattr(self.vehicle, name), dtype=float)
         return np.broadcast_to(values, (self.n_followers,)).copy()
 
     def with_overrides(self, **overrides: Any) -> Scenario:
