@@ -37,7 +37,7 @@ from .dynamics.autopilot import (
 )
 from .dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
 from .dynamics.integrate import rk4_step
-from .dynamics.models import MODELS, register_model
+from .dynamics.models import MODELS, DoubleIntegratorParameters, register_model
 from .dynamics.vehicles import get_vehicle
 from .registry import Registry
 from .task.scenario import Scenario
@@ -304,10 +304,12 @@ class DelayedNonlinearFleet(Fleet):
 FLEETS: Registry[type] = Registry("scenario.model", Fleet)
 
 
-def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity")) -> type:
-    """Register a vehicle model: its name (with the action levels it takes) and its fleet."""
+def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity"),
+                   parameters: type | None = None) -> type:
+    """Register a vehicle model: its name, the action levels it takes, its parameter section
+    (``[vehicle]``; None: none) and its fleet."""
     if name not in MODELS:
-        register_model(name, action_levels)
+        register_model(name, action_levels, parameters or DoubleIntegratorParameters)
     return FLEETS.register(name, cls)
 
 

@@ -189,6 +189,50 @@ def test_the_add_your_own_examples_run_as_written(tmp_path, monkeypatch):
                 registry.unregister(name)
 
 
+def test_the_add_your_own_toml_example_loads(tmp_path):
+    (block,) = re.findall(r"```toml\n(.*?)```", DOC.read_text(), flags=re.S)
+    (tmp_path / "s.toml").write_text(block)
+    s = load_toml(tmp_path / "s.toml")
+    assert s.vehicle == get_scenario("paper-heterogeneous").vehicle
+    assert s.delay == comms_delay.ConstantDelay(0.5)
+
+
 def test_fields_of_a_registered_delay_are_its_toml_keys():
     keys = {f.name for f in fields(comms_delay.AcousticDelay)}
     assert keys == {"sound_speed", "message_bits", "bit_rate", "processing", "max_range"}
+
+
+SHIPPED_TOML = sorted((DOC.parents[1] / "learned").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_TOML, ids=lambda p: p.name)
+def test_the_shipped_old_form_toml_files_load_into_the_sections(path):
+    """docs/learned/*.toml predate the sections: wide [delay]/[loss] tables, flat model keys."""
+    text = path.read_text()
+    assert "lambda_v = " in text and "sound_speed = " in text  # the old form
+    s = load_toml(path)
+    assert isinstance(s.vehicle, models.KinematicParameters)
+    assert isinstance(s.delay, comms_delay.DELAYS.get(s.delay.kind))
+
+
+def test_old_flat_model_keys_move_into_the_vehicle_section(tmp_path):
+    s = get_scenario("paper-homogeneous", model="delayed_nonlinear",
+                     linear_damping=[0.04, 0.06, 0.08, 0.10], state_delay=0.05)
+    assert s.vehicle == models.DelayedNonlinearParameters(
+        linear_damping=(0.04, 0.06, 0.08, 0.10), state_delay=(0.05,))
+    assert get_scenario("paper-heterogeneous", model="kinematic").vehicle == \
+        models.KinematicParameters()  # another model starts from its own defaults
+    save_toml(s, tmp_path / "s.toml")
+    text = (tmp_path / "s.toml").read_text()
+    assert "[vehicle]\nlinear_damping = [" in text and "\nlambda_v" not in text
+    assert load_toml(tmp_path / "s.toml") == s
+    # Another model's key at its old default is what older files held; any other value is not.
+    assert get_scenario("paper-homogeneous", lambda_v=[1.0], vehicles=["remus100"]) == \
+        get_scenario("paper-homogeneous")
+    with pytest.raises(ValueError, match=r"^state_delay: got 0\.2 with model 'kinematic'; "
+                                         r"allowed: the parameters of model 'kinematic' "
+                                         r"\(lambda_v, .*belongs to model 'delayed_nonlinear'$"):
+        get_scenario("paper-homogeneous", state_delay=0.2)
+    with pytest.raises(ValueError, match=r"scenario\.vehicle: got KinematicParameters.*with "
+                                         r"model 'fossen6dof'"):
+        replace(get_scenario("paper-homogeneous"), model="fossen6dof")
