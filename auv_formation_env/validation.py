@@ -8,7 +8,6 @@ package, so every layer may use it.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -53,10 +52,3 @@ def probability(owner: str, name: str, value: Any) -> None:
     if not (is_number(value) and 0.0 <= value <= 1.0):
         raise ValueError(f"{owner}.{name}: got {value!r}; allowed: a probability in [0, 1]")
 
-
-def no_bools(owner: str, spec: Any) -> None:
-    """Numeric fields of a section must be numbers, not ``true``/``false``."""
-    for f in fields(spec):
-        value = getattr(spec, f.name)
-        if isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"{owner}.{f.name}: got {value!r}; allowed: a number")

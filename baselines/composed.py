@@ -27,12 +27,11 @@ import numpy as np
 
 from auv_formation_env.dynamics.autopilot import AutopilotGains, autopilot_from_measurements
 from auv_formation_env.dynamics.fossen6dof import Fossen6DofParams
+from auv_formation_env.dynamics.models import MODELS
 from auv_formation_env.dynamics.vehicles import get_vehicle
 from auv_formation_env.fleet import VELOCITY_TIME_CONSTANT, acceleration_setpoint
 
 from .policy import Policy, restart_rows
-
-POINT_MODELS = ("double_integrator", "delayed_nonlinear")
 
 
 class ComposedPolicy(Policy):
@@ -79,7 +78,7 @@ class ComposedPolicy(Policy):
         law_action, law_state = self.law.act_with_state(fields, law_state, episode_start)
         acceleration = np.clip(law_action, -1.0, 1.0) * self.max_acceleration
         velocity = fields["own_velocity"]
-        if self.model in POINT_MODELS:
+        if not MODELS.get(self.model).steered:  # a point: its acceleration directly
             return (velocity + acceleration * VELOCITY_TIME_CONSTANT) / self.max_speed, (
                 law_state, integrators)
         heading = np.arctan2(fields["own_heading"][:, 1], fields["own_heading"][:, 0])

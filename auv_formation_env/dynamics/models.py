@@ -122,12 +122,14 @@ class Fossen6DofParameters(Parameters):
 
 @dataclass(frozen=True)
 class VehicleModel:
-    """A vehicle model's entry: its name, the action levels its fleet takes and its parameter
-    section's class."""
+    """A vehicle model's entry: its name, the action levels its fleet takes, its parameter
+    section's class, and whether it steers by a heading (else it is a point whose acceleration
+    is commanded directly, as the composed baselines need to know)."""
 
     name: str
     action_levels: tuple[str, ...] = ("acceleration", "velocity")
     parameters: type = DoubleIntegratorParameters
+    steered: bool = False
 
 
 #: Vehicle models by name (``Scenario.model``).
@@ -135,9 +137,10 @@ MODELS: Registry[VehicleModel] = Registry("scenario.model", VehicleModel)
 
 
 def register_model(name: str, action_levels: tuple[str, ...] = ("acceleration", "velocity"),
-                   parameters: type = DoubleIntegratorParameters) -> VehicleModel:
+                   parameters: type = DoubleIntegratorParameters,
+                   steered: bool = False) -> VehicleModel:
     """Register a vehicle model name (its fleet registers in ``fleet.FLEETS``)."""
-    return MODELS.register(name, VehicleModel(name, tuple(action_levels), parameters))
+    return MODELS.register(name, VehicleModel(name, tuple(action_levels), parameters, steered))
 
 
 def parameter_names(name: str) -> tuple[str, ...]:
@@ -146,6 +149,6 @@ def parameter_names(name: str) -> tuple[str, ...]:
 
 
 register_model("double_integrator")
-register_model("kinematic", parameters=KinematicParameters)
-register_model("fossen6dof", ACTION_LEVELS, Fossen6DofParameters)
+register_model("kinematic", parameters=KinematicParameters, steered=True)
+register_model("fossen6dof", ACTION_LEVELS, Fossen6DofParameters, steered=True)
 register_model("delayed_nonlinear", parameters=DelayedNonlinearParameters)
