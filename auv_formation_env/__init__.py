@@ -4,7 +4,9 @@
 ParallelEnv; ``auv_formation_env.env(...)`` its AEC form. Layers (each imports only those
 beneath it): ``dynamics`` (vehicle models, integrator), ``comms`` (graphs, delays, channel),
 ``task`` (scenarios, formations, observations, rewards), ``core`` (the batched core: physics,
-task, episode set-up) and ``environment`` / ``vector``.
+task, episode set-up) and ``environment`` / ``vector``; beneath them all, ``registry`` (the
+name -> factory tables through which every component kind is registered) and ``validation``
+(the shared field checks).
 Importing the package imports neither matplotlib nor pettingzoo until they are used.
 """
 

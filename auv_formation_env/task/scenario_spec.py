@@ -16,7 +16,7 @@ import numpy as np
 
 from ..comms.delay import DELAYS, LOSSES, DelayModel, LossModel, NoDelay, NoLoss
 from ..comms.generators import MAX_NODES
-from ..dynamics.models import ACTION_LEVELS, MODELS
+from ..dynamics.models import ACTION_LEVELS, MODELS, Parameters
 from ..validation import choice, integer, is_number, nonneg, positive
 from .reference import ReferencePath
 from .sections import FormationSpec, Randomisation, RewardWeights, TopologySpec
@@ -105,7 +105,7 @@ class Scenario:
     """"virtual" (node 0 is a scripted leader that follows the reference path exactly)
     or "agent" (node 0 is a vehicle of the followers' model, controlled as agent ``leader``
     and rewarded for tracking the reference point)."""
-    vehicle: Any = None
+    vehicle: Parameters | None = None
     """The model's parameter section (``[vehicle]``), an instance of
     ``MODELS[model].parameters``; None means that model's defaults."""
     topology: TopologySpec = field(default_factory=TopologySpec)
