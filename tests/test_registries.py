@@ -11,7 +11,7 @@ import pytest
 
 from auv_formation_env import fleet
 from auv_formation_env.comms import delay as comms_delay
-from auv_formation_env.comms import generators
+from auv_formation_env.comms import generators, switching
 from auv_formation_env.dynamics import models, vehicles
 from auv_formation_env.policies import POLICIES, check_policy, resolve_policy
 from auv_formation_env.registry import Registry
@@ -25,6 +25,7 @@ REGISTRIES = {
     "delay": comms_delay.DELAYS, "loss": comms_delay.LOSSES, "graph": generators.KINDS,
     "shape": formation.SHAPES, "path": reference.KINDS, "model": models.MODELS,
     "fleet": fleet.FLEETS, "vehicle": vehicles.VEHICLES, "policy": POLICIES,
+    "link process": switching.SWITCHING,
 }
 
 
@@ -76,6 +77,12 @@ def test_every_graph_shape_and_path_satisfies_its_protocol():
         topology, positions = generator(n, rng, k=2, p=0.6, comm_range=2000.0, area=1000.0,
                                         clusters=3, cluster_size=4, member_links="all")
         assert topology.n == n and len(positions) == n, kind
+    for name, process in switching.SWITCHING.items():
+        assert isinstance(process, switching.LinkProcess), name
+        spec = get_scenario("switching-topology").topology
+        plan = process(spec, generators.ring(5), lambda kind: generators.from_kind(kind)[0],
+                       rng, 100, 0.1, np.arange(1, 5))
+        assert plan.size > 0, name
     for name, shape in formation.SHAPES.items():
         assert isinstance(shape, formation.FormationShape), name
         assert shape(4, 5.0, 1.0).shape == (4, 3), name

@@ -8,7 +8,6 @@ the task install it; nothing else in an episode is random.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
@@ -17,6 +16,7 @@ from ..comms.delay import DELAYS, LOSSES
 from ..comms.generators import KINDS, complete, from_kind, knn, proximity
 from ..comms.links import LinkPlan
 from ..comms.random import episode_keys
+from ..comms.switching import SWITCHING, switching_schedule  # noqa: F401 (re-exported)
 from ..comms.topology import Topology
 from ..task.formation import offsets_in_ned
 from ..task.scenario import Scenario, TopologySpec
@@ -94,39 +94,19 @@ def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,
     return replace(topo, leader=0).require_connected()
 
 
-def switching_schedule(rng: np.random.Generator, pool_size: int, mean_dwell: float,
-                       horizon_ticks: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """A random switching process: dwell times ~ Exp(mean_dwell) (s), each new graph a random
-    other member of the pool. Returns (start ticks, graph index) of enough segments to cover the
-    episode with margin."""
-    segments = math.ceil(4 * horizon_ticks * dt / mean_dwell) + 8
-    dwell = rng.exponential(mean_dwell, size=(1, segments))
-    starts = np.concatenate((np.zeros((1, 1)), np.cumsum(dwell, axis=1)[:, :-1]), axis=1)
-    starts = np.ceil(starts / dt - 1e-9).astype(np.int64)[0]
-    if pool_size == 1:
-        return starts, np.zeros(segments, dtype=np.int64)
-    first = rng.integers(0, pool_size, size=(1, 1))  # a walk that never stays put
-    steps = rng.integers(1, pool_size, size=(1, segments - 1))
-    index = (np.concatenate((first, first + np.cumsum(steps, axis=1)), axis=1) % pool_size)[0]
-    return starts, index.astype(np.int64)
-
-
 def link_plan(scenario: Scenario, topology: Topology, positions: np.ndarray,
               rng: np.random.Generator, agent_nodes: np.ndarray) -> LinkPlan:
-    """Static graph, random switching among a pool, or proximity links from positions."""
+    """Proximity links from positions, else the scenario's registered link process."""
     spec = scenario.topology
     n = scenario.n_nodes
     if spec.kind == "proximity":
         return LinkPlan.from_topologies((replace(complete(n), name=topology.name),),
                                         agent_nodes, comm_range=spec.comm_range)
-    if spec.switching == "random":
-        kinds = spec.switching_pool or (spec.kind,)
-        pool = tuple(build_topology(replace(spec, kind=kind), n, positions, rng)
-                     for kind in kinds)
-        starts, graphs = switching_schedule(rng, len(pool), spec.mean_dwell,
-                                            scenario.max_steps, scenario.dt)
-        return LinkPlan.from_topologies(pool, agent_nodes, starts, graphs)
-    return LinkPlan.from_topologies((topology,), agent_nodes)
+    def build(kind: str) -> Topology:
+        return build_topology(replace(spec, kind=kind), n, positions, rng)
+
+    return SWITCHING.get(spec.switching)(spec, topology, build, rng, scenario.max_steps,
+                                         scenario.dt, agent_nodes)
 
 
 def initial_positions(scenario: Scenario, rng: np.random.Generator,

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..comms.delay import DELAYS, LOSSES, drawable
 from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..comms.switching import SWITCHING
 from ..registry import Registry
 from ..validation import choice, integer, nonneg, positive
 from .formation import SHAPES, formation_offsets
@@ -52,7 +53,7 @@ class TopologySpec:
     def __post_init__(self) -> None:
         choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
         choice("topology", "member_links", self.member_links, ("none", "all", "range"))
-        choice("topology", "switching", self.switching, ("none", "random"))
+        choice("topology", "switching", self.switching, SWITCHING)
         for kind in self.switching_pool:
             choice("topology", "switching_pool", kind, TOPOLOGY_KINDS)
         if self.switching == "random" and self.kind == "proximity":
