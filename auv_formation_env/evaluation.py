@@ -504,6 +504,18 @@ def _short(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _current_form(data):
+    """A recorded scenario in today's serialised form (a manifest written before the [vehicle],
+    [delay] and [loss] sections changed shape still matches), or as recorded if it does not
+    load."""
+    from .task.scenario import scenario_from_dict, scenario_to_dict
+
+    try:
+        return json.loads(json.dumps(scenario_to_dict(scenario_from_dict(data))))
+    except (ValueError, TypeError):
+        return data
+
+
 def manifest_differences(recorded: dict, given: dict) -> list[str]:
     """What differs between two manifests, one phrase per setting."""
     out = []
@@ -514,7 +526,7 @@ def manifest_differences(recorded: dict, given: dict) -> list[str]:
     for key, value in given["sweep"].items():
         if not _same(old.get(key), value):
             out.append(f"{key} (recorded {_short(old.get(key))}, given {_short(value)})")
-    old = recorded.get("scenarios") or {}
+    old = {name: _current_form(value) for name, value in (recorded.get("scenarios") or {}).items()}
     for name, value in given["scenarios"].items():
         if name in old and not _same(old[name], value):
             keys = sorted(k for k in set(old[name]) | set(value)

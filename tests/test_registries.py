@@ -243,3 +243,19 @@ def test_old_flat_model_keys_move_into_the_vehicle_section(tmp_path):
     with pytest.raises(ValueError, match=r"scenario\.vehicle: got KinematicParameters.*with "
                                          r"model 'fossen6dof'"):
         replace(get_scenario("paper-homogeneous"), model="fossen6dof")
+
+
+def test_a_manifest_recorded_in_the_old_form_still_matches():
+    """--resume compares recorded scenarios in today's form (older manifests have flat keys)."""
+    import json
+
+    import tomllib
+
+    from auv_formation_env.evaluation import _current_form
+    from auv_formation_env.task.scenario import scenario_to_dict
+
+    path = SHIPPED_TOML[0]
+    recorded = tomllib.loads(path.read_text())
+    given = json.loads(json.dumps(scenario_to_dict(load_toml(path))))
+    assert recorded != given and _current_form(recorded) == given
+    assert _current_form({"model": "nope"}) == {"model": "nope"}  # kept as recorded
