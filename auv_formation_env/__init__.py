@@ -3,9 +3,11 @@
 ``auv_formation_env.parallel_env(scenario="paper-homogeneous", **overrides)`` is the PettingZoo
 ParallelEnv; ``auv_formation_env.env(...)`` its AEC form. Layers (each imports only those
 beneath it): ``dynamics`` (vehicle models, integrator), ``comms`` (graphs, delays, channel),
-``task`` (scenarios, formations, observations, rewards), ``core`` (the batched core: fleet,
-physics, task, episode set-up), ``environment`` / ``vector``, ``visual`` (frames and plots),
-``learning`` (networks for SB3) and ``app`` (command line, evaluation, reproduction).
+``task`` (scenarios, formations, observations, rewards, action scaling), ``core`` (the batched
+core: fleet, physics, task, episode set-up), ``environment`` / ``vector``, ``visual`` (frames
+and plots), ``learning`` (networks for SB3) and ``app`` (command line, evaluation,
+reproduction); beneath them all, ``registry`` (the name -> factory tables through which every
+component kind is registered), ``validation`` (the shared field checks) and ``util``.
 ``tests/test_layers.py`` holds that order.
 Importing the package imports neither matplotlib nor pettingzoo until they are used.
 """

@@ -27,6 +27,7 @@ import numpy as np
 
 from auv_formation_env.dynamics.autopilot import AutopilotGains, autopilot_from_measurements
 from auv_formation_env.dynamics.fossen6dof import Fossen6DofParams
+from auv_formation_env.dynamics.models import MODELS
 from auv_formation_env.dynamics.vehicles import get_vehicle
 from auv_formation_env.task.actions import (
     acceleration_setpoint,
@@ -36,8 +37,6 @@ from auv_formation_env.task.actions import (
 )
 
 from .policy import Policy, restart_rows
-
-POINT_MODELS = ("double_integrator", "delayed_nonlinear")
 
 
 class ComposedPolicy(Policy):
@@ -65,7 +64,8 @@ class ComposedPolicy(Policy):
     def for_scenario(cls, law: Policy, scenario) -> ComposedPolicy:
         return cls(law, scenario.action_level, scenario.model, scenario.max_speed,
                    scenario.max_yaw_rate_deg, scenario.max_heave_rate, scenario.dt,
-                   scenario.vehicles, scenario.n_followers + int(scenario.leader == "agent"))
+                   getattr(scenario.vehicle, "vehicles", ("remus100",)),
+                   scenario.n_followers + int(scenario.leader == "agent"))
 
     def params(self, rows: int) -> Fossen6DofParams:
         """The vehicles' parameters for ``rows`` observations (agents repeated per world)."""
@@ -83,7 +83,7 @@ class ComposedPolicy(Policy):
         law_action, law_state = self.law.act_with_state(fields, law_state, episode_start)
         acceleration = np.clip(law_action, -1.0, 1.0) * self.max_acceleration
         velocity = fields["own_velocity"]
-        if self.model in POINT_MODELS:
+        if not MODELS.get(self.model).steered:  # a point: its acceleration directly
             return point_velocity_action(velocity, acceleration, self.max_speed), (
                 law_state, integrators)
         heading = np.arctan2(fields["own_heading"][:, 1], fields["own_heading"][:, 0])

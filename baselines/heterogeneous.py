@@ -129,3 +129,19 @@ class PaperHeterogeneous(Policy):
 
     def act(self, fields):
         return self.act_with_state(fields, None, None)[0]
+
+
+def model_knowledge(scenario) -> dict:
+    """What the paper's heterogeneous law is told off-line about the vehicles: Eq. 36's A and B,
+    each agent's own state delay tau_i (in agent order: the followers, after a leader agent,
+    which has follower 0's, as the fleet gives it), and the control period its memory runs at.
+    Vehicles other than the Eq. 29 model have no such terms, so A = B = 0 there and the law is
+    pure consensus."""
+    if scenario.model != "delayed_nonlinear":
+        return {"gain": 0.0, "delayed_gain": 0.0, "state_delay": 0.0, "dt": scenario.dt}
+    delays = tuple(float(v) for v in scenario.per_follower("state_delay"))
+    if scenario.leader == "agent":
+        delays = delays[:1] + delays
+    return {"gain": scenario.vehicle.nonlinear_gain,
+            "delayed_gain": scenario.vehicle.delayed_nonlinear_gain,
+            "state_delay": delays, "dt": scenario.dt}

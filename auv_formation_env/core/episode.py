@@ -8,20 +8,18 @@ the task install it; nothing else in an episode is random.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from ..comms.generators import complete, from_kind, knn, proximity
+from ..comms.delay import DELAYS, LOSSES
+from ..comms.generators import KINDS, complete, from_kind, knn, proximity
 from ..comms.links import LinkPlan
 from ..comms.random import episode_keys
+from ..comms.switching import SWITCHING, switching_schedule  # noqa: F401 (re-exported)
 from ..comms.topology import Topology
 from ..task.formation import offsets_in_ned
-from ..task.scenario import DelaySpec, LossSpec, Scenario, TopologySpec
-
-#: Kinds whose graph is fixed by the scenario alone (no draw): their in-degree is checked once.
-DETERMINISTIC_KINDS = ("paper", "line", "ring", "star", "complete", "hybrid")
+from ..task.scenario import Scenario, TopologySpec
 
 
 @dataclass(frozen=True)
@@ -50,7 +48,7 @@ class EpisodeSetup:
     def conditions(self) -> dict:
         """The drawn conditions as plain data (``episode_conditions()`` of the environments)."""
         s = self.scenario
-        delay, loss = s.delay.build(), s.loss.build()
+        delay, loss = s.delay, s.loss
         topology = {"kind": s.topology.kind, "name": self.topology.name,
                     "adjacency": self.topology.adjacency.tolist()}
         if s.topology.switching != "none":
@@ -71,28 +69,15 @@ def draw_conditions(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     if r.delay_kinds:
         kind = r.delay_kinds[int(rng.integers(len(r.delay_kinds)))]
         tau = float(rng.uniform(*r.tau_range))
-        changes["delay"] = DelaySpec(kind=kind, tau=tau, tau_min=0.0, tau_max=tau)
+        changes["delay"] = DELAYS.get(kind).with_bound(tau)
     if r.loss_range[1] > 0:
         mean = float(rng.uniform(*r.loss_range))
         kind = r.loss_kinds[int(rng.integers(len(r.loss_kinds)))] if r.loss_kinds else "bernoulli"
-        changes["loss"] = bursty_loss(mean) if kind == "gilbert_elliott" else LossSpec(
-            kind="bernoulli", p=mean)
+        changes["loss"] = LOSSES.get(kind).with_mean(mean)
     if r.topology_kinds:
         kind = r.topology_kinds[int(rng.integers(len(r.topology_kinds)))]
         changes["topology"] = replace(scenario.topology, kind=kind)
     return replace(scenario, **changes)
-
-
-#: Probability per tick of leaving the lossy (bad) state of the drawn bursty channel: a mean
-#: burst of 1 / 0.3 = 3.3 ticks (chosen; acoustic fades last a few packets).
-BURST_EXIT = 0.3
-
-
-def bursty_loss(mean: float) -> LossSpec:
-    """A Gilbert-Elliott channel (every packet lost in the bad state, none in the good one) whose
-    stationary loss, p_gb / (p_gb + p_bg), equals ``mean``."""
-    return LossSpec(kind="gilbert_elliott", p_good_to_bad=mean * BURST_EXIT / (1.0 - mean),
-                    p_bad_to_good=BURST_EXIT, loss_good=0.0, loss_bad=1.0)
 
 
 def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,
@@ -109,39 +94,19 @@ def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,
     return replace(topo, leader=0).require_connected()
 
 
-def switching_schedule(rng: np.random.Generator, pool_size: int, mean_dwell: float,
-                       horizon_ticks: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """A random switching process: dwell times ~ Exp(mean_dwell) (s), each new graph a random
-    other member of the pool. Returns (start ticks, graph index) of enough segments to cover the
-    episode with margin."""
-    segments = math.ceil(4 * horizon_ticks * dt / mean_dwell) + 8
-    dwell = rng.exponential(mean_dwell, size=(1, segments))
-    starts = np.concatenate((np.zeros((1, 1)), np.cumsum(dwell, axis=1)[:, :-1]), axis=1)
-    starts = np.ceil(starts / dt - 1e-9).astype(np.int64)[0]
-    if pool_size == 1:
-        return starts, np.zeros(segments, dtype=np.int64)
-    first = rng.integers(0, pool_size, size=(1, 1))  # a walk that never stays put
-    steps = rng.integers(1, pool_size, size=(1, segments - 1))
-    index = (np.concatenate((first, first + np.cumsum(steps, axis=1)), axis=1) % pool_size)[0]
-    return starts, index.astype(np.int64)
-
-
 def link_plan(scenario: Scenario, topology: Topology, positions: np.ndarray,
               rng: np.random.Generator, agent_nodes: np.ndarray) -> LinkPlan:
-    """Static graph, random switching among a pool, or proximity links from positions."""
+    """Proximity links from positions, else the scenario's registered link process."""
     spec = scenario.topology
     n = scenario.n_nodes
     if spec.kind == "proximity":
         return LinkPlan.from_topologies((replace(complete(n), name=topology.name),),
                                         agent_nodes, comm_range=spec.comm_range)
-    if spec.switching == "random":
-        kinds = spec.switching_pool or (spec.kind,)
-        pool = tuple(build_topology(replace(spec, kind=kind), n, positions, rng)
-                     for kind in kinds)
-        starts, graphs = switching_schedule(rng, len(pool), spec.mean_dwell,
-                                            scenario.max_steps, scenario.dt)
-        return LinkPlan.from_topologies(pool, agent_nodes, starts, graphs)
-    return LinkPlan.from_topologies((topology,), agent_nodes)
+    def build(kind: str) -> Topology:
+        return build_topology(replace(spec, kind=kind), n, positions, rng)
+
+    return SWITCHING.get(spec.switching)(spec, topology, build, rng, scenario.max_steps,
+                                         scenario.dt, agent_nodes)
 
 
 def initial_positions(scenario: Scenario, rng: np.random.Generator,
@@ -205,7 +170,7 @@ def check_slots_for_every_draw(scenario: Scenario, agent_nodes: np.ndarray) -> N
                 raise ValueError(f"neighbour_slots: got {scenario.neighbour_slots}; allowed: at "
                                  f"least {needed} (every other node) for proximity links")
             continue
-        if kind not in DETERMINISTIC_KINDS:
+        if KINDS.get(kind).draws:  # only a graph fixed by the scenario is checked once
             continue
         rng = np.random.default_rng(0)
         topology, _ = from_kind(kind, n=n, rng=rng, k=spec.k, p=spec.p,

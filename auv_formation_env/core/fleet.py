@@ -19,7 +19,9 @@ from ..dynamics import delayed_nonlinear, double_integrator, fossen6dof, kinemat
 from ..dynamics.autopilot import AutopilotGains, autopilot_command, steady_rpm
 from ..dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
 from ..dynamics.integrate import rk4_step
+from ..dynamics.models import MODELS, DoubleIntegratorParameters, register_model
 from ..dynamics.vehicles import get_vehicle
+from ..registry import Registry
 from ..task import actions as actions_
 from ..task.scenario import Scenario
 
@@ -174,7 +176,8 @@ class Fossen6DofFleet(Fleet):
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
-        names = [scenario.vehicles[k % len(scenario.vehicles)] for k in range(self.n)]
+        names = [scenario.vehicle.vehicles[k % len(scenario.vehicle.vehicles)]
+                 for k in range(self.n)]
         self.params = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(v) for v in names])
         self.gains = AutopilotGains()
         self._vehicle = slice(0, fossen6dof.STATE.size)
@@ -237,8 +240,8 @@ class DelayedNonlinearFleet(Fleet):
         super().__init__(scenario, batch)
         s = scenario
         self.params = delayed_nonlinear.DelayedNonlinearParams.build(
-            self.per_vehicle("linear_damping"), np.full(self.n, s.nonlinear_gain),
-            np.full(self.n, s.delayed_nonlinear_gain), self.per_vehicle("state_delay"),
+            self.per_vehicle("linear_damping"), np.full(self.n, s.vehicle.nonlinear_gain),
+            np.full(self.n, s.vehicle.delayed_nonlinear_gain), self.per_vehicle("state_delay"),
             s.dt / s.substeps)
         self.state_dim = delayed_nonlinear.state_size(self.params)
 
@@ -256,13 +259,24 @@ class DelayedNonlinearFleet(Fleet):
         return state[..., 0:6]
 
 
-FLEETS = {
-    "double_integrator": DoubleIntegratorFleet,
-    "delayed_nonlinear": DelayedNonlinearFleet,
-    "kinematic": KinematicFleet,
-    "fossen6dof": Fossen6DofFleet,
-}
+#: Fleet classes by vehicle model name (``Scenario.model``, registered in ``dynamics.models``).
+FLEETS: Registry[type] = Registry("scenario.model", Fleet)
+
+
+def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity"),
+                   parameters: type | None = None) -> type:
+    """Register a vehicle model: its name, the action levels it takes, its parameter section
+    (``[vehicle]``; None: none) and its fleet."""
+    if name not in MODELS:
+        register_model(name, action_levels, parameters or DoubleIntegratorParameters)
+    return FLEETS.register(name, cls)
+
+
+register_fleet("double_integrator", DoubleIntegratorFleet)
+register_fleet("delayed_nonlinear", DelayedNonlinearFleet)
+register_fleet("kinematic", KinematicFleet)
+register_fleet("fossen6dof", Fossen6DofFleet)
 
 
 def make_fleet(scenario: Scenario, batch: int) -> Fleet:
-    return FLEETS[scenario.model](scenario, batch)
+    return FLEETS.get(scenario.model)(scenario, batch)
