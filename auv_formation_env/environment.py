@@ -23,6 +23,7 @@ from .core.task import collision_pair
 from .core.world import BatchedWorld
 from .task.reward import reward_terms, step_metrics
 from .task.scenario import Scenario, get_scenario
+from .validation import InputError
 
 #: Values of ``infos[agent]["ended_by"]``: an index into this tuple (0 while the episode runs).
 ENDINGS = ("running", "horizon", "collision", "left_region")
@@ -63,13 +64,13 @@ class AUVFormationEnv(ParallelEnv):
                  render_mode: str | None = None, render_view: str = "top",
                  record: bool = False, max_cycles: int | None = None, **overrides: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode: got {render_mode!r}; allowed: None, "
+            raise InputError(f"render_mode: got {render_mode!r}; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
         if render_view not in ("top", "3d"):
-            raise ValueError(f"render_view: got {render_view!r}; allowed: top, 3d")
+            raise InputError(f"render_view: got {render_view!r}; allowed: top, 3d")
         if max_cycles is not None:
             if isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1:
-                raise ValueError(f"max_cycles: got {max_cycles!r}; allowed: None or an integer "
+                raise InputError(f"max_cycles: got {max_cycles!r}; allowed: None or an integer "
                                  ">= 1")
             base = get_scenario(scenario, **overrides)
             overrides = {**overrides, "duration": max_cycles * base.dt}
@@ -169,20 +170,20 @@ class AUVFormationEnv(ParallelEnv):
     def _action_array(self, actions) -> np.ndarray:
         """The actions dict as ``(agents, 3)`` floats; anything else is a ``ValueError``."""
         if not isinstance(actions, dict):
-            raise ValueError(f"actions: got {type(actions).__name__}; allowed: a dict from "
+            raise InputError(f"actions: got {type(actions).__name__}; allowed: a dict from "
                              f"agent name to an array of 3 numbers ({', '.join(self.agents)})")
         unknown = [a for a in actions if a not in self.agents]
         if unknown:
-            raise ValueError(f"actions: unknown agent{'s' if len(unknown) > 1 else ''} "
+            raise InputError(f"actions: unknown agent{'s' if len(unknown) > 1 else ''} "
                              f"{', '.join(map(repr, unknown))}; allowed: {', '.join(self.agents)}")
         missing = [a for a in self.agents if a not in actions]
         if missing:
-            raise ValueError(f"actions: missing for {', '.join(missing)}")
+            raise InputError(f"actions: missing for {', '.join(missing)}")
         rows = []
         for a in self.agents:
             value = np.asarray(actions[a])
             if value.dtype.kind not in "biuf" or value.size != 3:
-                raise ValueError(f"action of {a}: got {actions[a]!r}; allowed: 3 real numbers")
+                raise InputError(f"action of {a}: got {actions[a]!r}; allowed: 3 real numbers")
             rows.append(value.astype(float).reshape(3))
         return np.stack(rows)
 

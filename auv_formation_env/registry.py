@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar
 
+from .validation import InputError
+
 T = TypeVar("T")
 
 
@@ -29,9 +31,9 @@ class Registry(Generic[T]):
         """Add ``factory`` under ``name``; a name already taken is an error (no silent shadowing:
         unregister it first to replace it)."""
         if not isinstance(name, str) or not name:
-            raise ValueError(f"{self.what}: got name {name!r}; allowed: a non-empty string")
+            raise InputError(f"{self.what}: got name {name!r}; allowed: a non-empty string")
         if name in self._entries:
-            raise ValueError(f"{self.what}: {name!r} is registered already; allowed: a new name "
+            raise InputError(f"{self.what}: {name!r} is registered already; allowed: a new name "
                              f"(registered: {', '.join(self._entries)})")
         self._entries[name] = factory
         return factory
@@ -46,7 +48,7 @@ class Registry(Generic[T]):
         try:
             return self._entries[name]
         except (KeyError, TypeError):
-            raise ValueError(f"{self.what}: got {name!r}; allowed: "
+            raise InputError(f"{self.what}: got {name!r}; allowed: "
                              f"{', '.join(self._entries)}") from None
 
     def decorator(self, name: str) -> Callable[[T], T]:

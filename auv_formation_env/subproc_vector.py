@@ -19,6 +19,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .task.scenario import Scenario, get_scenario
+from .validation import InputError
 from .vector import AUVFormationVecEnv
 
 
@@ -49,7 +50,7 @@ def _worker(remote, scenario: Scenario, worlds: int, first_world: int,
                 remote.send(None)
                 break
             else:
-                raise ValueError(f"command: got {command!r}")
+                raise InputError(f"command: got {command!r}")
     finally:
         remote.close()
 
@@ -63,7 +64,7 @@ class SubprocBatchedVecEnv(VecEnv):
                  render_mode: str | None = None, **overrides: Any):
         for name, value in (("n_procs", n_procs), ("worlds_per_proc", worlds_per_proc)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}: got {value!r}; allowed: an integer >= 1")
+                raise InputError(f"{name}: got {value!r}; allowed: an integer >= 1")
         self.render_mode = render_mode  # before the base __init__, which reads it
         self.scenario = get_scenario(scenario, **overrides)
         probe = AUVFormationVecEnv(self.scenario, n_envs=1)
@@ -133,7 +134,7 @@ class SubprocBatchedVecEnv(VecEnv):
         return [value for _ in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        raise ValueError(f"set_attr: {attr_name!r} cannot be set across processes; allowed: "
+        raise InputError(f"set_attr: {attr_name!r} cannot be set across processes; allowed: "
                          "build the environment with the value instead")
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):

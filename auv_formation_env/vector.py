@@ -27,6 +27,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from .core.seeding import SeedStream, check_seed
 from .core.world import BatchedWorld
 from .task.scenario import Scenario, get_scenario
+from .validation import InputError
 
 #: Observations beyond float32's range are clipped here, so the cast never gives inf.
 FLOAT32_LIMIT = float(np.finfo(np.float32).max) / 2
@@ -166,7 +167,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         """One RGB frame per sub-environment (agents of a world share their world's frame), for
         SB3's ``render()`` and ``VecVideoRecorder``; needs ``render_mode="rgb_array"``."""
         if self.render_mode != "rgb_array":
-            raise ValueError(f"render_mode: got {self.render_mode!r}; allowed: 'rgb_array' for "
+            raise InputError(f"render_mode: got {self.render_mode!r}; allowed: 'rgb_array' for "
                              "get_images()")
         from .visual.render import world_frame
 

@@ -35,6 +35,7 @@ from auv_formation_env.task.actions import (
     point_velocity_action,
     velocity_action,
 )
+from auv_formation_env.validation import InputError
 
 from .policy import Policy, restart_rows
 
@@ -48,9 +49,9 @@ class ComposedPolicy(Policy):
                  gains: AutopilotGains | None = None):
         super().__init__(law.layout.slots, law.max_acceleration)
         if level not in ("velocity", "actuator"):
-            raise ValueError(f"level: got {level!r}; allowed: velocity, actuator")
+            raise InputError(f"level: got {level!r}; allowed: velocity, actuator")
         if level == "actuator" and model != "fossen6dof":
-            raise ValueError(f"level: got 'actuator' with model {model!r}; allowed: actuator "
+            raise InputError(f"level: got 'actuator' with model {model!r}; allowed: actuator "
                              "only with fossen6dof")
         self.law, self.level, self.model = law, level, model
         self.name = f"{law.name}@{level}"
@@ -71,7 +72,7 @@ class ComposedPolicy(Policy):
         """The vehicles' parameters for ``rows`` observations (agents repeated per world)."""
         if rows not in self._params:
             if rows % self.n_agents:
-                raise ValueError(f"observation: got {rows} rows; allowed: a multiple of the "
+                raise InputError(f"observation: got {rows} rows; allowed: a multiple of the "
                                  f"{self.n_agents} agents, in agent order")
             names = [self.vehicles[(j % self.n_agents) % len(self.vehicles)]
                      for j in range(rows)]

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from auv_formation_env.validation import InputError
+
 from .policy import Policy
 
 
@@ -41,9 +43,9 @@ class PaperConsensus(Policy):
         super().__init__(slots, max_acceleration)
         for label, value in (("gamma", gamma), ("gamma_z", gamma_z)):
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{label}: got {value!r}; allowed: a finite gain > 0")
+                raise InputError(f"{label}: got {value!r}; allowed: a finite gain > 0")
         if form not in ("eq16", "symmetric"):
-            raise ValueError(f"form: got {form!r}; allowed: eq16, symmetric")
+            raise InputError(f"form: got {form!r}; allowed: eq16, symmetric")
         self.gains = np.array([gamma, gamma, gamma_z])
         self.form = form
 

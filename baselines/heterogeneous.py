@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from auv_formation_env.dynamics.delayed_nonlinear import nonlinearity
+from auv_formation_env.validation import InputError
 
 from .policy import Policy, restart_rows
 
@@ -57,17 +58,17 @@ class PaperHeterogeneous(Policy):
         for label, value in (("c", c), ("k_position", k_position), ("k_velocity", k_velocity),
                              ("dt", dt)):
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{label}: got {value!r}; allowed: a finite number > 0")
+                raise InputError(f"{label}: got {value!r}; allowed: a finite number > 0")
         for label, value in (("gain", gain), ("delayed_gain", delayed_gain)):
             if not np.isfinite(value):
-                raise ValueError(f"{label}: got {value!r}; allowed: a finite number (m/s^2)")
+                raise InputError(f"{label}: got {value!r}; allowed: a finite number (m/s^2)")
         delays = np.atleast_1d(np.asarray(state_delay, dtype=float))
         if delays.ndim != 1 or len(delays) == 0 or not np.all(np.isfinite(delays) &
                                                                (delays >= 0)):
-            raise ValueError(f"state_delay: got {state_delay!r}; allowed: a finite number >= 0 "
+            raise InputError(f"state_delay: got {state_delay!r}; allowed: a finite number >= 0 "
                              "(s), or one per agent")
         if form not in ("eq35", "symmetric"):
-            raise ValueError(f"form: got {form!r}; allowed: eq35, symmetric")
+            raise InputError(f"form: got {form!r}; allowed: eq35, symmetric")
         self.c, self.k_position, self.k_velocity = c, k_position, k_velocity
         self.gain, self.delayed_gain = gain, delayed_gain
         #: Each agent's own state delay in control steps (fractional where tau_i / dt is).
@@ -81,7 +82,7 @@ class PaperHeterogeneous(Policy):
         """The delay (control steps) of each of ``rows`` observations: agents in order,
         repeated per world."""
         if rows % len(self.lags):
-            raise ValueError(f"observation: got {rows} rows; allowed: a multiple of the "
+            raise InputError(f"observation: got {rows} rows; allowed: a multiple of the "
                              f"{len(self.lags)} agents whose state delays the law was given, "
                              "in agent order")
         return np.tile(self.lags, rows // len(self.lags))
@@ -103,7 +104,7 @@ class PaperHeterogeneous(Policy):
             return fresh.copy()
         state = np.asarray(state, dtype=float)
         if state.shape != fresh.shape:
-            raise ValueError(f"state: got shape {state.shape}; allowed: {fresh.shape} (as "
+            raise InputError(f"state: got shape {state.shape}; allowed: {fresh.shape} (as "
                              "returned by the previous predict on the same agents), or None")
         history = np.concatenate((own_velocity[:, None], state[:, :-1]), axis=1)
         restart = restart_rows(episode_start, len(own_velocity))

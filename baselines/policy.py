@@ -19,6 +19,7 @@ import numpy as np
 
 from auv_formation_env.comms.random import mix64, uniforms
 from auv_formation_env.task.observation import ObservationLayout
+from auv_formation_env.validation import InputError
 
 
 class Policy(ABC):
@@ -28,7 +29,7 @@ class Policy(ABC):
 
     def __init__(self, slots: int, max_acceleration: float = 2.0):
         if not (np.isfinite(max_acceleration) and max_acceleration > 0):
-            raise ValueError(f"max_acceleration: got {max_acceleration!r}; allowed: > 0 (m/s^2)")
+            raise InputError(f"max_acceleration: got {max_acceleration!r}; allowed: > 0 (m/s^2)")
         self.layout = ObservationLayout(slots)
         self.max_acceleration = float(max_acceleration)
 
@@ -101,7 +102,7 @@ class RandomPolicy(Policy):
                  n_agents: int = 1):
         super().__init__(slots, max_acceleration)
         if isinstance(n_agents, bool) or not isinstance(n_agents, int) or n_agents < 1:
-            raise ValueError(f"n_agents: got {n_agents!r}; allowed: an integer >= 1")
+            raise InputError(f"n_agents: got {n_agents!r}; allowed: an integer >= 1")
         self.n_agents = n_agents
         self.keys = mix64(np.uint64(seed) * np.uint64(0x100000001B3)
                           + np.arange(n_agents, dtype=np.uint64))
@@ -110,7 +111,7 @@ class RandomPolicy(Policy):
         rows = fields["own_velocity"].shape[0]
         steps = np.zeros(rows, dtype=np.int64) if state is None else np.asarray(state).copy()
         if steps.shape != (rows,):
-            raise ValueError(f"state: got shape {steps.shape}; allowed: ({rows},) as returned "
+            raise InputError(f"state: got shape {steps.shape}; allowed: ({rows},) as returned "
                              "by the previous predict, or None")
         steps[restart_rows(episode_start, rows)] = 0
         keys = self.keys[np.arange(rows) % self.n_agents]

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_formation_env.core import fleet
 from auv_formation_env.app.policies import POLICIES, check_policy, resolve_policy
 from auv_formation_env.comms import delay as comms_delay
 from auv_formation_env.comms import generators, switching
+from auv_formation_env.core import fleet
 from auv_formation_env.dynamics import models, vehicles
 from auv_formation_env.registry import Registry
 from auv_formation_env.task import formation, reference

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+from ..validation import InputError
+
 # --- closed forms ---------------------------------------------------------------------------
 
 
@@ -17,7 +19,7 @@ def theorem1_bound(eigenvalue: float, gamma: float) -> float:
     with the + sign; the - sign gives omega0^2 < 0)."""
     lam = float(eigenvalue)
     if lam <= 0:
-        raise ValueError(f"eigenvalue: got {lam}; Eq. 18 holds for nonzero eigenvalues")
+        raise InputError(f"eigenvalue: got {lam}; Eq. 18 holds for nonzero eigenvalues")
     b = (1 + lam) * gamma
     omega0 = math.sqrt((b * b + math.sqrt(b**4 + 4 * lam * lam)) / 2)
     return math.atan(b * omega0 / lam) / omega0

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
+
 FORMS = ("eq16", "symmetric")
 LEADERS = ("exact", "node")
 
@@ -20,11 +22,11 @@ Progress = Callable[[int, int], None]
 
 def check_arguments(gamma: float, form: str, leader: str = "exact") -> None:
     if not (isinstance(gamma, (int, float, np.floating)) and math.isfinite(gamma) and gamma > 0):
-        raise ValueError(f"gamma: got {gamma!r}; allowed: a finite gain > 0")
+        raise InputError(f"gamma: got {gamma!r}; allowed: a finite gain > 0")
     if form not in FORMS:
-        raise ValueError(f"form: got {form!r}; allowed: {', '.join(FORMS)}")
+        raise InputError(f"form: got {form!r}; allowed: {', '.join(FORMS)}")
     if leader not in LEADERS:
-        raise ValueError(f"leader: got {leader!r}; allowed: {', '.join(LEADERS)}")
+        raise InputError(f"leader: got {leader!r}; allowed: {', '.join(LEADERS)}")
 
 
 # --- the closed loop ------------------------------------------------------------------------
@@ -98,7 +100,7 @@ def closed_loop(adjacency: np.ndarray, leader: str = "exact") -> Loop:
     from ..comms.topology import validate_adjacency
 
     if leader not in LEADERS:
-        raise ValueError(f"leader: got {leader!r}; allowed: {', '.join(LEADERS)}")
+        raise InputError(f"leader: got {leader!r}; allowed: {', '.join(LEADERS)}")
     a = np.array(adjacency, dtype=float)
     validate_adjacency(a, directed=True)
     n = len(a)
@@ -106,22 +108,22 @@ def closed_loop(adjacency: np.ndarray, leader: str = "exact") -> Loop:
     flows = a > 0
     if leader == "exact":
         if n < 2:
-            raise ValueError("adjacency: got 1 node, the leader alone; allowed: a leader "
+            raise InputError("adjacency: got 1 node, the leader alone; allowed: a leader "
                              "(node 0) and at least one follower for --leader exact")
         cut = np.nonzero(~_reached(flows, 0))[0]
         if len(cut):
-            raise ValueError(f"adjacency: nodes {cut.tolist()} are cut off from the leader "
+            raise InputError(f"adjacency: nodes {cut.tolist()} are cut off from the leader "
                              "(node 0), so the simulated loop has no delay margin; allowed: a "
                              "graph in which the leader reaches every node")
         return Loop(degree[1:], a[1:, 1:], np.arange(1, n), leader)
     undirected = flows | flows.T
     if not _reached(undirected, 0).all():
         cut = np.nonzero(~_reached(undirected, 0))[0]
-        raise ValueError(f"adjacency: the graph is disconnected, nodes {cut.tolist()} are cut "
+        raise InputError(f"adjacency: the graph is disconnected, nodes {cut.tolist()} are cut "
                          "off from node 0; allowed: a connected graph for --leader node")
     if not any(_reached(flows, r).all() for r in range(n)):
         cut = np.nonzero(~_reached(flows, 0))[0]
-        raise ValueError(f"adjacency: no node reaches every other along the directed links "
+        raise InputError(f"adjacency: no node reaches every other along the directed links "
                          f"(nodes {cut.tolist()} are cut off from node 0); allowed: a graph with "
                          "a directed spanning tree for --leader node")
     return Loop(degree, a, np.arange(n), leader)

@@ -10,6 +10,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
+from ..validation import InputError
 from .loop import Loop, Progress, check_arguments, closed_loop, stable_at_zero_delay
 
 # --- the frequency sweep --------------------------------------------------------------------
@@ -118,7 +119,7 @@ def exact_margin_sweep(
 def sweep_points(resolution: float = 0.02) -> int:
     """Frequencies on the sweep's grid (three decades at relative spacing ``resolution``)."""
     if not (math.isfinite(resolution) and 0 < resolution <= 0.5):
-        raise ValueError(f"resolution: got {resolution!r}; allowed: a relative spacing in "
+        raise InputError(f"resolution: got {resolution!r}; allowed: a relative spacing in "
                          "(0, 0.5]")
     return math.ceil(math.log(1e3) / math.log1p(resolution)) + 1
 

@@ -21,6 +21,8 @@ from baselines import (
     register_policy,
 )
 
+from ..validation import InputError
+
 #: The trained policies shipped with the package (meta.json in each folder: the command that made
 #: it, the commit, the training time).
 SHIPPED = {name: Path(__file__).parents[1] / "shipped" / name / "model.zip"
@@ -38,17 +40,17 @@ class PPOPolicy:
         if path.is_dir():
             path = path / "model.zip"
         if not path.exists():
-            raise ValueError(f"policy: no model at {path}; allowed: ppo:PATH to a model.zip "
+            raise InputError(f"policy: no model at {path}; allowed: ppo:PATH to a model.zip "
                              "written by train/ppo.py")
         try:
             from stable_baselines3 import PPO
         except ImportError:
-            raise ValueError("policy: PPO models need the train extra "
+            raise InputError("policy: PPO models need the train extra "
                              "(pip install -e '.[train]')") from None
         try:
             self.model = PPO.load(str(path), device="cpu")
         except Exception as exc:  # a truncated or foreign file
-            raise ValueError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
+            raise InputError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
         self.model.policy.set_training_mode(False)
         #: A set-extractor model reads any K; a flat MLP only the length it was trained on.
         from ..learning.extractor import SlotSetExtractor
@@ -61,7 +63,7 @@ class PPOPolicy:
                 with stats.open("rb") as handle:
                     self.normaliser = pickle.load(handle)
             except Exception as exc:
-                raise ValueError(f"policy: cannot load {stats}: {exc}") from None
+                raise InputError(f"policy: cannot load {stats}: {exc}") from None
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True):
@@ -79,7 +81,7 @@ class PPOPolicy:
         if self.any_slots:
             slots_of(length)  # any K, but a whole number of slots
         elif length != self.model.observation_space.shape[-1]:
-            raise ValueError(f"observation: got length {length}; allowed: "
+            raise InputError(f"observation: got length {length}; allowed: "
                              f"{self.model.observation_space.shape[-1]}, the length this model "
                              "was trained on (a different K, or a model from before the "
                              "observation layout changed: retrain it)")

@@ -41,6 +41,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..validation import InputError
 from .delay import PER_LINK, DelayForm, DelayModel, LossForm, LossModel, NoDelay, NoLoss
 from .random import uniforms
 
@@ -73,18 +74,18 @@ class ChannelConfig:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt: got {self.dt!r}; allowed: a finite number > 0 (s)")
+            raise InputError(f"dt: got {self.dt!r}; allowed: a finite number > 0 (s)")
         if self.period is not None:
             ratio = self.period / self.dt if math.isfinite(self.period) else math.nan
             if not (self.period > 0 and abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1):
-                raise ValueError(f"period: got {self.period!r}; allowed: a positive whole "
+                raise InputError(f"period: got {self.period!r}; allowed: a positive whole "
                                  f"multiple of dt = {self.dt:g} s")
         if isinstance(self.phase, str):
             if self.phase not in ("none", "tdma"):
-                raise ValueError(f"phase: got {self.phase!r}; allowed: 'none', 'tdma' or a "
+                raise InputError(f"phase: got {self.phase!r}; allowed: 'none', 'tdma' or a "
                                  "tuple of tick offsets")
         elif any(int(p) != p or p < 0 or p >= self.period_ticks for p in self.phase):
-            raise ValueError(f"phase: got {self.phase!r}; allowed: integer tick offsets in "
+            raise InputError(f"phase: got {self.phase!r}; allowed: integer tick offsets in "
                              f"0..{self.period_ticks - 1}")
 
     @property
@@ -101,7 +102,7 @@ class ChannelConfig:
         if self.phase == "tdma":
             return np.arange(n_nodes, dtype=np.int64) % self.period_ticks
         if len(self.phase) != n_nodes:
-            raise ValueError(f"phase: got {len(self.phase)} offsets; allowed: one per vehicle "
+            raise InputError(f"phase: got {len(self.phase)} offsets; allowed: one per vehicle "
                              f"({n_nodes})")
         return np.asarray(self.phase, dtype=np.int64)
 
@@ -157,7 +158,7 @@ class Channel:
     def __init__(self, config: ChannelConfig, worlds: int, n_nodes: int, payload_dim: int,
                  ring: int, max_tick: int):
         if worlds < 1 or payload_dim < 1 or n_nodes < 1 or ring < 1:
-            raise ValueError(f"worlds, n_nodes, payload_dim, ring: got {worlds}, {n_nodes}, "
+            raise InputError(f"worlds, n_nodes, payload_dim, ring: got {worlds}, {n_nodes}, "
                              f"{payload_dim}, {ring}; allowed: >= 1")
         self.config = config
         self.worlds, self.n_nodes, self.payload_dim = worlds, n_nodes, payload_dim
@@ -263,7 +264,7 @@ class Channel:
         """
         w, cap = self.worlds, self.capacity
         if payload.shape != (w, self.n_nodes, self.payload_dim):
-            raise ValueError(f"payload: got shape {payload.shape}; allowed: "
+            raise InputError(f"payload: got shape {payload.shape}; allowed: "
                              f"{(w, self.n_nodes, self.payload_dim)}")
         rows = np.ones(w, dtype=bool) if rows is None else rows
         self.ticks[rows] += 1
@@ -275,7 +276,7 @@ class Channel:
 
         if distance is None:
             if self.needs_distance:
-                raise ValueError("distance: this channel's delay models need link lengths; "
+                raise InputError("distance: this channel's delay models need link lengths; "
                                  "allowed: an array (worlds, links)")
             distance = np.zeros((w, cap))
         # Draws are counter-based, so skipping a stream that every world ignores (no spread of

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from ..registry import Registry
-from ..validation import nonneg, positive, probability
+from ..validation import InputError, nonneg, positive, probability
 
 #: How the uniform part of a delay is drawn.
 PER_MESSAGE, PER_LINK = "message", "link"
@@ -36,7 +36,7 @@ def _delay_bounds(owner: str, tau_min: float, tau_max: float) -> None:
     nonneg(owner, "tau_min", tau_min)
     nonneg(owner, "tau_max", tau_max)
     if tau_min > tau_max:
-        raise ValueError(f"{owner}.tau_min: got {tau_min} > tau_max {tau_max}; allowed: "
+        raise InputError(f"{owner}.tau_min: got {tau_min} > tau_max {tau_max}; allowed: "
                          "tau_min <= tau_max")
 
 
@@ -273,7 +273,7 @@ class GilbertElliottLoss:
         for name in ("p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
             probability("GilbertElliottLoss", name, getattr(self, name))
         if self.p_good_to_bad + self.p_bad_to_good == 0:
-            raise ValueError("GilbertElliottLoss: p_good_to_bad + p_bad_to_good is 0; allowed: "
+            raise InputError("GilbertElliottLoss: p_good_to_bad + p_bad_to_good is 0; allowed: "
                              "a chain that can move (their sum > 0)")
 
     @property

@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..registry import Registry
+from ..validation import InputError
 from .topology import Topology
 
 #: The paper's §4 adjacency (1 leader, node 0, and 4 followers), undirected, as printed.
@@ -40,10 +41,10 @@ def dense_gib(n: int) -> float:
 def _check_n(n: int, minimum: int, kind: str, name: str = "n") -> None:
     ok = isinstance(n, (int, np.integer)) and not isinstance(n, (bool, np.bool_))
     if not (ok and n >= minimum):
-        raise ValueError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
+        raise InputError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
                          "graph")
     if n > MAX_NODES:
-        raise ValueError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
+        raise InputError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
                          f"graph (its dense (n, n) matrices would need {dense_gib(n):.1f} GiB "
                          "each)")
 
@@ -72,7 +73,7 @@ def ring(n: int) -> Topology:
 def star(n: int, center: int = 0) -> Topology:
     _check_n(n, 2, "star")
     if not 0 <= center < n:
-        raise ValueError(f"center: got {center}; allowed: 0..{n - 1}")
+        raise InputError(f"center: got {center}; allowed: 0..{n - 1}")
     a = np.zeros((n, n))
     a[center, :] = a[:, center] = 1.0
     a[center, center] = 0.0
@@ -99,7 +100,7 @@ def knn(positions: np.ndarray, k: int, directed: bool = False) -> Topology:
     n = positions.shape[0]
     _check_n(n, 2, "k-nearest-neighbour")
     if not (isinstance(k, (int, np.integer)) and 1 <= k <= n - 1):
-        raise ValueError(f"k: got {k!r}; allowed: an integer in 1..{n - 1}")
+        raise InputError(f"k: got {k!r}; allowed: an integer in 1..{n - 1}")
     d = pairwise_distances(positions)
     np.fill_diagonal(d, np.inf)
     nearest = np.argsort(d, axis=1, kind="stable")[:, :k]
@@ -113,7 +114,7 @@ def knn(positions: np.ndarray, k: int, directed: bool = False) -> Topology:
 def proximity(positions: np.ndarray, comm_range: float) -> Topology:
     """Range-limited links: i and j hear each other when closer than ``comm_range`` (m)."""
     if not (np.isfinite(comm_range) and comm_range > 0):
-        raise ValueError(f"comm_range: got {comm_range!r}; allowed: a finite range > 0 m")
+        raise InputError(f"comm_range: got {comm_range!r}; allowed: a finite range > 0 m")
     positions = np.asarray(positions, dtype=float)
     a = (pairwise_distances(positions) <= comm_range).astype(float)
     np.fill_diagonal(a, 0.0)
@@ -127,7 +128,7 @@ def random_connected(
     by linking each further component to a random node of the first, with one random edge."""
     _check_n(n, 2, "random")
     if not (0 < p <= 1):
-        raise ValueError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
+        raise InputError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
     if not repair:
         _check_connectable(n, p, max_tries)
     for _ in range(1 if repair else max_tries):
@@ -137,7 +138,7 @@ def random_connected(
         if topo.is_connected:
             return Topology(a, leader=0, name=f"random-{n}-p{p:g}")
     if not repair:
-        raise ValueError(f"p: {p:g} gave no connected graph on {n} nodes in {max_tries} draws; "
+        raise InputError(f"p: {p:g} gave no connected graph on {n} nodes in {max_tries} draws; "
                          "allowed: a larger p, or repair=True")
     labels = _components(a)
     for label in range(1, labels.max() + 1):
@@ -158,7 +159,7 @@ def _check_connectable(n: int, p: float, tries: int) -> None:
         return
     log_bound = -mean + need * (1.0 + math.log(mean / need))
     if math.log(tries) + log_bound < math.log(1e-6):
-        raise ValueError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
+        raise InputError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
                          f"connected graph needs {need}; allowed: p well above {2 / n:.3g} "
                          "(about ln(n) / n), or repair=True")
 
@@ -179,10 +180,10 @@ def _components(a: np.ndarray) -> np.ndarray:
 def _check_hybrid(clusters: int, cluster_size: int) -> None:
     if not (isinstance(clusters, (int, np.integer)) and not isinstance(clusters, bool)
             and clusters >= 1):
-        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
+        raise InputError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
     if not (isinstance(cluster_size, (int, np.integer)) and not isinstance(cluster_size, bool)
             and cluster_size >= 1):
-        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
+        raise InputError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
                          "(the pilot counts)")
     _check_n(1 + clusters * cluster_size, 2, "hybrid", name="1 + clusters * cluster_size")
 
@@ -206,7 +207,7 @@ def hybrid(
     """
     _check_hybrid(clusters, cluster_size)
     if member_links not in ("none", "all", "range"):
-        raise ValueError(f"member_links: got {member_links!r}; allowed: none, all, range")
+        raise InputError(f"member_links: got {member_links!r}; allowed: none, all, range")
     n = 1 + clusters * cluster_size
     a = np.zeros((n, n))
     pilots = 1 + cluster_size * np.arange(clusters)
@@ -219,10 +220,10 @@ def hybrid(
             a[block] = 1.0 - np.eye(len(members))
         elif member_links == "range":
             if positions is None or comm_range is None:
-                raise ValueError("member_links='range' needs positions and comm_range")
+                raise InputError("member_links='range' needs positions and comm_range")
             pos = np.asarray(positions, dtype=float)
             if pos.shape[0] != n:
-                raise ValueError(f"positions: got {pos.shape[0]} rows; allowed: {n}")
+                raise InputError(f"positions: got {pos.shape[0]} rows; allowed: {n}")
             close = pairwise_distances(pos[members]) <= comm_range
             np.fill_diagonal(close, False)
             a[np.ix_(members, members)] = close

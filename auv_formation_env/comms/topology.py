@@ -17,6 +17,8 @@ from functools import cached_property
 
 import numpy as np
 
+from ..validation import InputError
+
 
 @dataclass(frozen=True)
 class LinkSet:
@@ -71,7 +73,7 @@ class Topology:
         if self.leader is not None and not (
             isinstance(self.leader, (int, np.integer)) and 0 <= self.leader < len(a)
         ):
-            raise ValueError(f"leader: got {self.leader!r}; allowed: a node index 0..{len(a) - 1}")
+            raise InputError(f"leader: got {self.leader!r}; allowed: a node index 0..{len(a) - 1}")
 
     @property
     def n(self) -> int:
@@ -170,7 +172,7 @@ class Topology:
         rooted = self.directed or self.leader is not None
         what = f"rooted at the leader {root}" if rooted else "connected"
         if cut:
-            raise ValueError(
+            raise InputError(
                 f"topology{f' {self.name!r}' if self.name else ''}: not {what}; nodes {cut} "
                 f"are cut off from node {root}; allowed: a graph in which every node is reached"
             )
@@ -180,26 +182,26 @@ class Topology:
 def validate_adjacency(a: np.ndarray, directed: bool = False) -> None:
     """Raise ``ValueError`` naming the problem: shape, non-finite, negative, diagonal, symmetry."""
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise ValueError(f"adjacency: got shape {a.shape}; allowed: a square (n, n) array")
+        raise InputError(f"adjacency: got shape {a.shape}; allowed: a square (n, n) array")
     if a.shape[0] == 0:
-        raise ValueError("adjacency: got an empty matrix; allowed: at least one node")
+        raise InputError("adjacency: got an empty matrix; allowed: at least one node")
     bad = np.argwhere(~np.isfinite(a))
     if len(bad):
         i, j = bad[0]
-        raise ValueError(f"adjacency: non-finite weight {a[i, j]} at ({i}, {j}); allowed: finite")
+        raise InputError(f"adjacency: non-finite weight {a[i, j]} at ({i}, {j}); allowed: finite")
     bad = np.argwhere(a < 0)
     if len(bad):
         i, j = bad[0]
-        raise ValueError(f"adjacency: negative weight {a[i, j]:g} at ({i}, {j}); allowed: >= 0")
+        raise InputError(f"adjacency: negative weight {a[i, j]:g} at ({i}, {j}); allowed: >= 0")
     diag = np.nonzero(np.diag(a))[0]
     if len(diag):
         k = diag[0]
-        raise ValueError(f"adjacency: self-loop weight {a[k, k]:g} at ({k}, {k}); allowed: a "
+        raise InputError(f"adjacency: self-loop weight {a[k, k]:g} at ({k}, {k}); allowed: a "
                          "zero diagonal")
     if not directed:
         bad = np.argwhere(a != a.T)
         if len(bad):
             i, j = bad[0]
-            raise ValueError(f"adjacency: a[{i}, {j}] = {a[i, j]:g} but a[{j}, {i}] = "
+            raise InputError(f"adjacency: a[{i}, {j}] = {a[i, j]:g} but a[{j}, {i}] = "
                              f"{a[j, i]:g}; allowed: a symmetric matrix for an undirected graph "
                              "(pass directed=True for one-way links)")

@@ -20,6 +20,7 @@ from ..comms.switching import SWITCHING, switching_schedule  # noqa: F401 (re-ex
 from ..comms.topology import Topology
 from ..task.formation import offsets_in_ned
 from ..task.scenario import Scenario, TopologySpec
+from ..validation import InputError
 
 
 @dataclass(frozen=True)
@@ -152,7 +153,7 @@ def check_in_degree(plan: LinkPlan, scenario: Scenario, agent_nodes: np.ndarray,
     if degree.max(initial=0) > k:
         worst = int(agent_nodes[np.argmax(degree)])
         drawn = "" if seed is None else f", drawn by episode seed {seed}"
-        raise ValueError(
+        raise InputError(
             f"neighbour_slots: got {k}; allowed: at least the largest in-degree, "
             f"{int(degree.max())} (node {worst} in graph {plan.name!r}{drawn})")
 
@@ -167,7 +168,7 @@ def check_slots_for_every_draw(scenario: Scenario, agent_nodes: np.ndarray) -> N
         if kind == "proximity":
             needed = n - 1
             if scenario.neighbour_slots < needed and agent_nodes.size:
-                raise ValueError(f"neighbour_slots: got {scenario.neighbour_slots}; allowed: at "
+                raise InputError(f"neighbour_slots: got {scenario.neighbour_slots}; allowed: at "
                                  f"least {needed} (every other node) for proximity links")
             continue
         if KINDS.get(kind).draws:  # only a graph fixed by the scenario is checked once

@@ -24,6 +24,7 @@ from ..dynamics.vehicles import get_vehicle
 from ..registry import Registry
 from ..task import actions as actions_
 from ..task.scenario import Scenario
+from ..validation import InputError
 
 
 def point_attitude(velocity: np.ndarray) -> np.ndarray:
@@ -58,7 +59,7 @@ def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> 
     if not finite.all():
         world, agent = (int(v) for v in np.argwhere(~finite)[0][-2:])
         name = agent_names[agent] if agent_names else f"agent {agent}"
-        raise ValueError(f"action of {name} (world {world}): got "
+        raise InputError(f"action of {name} (world {world}): got "
                          f"{actions[..., agent, :].reshape(-1, 3)[world].tolist()}; allowed: "
                          "finite numbers (out-of-range values are clipped to [-1, 1])")
     return np.clip(actions, -1.0, 1.0)

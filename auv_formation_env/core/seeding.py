@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..validation import InputError
+
 #: Episode seeds are integers in [0, 2**63).
 SEED_LIMIT = 2**63
 
@@ -20,7 +22,7 @@ def check_seed(seed, name: str = "seed") -> int | None:
         return None
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not (
             0 <= int(seed) < SEED_LIMIT):
-        raise ValueError(f"{name}: got {seed!r}; allowed: None or an integer in [0, 2**63)")
+        raise InputError(f"{name}: got {seed!r}; allowed: None or an integer in [0, 2**63)")
     return int(seed)
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..task.scenario import Scenario, scenario_to_dict
+from ..validation import InputError
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
 from .fleet import check_actions
 from .physics import Physics, Snapshot, scenario_max_delay
@@ -60,7 +61,7 @@ class BatchedWorld:
     def __init__(self, scenario: Scenario, batch: int = 1,
                  conditions: Sequence[Scenario] | None = None):
         if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
-            raise ValueError(f"batch: got {batch!r}; allowed: an integer >= 1")
+            raise InputError(f"batch: got {batch!r}; allowed: an integer >= 1")
         self.scenario = scenario
         self.batch = batch
         self.conditions = self._check_conditions(scenario, batch, conditions)
@@ -84,17 +85,17 @@ class BatchedWorld:
             return [scenario] * batch
         conditions = list(conditions)
         if len(conditions) != batch:
-            raise ValueError(f"conditions: got {len(conditions)} scenarios; allowed: one per "
+            raise InputError(f"conditions: got {len(conditions)} scenarios; allowed: one per "
                              f"world ({batch})")
         shared = {k: v for k, v in scenario_to_dict(scenario).items() if k not in CONDITIONS}
         for w, variant in enumerate(conditions):
             if not isinstance(variant, Scenario):
-                raise ValueError(f"conditions[{w}]: got {type(variant).__name__}; allowed: a "
+                raise InputError(f"conditions[{w}]: got {type(variant).__name__}; allowed: a "
                                  "Scenario")
             mine = scenario_to_dict(variant)
             differ = sorted(k for k, v in shared.items() if mine[k] != v)
             if differ:
-                raise ValueError(f"conditions[{w}]: differs from the batch's scenario in "
+                raise InputError(f"conditions[{w}]: differs from the batch's scenario in "
                                  f"{', '.join(differ)}; allowed: only {', '.join(CONDITIONS)}")
         return conditions
 
@@ -118,7 +119,7 @@ class BatchedWorld:
         rows = np.nonzero(worlds)[0] if worlds.dtype == bool else worlds.astype(np.int64)
         seeds = [check_seed(s, "seeds") for s in seeds]
         if len(seeds) != len(rows) or any(s is None for s in seeds):
-            raise ValueError(f"seeds: got {len(seeds)}; allowed: one integer seed in [0, "
+            raise InputError(f"seeds: got {len(seeds)}; allowed: one integer seed in [0, "
                              f"{SEED_LIMIT}) per world reset ({len(rows)})")
         if len(rows) == 0:
             return self.observation
@@ -149,9 +150,9 @@ class BatchedWorld:
         expected = (self.batch, self.n_agents, 3)
         actions = np.asarray(actions)
         if actions.shape != expected:
-            raise ValueError(f"actions: got shape {actions.shape}; allowed: {expected}")
+            raise InputError(f"actions: got shape {actions.shape}; allowed: {expected}")
         if actions.dtype.kind not in "biuf":
-            raise ValueError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
+            raise InputError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
         actions = check_actions(actions, agent_names)
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..validation import InputError
 from .fossen6dof import STATE, Fossen6DofParams
 from .frames import quaternion_pitch, wrap_angle
 from .layout import Layout
@@ -83,10 +84,10 @@ class AutopilotGains:
         for f in fields(self):
             value = getattr(self, f.name)
             if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{f.name}: got {value!r}; allowed: a finite number >= 0")
+                raise InputError(f"{f.name}: got {value!r}; allowed: a finite number >= 0")
         for name in ("nominal_speed", "min_schedule_speed", "max_pitch_deg"):
             if getattr(self, name) <= 0:
-                raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: > 0")
+                raise InputError(f"{name}: got {getattr(self, name)!r}; allowed: > 0")
 
 
 def steady_rpm(params: Fossen6DofParams, speed: np.ndarray) -> np.ndarray:

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
 from .integrate import POSITION_BOUND, SPEED_BOUND, check_finite
 
 #: Speed that scales the tanh nonlinearity (m/s); a choice, the paper gives no f_i.
@@ -50,7 +51,7 @@ def check_state_delay(state_delay, step: float) -> np.ndarray:
     delay = np.asarray(state_delay, dtype=float)
     lag = np.rint(delay / step)
     if np.any(lag < 1) or np.any(np.abs(lag * step - delay) > 1e-9 * np.maximum(delay, 1)):
-        raise ValueError(f"state_delay: got {delay.tolist()} s; allowed: whole multiples "
+        raise InputError(f"state_delay: got {delay.tolist()} s; allowed: whole multiples "
                          f"(>= 1) of the integration step dt / substeps = {step:g} s")
     return lag.astype(int)
 

@@ -38,6 +38,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..validation import InputError
 from .frames import quaternion_from_euler, quaternion_to_euler
 from .integrate import POSITION_BOUND, RATE_BOUND, SPEED_BOUND
 from .layout import Layout
@@ -132,14 +133,14 @@ class Fossen6DofParams:
     ) -> Fossen6DofParams:
         """Stack the coefficients of one spec per agent; ``current`` is NED (m/s)."""
         if len(specs) == 0:
-            raise ValueError("specs: got an empty list; allowed: one TorpedoSpec per agent")
+            raise InputError("specs: got an empty list; allowed: one TorpedoSpec per agent")
         co = [derive_coefficients(s) for s in specs]
         stack = lambda name: np.array([getattr(c, name) for c in co], dtype=float)  # noqa: E731
         mrb = np.ascontiguousarray(np.moveaxis(stack("rigid_body_mass"), 0, -1))
         minv = np.ascontiguousarray(np.moveaxis(stack("mass_matrix_inverse"), 0, -1))
         current = np.asarray(current, dtype=float)
         if current.shape[-1:] != (3,) or not np.all(np.isfinite(current)):
-            raise ValueError(f"current: got {current.tolist()}; allowed: finite (..., 3) NED m/s")
+            raise InputError(f"current: got {current.tolist()}; allowed: finite (..., 3) NED m/s")
         return cls(
             names=tuple(s.name for s in specs),
             mass=stack("mass"),

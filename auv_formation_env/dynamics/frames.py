@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..validation import InputError
+
 #: Below this |cos(theta)| the Euler-rate matrix J2 is refused (pitch within ~1e-7 deg of +-90 deg).
 GIMBAL_LOCK_COS_TOL = 1e-9
 
@@ -39,7 +41,7 @@ def euler_rate_matrix(phi: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """
     cth = np.cos(theta)
     if np.any(np.abs(cth) < GIMBAL_LOCK_COS_TOL):
-        raise ValueError(
+        raise InputError(
             "theta: Euler-rate matrix J2 is singular at pitch +-90 deg (|cos(theta)| < "
             f"{GIMBAL_LOCK_COS_TOL}); use the quaternion kinematics instead"
         )

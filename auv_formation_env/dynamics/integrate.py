@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from ..validation import InputError
+
 Derivative = Callable[[np.ndarray, Any, Any], np.ndarray]
 Projection = Callable[[np.ndarray], np.ndarray]
 
@@ -57,9 +59,9 @@ def rk4_step(
             silent.
     """
     if not dt > 0:
-        raise ValueError(f"dt: got {dt!r}; allowed: a finite number > 0 (seconds)")
+        raise InputError(f"dt: got {dt!r}; allowed: a finite number > 0 (seconds)")
     if int(substeps) != substeps or substeps < 1:
-        raise ValueError(f"substeps: got {substeps!r}; allowed: an integer >= 1")
+        raise InputError(f"substeps: got {substeps!r}; allowed: an integer >= 1")
     h = dt / substeps
     x = state
     for _ in range(int(substeps)):

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
 from .integrate import ANGLE_BOUND, POSITION_BOUND, RATE_BOUND, SPEED_BOUND
 from .layout import Layout
 
@@ -71,17 +72,17 @@ class KinematicParams:
         for name in ("lambda_v", "lambda_r", "lambda_z", "hand_distance"):
             value = np.asarray(getattr(self, name), dtype=float)
             if not np.all(np.isfinite(value)) or np.any(value <= 0):
-                raise ValueError(f"{name}: got {value.tolist()}; allowed: finite values > 0")
+                raise InputError(f"{name}: got {value.tolist()}; allowed: finite values > 0")
             object.__setattr__(self, name, value)
         for name in ("max_speed", "max_yaw_rate", "max_heave_rate"):
             value = np.asarray(getattr(self, name), dtype=float)
             if np.any(np.isnan(value)) or np.any(value <= 0):
-                raise ValueError(f"{name}: got {value.tolist()}; allowed: values > 0 (inf for "
+                raise InputError(f"{name}: got {value.tolist()}; allowed: values > 0 (inf for "
                                  "no limit)")
             object.__setattr__(self, name, value)
         low = np.asarray(self.min_speed, dtype=float)
         if np.any(np.isnan(low)) or np.any(low >= self.max_speed):
-            raise ValueError(f"min_speed: got {low.tolist()}; allowed: below max_speed "
+            raise InputError(f"min_speed: got {low.tolist()}; allowed: below max_speed "
                              f"({self.max_speed.tolist()}), -inf for no limit")
         object.__setattr__(self, "min_speed", low)
 

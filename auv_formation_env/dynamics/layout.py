@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..validation import InputError
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -23,11 +25,11 @@ class Layout:
 
     def __post_init__(self) -> None:
         if len(set(self.fields)) != len(self.fields):
-            raise ValueError(f"fields: duplicate names in {self.fields}")
+            raise InputError(f"fields: duplicate names in {self.fields}")
         for name, members in self.groups.items():
             idx = [self.index(m) for m in members]
             if idx != list(range(idx[0], idx[0] + len(idx))):
-                raise ValueError(f"groups[{name!r}]: members {members} are not consecutive")
+                raise InputError(f"groups[{name!r}]: members {members} are not consecutive")
 
     @property
     def size(self) -> int:

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
 from . import fossen6dof
 from .autopilot import (
     SETPOINT,
@@ -46,21 +47,21 @@ def validate_maneuver(
               ("duration", duration), ("dt", dt))
     for name, value in checks:
         if not math.isfinite(value):
-            raise ValueError(f"{name}: got {value!r}; allowed: a finite number")
+            raise InputError(f"{name}: got {value!r}; allowed: a finite number")
     if not 0 <= rpm <= spec.propeller.max_rpm:
-        raise ValueError(f"rpm: got {rpm:g}; allowed: 0 to {spec.propeller.max_rpm:g} for "
+        raise InputError(f"rpm: got {rpm:g}; allowed: 0 to {spec.propeller.max_rpm:g} for "
                          f"{spec.name}")
     for name, value, limit in (("rudder", rudder_deg, spec.rudder.max_angle_deg),
                                ("stern", stern_deg, spec.stern.max_angle_deg)):
         if abs(value) > limit:
-            raise ValueError(f"{name}: got {value:g} deg; allowed: -{limit:g} to {limit:g} deg "
+            raise InputError(f"{name}: got {value:g} deg; allowed: -{limit:g} to {limit:g} deg "
                              f"for {spec.name}")
     if not duration > 0:
-        raise ValueError(f"duration: got {duration:g} s; allowed: > 0 s")
+        raise InputError(f"duration: got {duration:g} s; allowed: > 0 s")
     if not 0 < dt <= 1.0:
-        raise ValueError(f"dt: got {dt:g} s; allowed: 0 < dt <= 1 s")
+        raise InputError(f"dt: got {dt:g} s; allowed: 0 < dt <= 1 s")
     if duration / dt > 5_000_000:
-        raise ValueError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
+        raise InputError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
 
 
 #: Most memory (bytes) the time series of a batch of manoeuvres may take: the states and the
@@ -80,7 +81,7 @@ def validate_current(current_ned: tuple[float, float, float]) -> None:
     if len(values) != 3 or not all(math.isfinite(v) for v in values) or (
         math.hypot(*values) > MAX_CURRENT
     ):
-        raise ValueError(f"current: got {current_ned!r} m/s (north, east, down); allowed: a "
+        raise InputError(f"current: got {current_ned!r} m/s (north, east, down); allowed: a "
                          f"finite current of speed at most {MAX_CURRENT:g} m/s")
 
 
@@ -124,7 +125,7 @@ def validate_maneuvers(
     per_sample = len(cases) * (fossen6dof.STATE.size + len(MANEUVER_COLUMNS)) * 8
     if samples * per_sample > MAX_SERIES_BYTES:
         most = (MAX_SERIES_BYTES // per_sample - 1) * dt
-        raise ValueError(f"duration: got {duration:g} s at dt {dt:g} s: {samples} samples of "
+        raise InputError(f"duration: got {duration:g} s at dt {dt:g} s: {samples} samples of "
                          f"{len(cases)} manoeuvre{'s' if len(cases) > 1 else ''} need "
                          f"{samples * per_sample / 2**30:.1f} GiB; allowed: at most "
                          f"{MAX_SERIES_BYTES / 2**30:g} GiB (a duration under {most:.0f} s at "
@@ -243,9 +244,9 @@ def step_responses(
     one batch (the loops do not interact), so five tests cost about one."""
     for loop in loops:
         if loop not in STEP_TESTS:
-            raise ValueError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
+            raise InputError(f"loop: got {loop!r}; allowed: {', '.join(STEP_TESTS)}")
     if not (math.isfinite(duration) and dt <= duration <= MAX_STEP_DURATION):
-        raise ValueError(f"duration: got {duration:g} s; allowed: {dt:g} to "
+        raise InputError(f"duration: got {duration:g} s; allowed: {dt:g} to "
                          f"{MAX_STEP_DURATION:g} s (at least one step of {dt:g} s)")
     gains = gains or AutopilotGains()
     n = len(loops)

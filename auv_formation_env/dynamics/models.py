@@ -2,8 +2,8 @@
 
 Each model owns its parameter section (the scenario's ``[vehicle]`` table): a frozen dataclass
 whose fields are that model's numbers. The fleet that integrates a model registers under the same
-name in ``core.fleet.FLEETS``; this table sits below the task layer so a scenario can check its model
-and parameters without importing the fleets.
+name in ``core.fleet.FLEETS``; this table sits below the task layer so a scenario can check its
+model and parameters without importing the fleets.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ..registry import Registry
-from ..validation import is_number
+from ..validation import InputError, is_number
 from .delayed_nonlinear import check_state_delay
 from .vehicles import VEHICLES
 
@@ -31,12 +31,12 @@ def _per_follower_tuple(name: str, values: Any) -> Any:
 def check_per_follower(name: str, values: Any, n: int) -> None:
     """One value > 0, or one per follower (``n``)."""
     if not isinstance(values, tuple):
-        raise ValueError(f"{name}: got {values!r}; allowed: a number > 0 or a list of one per "
+        raise InputError(f"{name}: got {values!r}; allowed: a number > 0 or a list of one per "
                          f"follower ({n})")
     if len(values) not in (1, n) or not all(
         is_number(v) and math.isfinite(v) and v > 0 for v in values
     ):
-        raise ValueError(f"{name}: got {values!r}; allowed: one value > 0 or one per follower "
+        raise InputError(f"{name}: got {values!r}; allowed: one value > 0 or one per follower "
                          f"({n})")
 
 
@@ -98,7 +98,7 @@ class DelayedNonlinearParameters(Parameters):
         for name in ("nonlinear_gain", "delayed_nonlinear_gain"):
             value = getattr(self, name)
             if not (is_number(value) and math.isfinite(value)):
-                raise ValueError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
+                raise InputError(f"{name}: got {value!r}; allowed: a finite number (m/s^2)")
         check_state_delay(self.state_delay, step)
 
 
@@ -116,7 +116,7 @@ class Fossen6DofParameters(Parameters):
     def check(self, n_followers: int, step: float) -> None:
         unknown = [v for v in self.vehicles if v not in VEHICLES]
         if not self.vehicles or unknown or isinstance(self.vehicles, str):
-            raise ValueError(f"vehicles: got {self.vehicles!r}; allowed: names from "
+            raise InputError(f"vehicles: got {self.vehicles!r}; allowed: names from "
                              f"{', '.join(sorted(VEHICLES))}")
 
 

@@ -28,6 +28,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from ..task.observation import OWN_FIELDS, SLOT_FIELDS, ObservationLayout
+from ..validation import InputError
 
 #: Scaled values are clamped to this magnitude (a follower 100 m off its slot reads like 50 m).
 CLAMP = 10.0
@@ -55,7 +56,7 @@ def _scale_vector(spec, scales: dict[str, float]) -> np.ndarray:
     the observation layout cannot slip through unscaled."""
     missing = [name for name, _ in spec if name not in scales]
     if missing:
-        raise ValueError(f"extractor scales: no scale for fields {missing}; allowed: the fields "
+        raise InputError(f"extractor scales: no scale for fields {missing}; allowed: the fields "
                          f"of ObservationLayout, {[name for name, _ in spec]}")
     return np.concatenate([np.full(size, scales[name]) for name, size in spec])
 
@@ -65,7 +66,7 @@ def slots_of(length: int) -> ObservationLayout:
     probe = ObservationLayout(0)
     k, rest = divmod(length - probe.own_size, probe.slot_size)
     if rest or k < 0:
-        raise ValueError(f"observation: got length {length}; allowed: {probe.own_size} + "
+        raise InputError(f"observation: got length {length}; allowed: {probe.own_size} + "
                          f"{probe.slot_size} K for K = 0, 1, 2, ...")
     return ObservationLayout(k)
 

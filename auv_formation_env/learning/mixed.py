@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from ..validation import InputError
 from ..vector import OneObjectVecEnv
 from .extractor import slots_of
 
@@ -21,7 +22,7 @@ def pad_slots(observation: np.ndarray, slots: int) -> np.ndarray:
     layout = slots_of(observation.shape[-1])
     extra = slots - layout.slots
     if extra < 0:
-        raise ValueError(f"slots: got {slots}; allowed: at least the observation's K, "
+        raise InputError(f"slots: got {slots}; allowed: at least the observation's K, "
                          f"{layout.slots}")
     if extra == 0:
         return observation
@@ -34,7 +35,7 @@ class MixedVecEnv(OneObjectVecEnv):
 
     def __init__(self, parts: list[VecEnv]):
         if not parts:
-            raise ValueError("parts: got none; allowed: one or more VecEnvs")
+            raise InputError("parts: got none; allowed: one or more VecEnvs")
         self.parts = parts
         self.slots = max(slots_of(p.observation_space.shape[-1]).slots for p in parts)
         size = slots_of(parts[0].observation_space.shape[-1]).own_size + \

@@ -14,6 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..registry import Registry
+from ..validation import InputError
 
 
 @runtime_checkable
@@ -106,11 +107,11 @@ def formation_offsets(
     """Offsets ``(n, 3)`` of ``n`` followers for a registered shape (leader frame, metres)."""
     build = SHAPES.get(shape)
     if not (isinstance(n, (int, np.integer)) and n >= 1):
-        raise ValueError(f"formation: n must be an integer >= 1, got {n!r}")
+        raise InputError(f"formation: n must be an integer >= 1, got {n!r}")
     if not (np.isfinite(spacing) and spacing > 0):
-        raise ValueError(f"formation.spacing: got {spacing!r}; allowed: a finite number > 0 (m)")
+        raise InputError(f"formation.spacing: got {spacing!r}; allowed: a finite number > 0 (m)")
     if not np.isfinite(depth_spacing):
-        raise ValueError(f"formation.depth_spacing: got {depth_spacing!r}; allowed: finite (m)")
+        raise InputError(f"formation.depth_spacing: got {depth_spacing!r}; allowed: finite (m)")
     return build(int(n), spacing, depth_spacing)
 
 

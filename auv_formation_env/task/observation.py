@@ -48,6 +48,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
+
 OWN_FIELDS = (
     ("own_velocity", 3),
     ("own_depth", 1),
@@ -124,7 +126,7 @@ class ObservationLayout:
         lose their last axis."""
         obs = np.asarray(observation)
         if obs.shape[-1] != self.size:
-            raise ValueError(f"observation: got length {obs.shape[-1]}; allowed: {self.size} "
+            raise InputError(f"observation: got length {obs.shape[-1]}; allowed: {self.size} "
                              f"(K = {self.slots})")
         fields = {name: obs[..., sl] if sl.stop - sl.start > 1 else obs[..., sl.start]
                   for name, sl in self.own.items()}

@@ -12,6 +12,7 @@ from ..dynamics.models import (
     Fossen6DofParameters,
     KinematicParameters,
 )
+from ..validation import InputError
 from .reference import ReferencePath
 from .scenario_spec import Scenario
 from .sections import FormationSpec, Randomisation, TopologySpec
@@ -166,5 +167,5 @@ def get_scenario(name: str | Scenario, **overrides: Any) -> Scenario:
         try:
             base = PRESETS[name]
         except KeyError:
-            raise ValueError(f"scenario: got {name!r}; allowed: {', '.join(PRESETS)}") from None
+            raise InputError(f"scenario: got {name!r}; allowed: {', '.join(PRESETS)}") from None
     return base.with_overrides(**overrides) if overrides else base

@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..registry import Registry
+from ..validation import InputError
 
 
 @runtime_checkable
@@ -63,14 +64,14 @@ class ReferencePath:
         for name in ("speed", "radius", "leg", "spacing"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"reference.{name}: got {value!r}; allowed: a finite number > 0")
+                raise InputError(f"reference.{name}: got {value!r}; allowed: a finite number > 0")
         for name in ("heading_deg", "depth_rate"):
             if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"reference.{name}: got {getattr(self, name)!r}; allowed: finite")
+                raise InputError(f"reference.{name}: got {getattr(self, name)!r}; allowed: finite")
         if self.kind == "waypoints":
             wp = np.asarray(self.waypoints, dtype=float)
             if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) < 1 or not np.all(np.isfinite(wp)):
-                raise ValueError(f"reference.waypoints: got {self.waypoints!r}; allowed: a "
+                raise InputError(f"reference.waypoints: got {self.waypoints!r}; allowed: a "
                                  "non-empty list of finite (north, east, down) triples")
 
     def evaluate(self, t: float, batch: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

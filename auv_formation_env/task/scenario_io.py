@@ -22,6 +22,7 @@ import numpy as np
 from ..comms.delay import DELAYS, LOSSES
 from ..dynamics.models import MODELS, parameter_names
 from ..util.atomic import atomic_write_text
+from ..validation import InputError
 from .reference import ReferencePath
 from .scenario_spec import Scenario
 from .sections import (
@@ -64,7 +65,7 @@ def migrate_flat_vehicle_keys(data: dict) -> dict:
         owner = next(m for _, m in MODELS.items() if key in parameter_names(m.name))
         default = next(f.default for f in fields(owner.parameters) if f.name == key)
         if not _same_value(value, default):
-            raise ValueError(f"{key}: got {value!r} with model {model!r}; allowed: the "
+            raise InputError(f"{key}: got {value!r} with model {model!r}; allowed: the "
                              f"parameters of model {model!r} ({', '.join(own) or 'none'}); "
                              f"{key} belongs to model {owner.name!r}")
     out["vehicle"] = table
@@ -101,11 +102,11 @@ def merge(base: dict, overrides: dict) -> dict:
 
 def _build(cls, data: dict, where: str):
     if not isinstance(data, dict):
-        raise ValueError(f"{where}: got {data!r}; allowed: a table of keys")
+        raise InputError(f"{where}: got {data!r}; allowed: a table of keys")
     allowed = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(allowed))
     if unknown:
-        raise ValueError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
+        raise InputError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
                          f"{', '.join(unknown)}; allowed: {', '.join(allowed)}")
     kwargs = {}
     for key, value in data.items():
@@ -171,5 +172,5 @@ def load_toml(path: str | Path) -> Scenario:
         try:
             data = tomllib.load(handle)
         except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{path}: not valid TOML: {exc}") from None
+            raise InputError(f"{path}: not valid TOML: {exc}") from None
     return scenario_from_dict(data)

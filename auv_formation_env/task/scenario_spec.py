@@ -17,7 +17,7 @@ import numpy as np
 from ..comms.delay import DELAYS, LOSSES, DelayModel, LossModel, NoDelay, NoLoss
 from ..comms.generators import MAX_NODES
 from ..dynamics.models import ACTION_LEVELS, MODELS, Parameters
-from ..validation import choice, integer, is_number, nonneg, positive
+from ..validation import InputError, choice, integer, is_number, nonneg, positive
 from .reference import ReferencePath
 from .sections import FormationSpec, Randomisation, RewardWeights, TopologySpec
 
@@ -134,12 +134,12 @@ class Scenario:
         if self.vehicle is None:
             object.__setattr__(self, "vehicle", parameters())
         if type(self.vehicle) is not parameters:
-            raise ValueError(f"scenario.vehicle: got {self.vehicle!r} with model {self.model!r}; "
+            raise InputError(f"scenario.vehicle: got {self.vehicle!r} with model {self.model!r}; "
                              f"allowed: a {parameters.__name__} (the model's parameters)")
         choice("scenario", "limits", self.limits, LIMITS)
         if self.action_level not in MODELS.get(self.model).action_levels:
             takers = [n for n, m in MODELS.items() if self.action_level in m.action_levels]
-            raise ValueError(f"action_level: got {self.action_level!r} with model "
+            raise InputError(f"action_level: got {self.action_level!r} with model "
                              f"{self.model!r}; allowed: {self.action_level} only with "
                              f"{', '.join(takers)}")
         for name in ("dt", "duration", "max_acceleration", "max_speed", "max_yaw_rate_deg",
@@ -149,21 +149,21 @@ class Scenario:
         for name in ("leader_spread", "follower_spread", "initial_speed"):
             nonneg("scenario", name, getattr(self, name))
         if not (is_number(self.initial_depth) and math.isfinite(self.initial_depth)):
-            raise ValueError(f"initial_depth: got {self.initial_depth!r}; allowed: finite (m)")
+            raise InputError(f"initial_depth: got {self.initial_depth!r}; allowed: finite (m)")
         object.__setattr__(self, "substeps",
                            integer("scenario", "substeps", self.substeps, 1, 100))
         if self.dt > self.duration:
-            raise ValueError(f"scenario.dt: got {self.dt:g} s with duration {self.duration:g} s; "
+            raise InputError(f"scenario.dt: got {self.dt:g} s with duration {self.duration:g} s; "
                              "allowed: dt <= duration (an episode of at least one step)")
         if self.duration / self.dt > MAX_STEPS:
-            raise ValueError(f"scenario.duration: got {self.duration:g} s at dt {self.dt:g} s, "
+            raise InputError(f"scenario.duration: got {self.duration:g} s at dt {self.dt:g} s, "
                              f"{self.duration / self.dt:.3g} steps; allowed: at most "
                              f"{MAX_STEPS:.0e} steps (duration / dt)")
         # A slot holds one in-link, and a follower hears at most the n_followers other nodes.
         k = self.neighbour_slots
         if not (isinstance(k, (int, np.integer)) and not isinstance(k, (bool, np.bool_))
                 and 1 <= k <= self.n_followers):
-            raise ValueError(f"scenario.neighbour_slots: got {k!r}; allowed: an integer in "
+            raise InputError(f"scenario.neighbour_slots: got {k!r}; allowed: an integer in "
                              f"1..{self.n_followers} (a follower hears at most the "
                              f"n_followers = {self.n_followers} other nodes)")
         object.__setattr__(self, "neighbour_slots", int(k))
@@ -172,22 +172,22 @@ class Scenario:
         choice("scenario", "initial_layout", self.initial_layout, ("uniform", "around_slots"))
         choice("scenario", "leader", self.leader, ("virtual", "agent"))
         if not isinstance(self.terminate_on_collision, bool):
-            raise ValueError(f"terminate_on_collision: got {self.terminate_on_collision!r}; "
+            raise InputError(f"terminate_on_collision: got {self.terminate_on_collision!r}; "
                              "allowed: true or false")
         if self.period is not None:
             positive("scenario", "period", self.period)
         if self.topology.kind == "hybrid" and (
             self.topology.clusters * self.topology.cluster_size != self.n_followers
         ):
-            raise ValueError(
+            raise InputError(
                 f"topology.clusters * topology.cluster_size: got {self.topology.clusters} * "
                 f"{self.topology.cluster_size}; allowed: equal to n_followers "
                 f"({self.n_followers})")
         if self.formation.offsets and len(self.formation.offsets) != self.n_followers:
-            raise ValueError(f"formation.offsets: got {len(self.formation.offsets)} slots; "
+            raise InputError(f"formation.offsets: got {len(self.formation.offsets)} slots; "
                              f"allowed: one per follower ({self.n_followers})")
         if self.topology.kind == "paper" and self.n_followers != 4:
-            raise ValueError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
+            raise InputError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
                              f"{self.n_followers}; allowed: 4")
         _check_channel_memory(self)
 
@@ -198,7 +198,7 @@ class Scenario:
             value = getattr(self, name)
             kind = getattr(value, "kind", None)
             if kind not in registry or not isinstance(value, registry.get(kind)):
-                raise ValueError(f"scenario.{name}: got {value!r}; allowed: a registered "
+                raise InputError(f"scenario.{name}: got {value!r}; allowed: a registered "
                                  f"{name} model ({', '.join(registry)})")
 
     @property
@@ -277,7 +277,7 @@ def _check_channel_memory(scenario: Scenario) -> None:
     limit = f"{CHANNEL_MEMORY_LIMIT / 2**30:g} GiB"
     most_ticks = CHANNEL_MEMORY_LIMIT // per_tick - 1  # the longest kept history that fits
     if most_ticks < 1:
-        raise ValueError(
+        raise InputError(
             f"scenario.neighbour_slots: got {scenario.neighbour_slots} with n_followers "
             f"{scenario.n_followers}: the channel would need {gib:.1f} GiB per world; allowed: "
             f"at most {limit} (fewer slots or followers)")
@@ -285,11 +285,11 @@ def _check_channel_memory(scenario: Scenario) -> None:
     if delay_ticks < scenario.max_steps:
         name, value = _delay_field(scenario)
         unit = "m" if name == "delay.max_range" else "s"
-        raise ValueError(
+        raise InputError(
             f"{name}: got {value:g} {unit}: a delay bound of {scenario.max_delay:g} s keeps "
             f"{ticks} ticks of {scenario.dt:g} s in the channel, {gib:.1f} GiB per world; "
             f"allowed: at most {limit} (a delay bound under {most_ticks * scenario.dt:g} s here)")
-    raise ValueError(
+    raise InputError(
         f"scenario.duration: got {scenario.duration:g} s: with a delay bound of "
         f"{scenario.max_delay:g} s the channel keeps {ticks} ticks of {scenario.dt:g} s, "
         f"{gib:.1f} GiB per world; allowed: at most {limit} (a duration or a delay "

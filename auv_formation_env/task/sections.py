@@ -16,7 +16,7 @@ from ..comms.delay import DELAYS, LOSSES, drawable
 from ..comms.generators import KINDS as TOPOLOGY_KINDS
 from ..comms.switching import SWITCHING
 from ..registry import Registry
-from ..validation import choice, integer, nonneg, positive
+from ..validation import InputError, choice, integer, nonneg, positive
 from .formation import SHAPES, formation_offsets
 
 
@@ -57,14 +57,14 @@ class TopologySpec:
         for kind in self.switching_pool:
             choice("topology", "switching_pool", kind, TOPOLOGY_KINDS)
         if self.switching == "random" and self.kind == "proximity":
-            raise ValueError("topology.switching: got 'random' with kind 'proximity'; allowed: "
+            raise InputError("topology.switching: got 'random' with kind 'proximity'; allowed: "
                              "'none' (proximity links already change with the positions)")
         positive("topology", "comm_range", self.comm_range)
         positive("topology", "mean_dwell", self.mean_dwell)
         for name in ("k", "clusters", "cluster_size"):
             object.__setattr__(self, name, integer("topology", name, getattr(self, name), 1))
         if isinstance(self.p, (bool, np.bool_)):
-            raise ValueError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
+            raise InputError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
                              "(0, 1]")
 
 
@@ -88,12 +88,12 @@ class FormationSpec:
         choice("formation", "shape", self.shape, SHAPES)
         positive("formation", "spacing", self.spacing)
         if not math.isfinite(self.depth_spacing):
-            raise ValueError(f"formation.depth_spacing: got {self.depth_spacing!r}; allowed: "
+            raise InputError(f"formation.depth_spacing: got {self.depth_spacing!r}; allowed: "
                              "a finite number (m)")
         if self.offsets:
             arr = np.asarray(self.offsets, dtype=float)
             if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
-                raise ValueError(f"formation.offsets: got {self.offsets!r}; allowed: finite "
+                raise InputError(f"formation.offsets: got {self.offsets!r}; allowed: finite "
                                  "(ahead, starboard, down) triples, one per follower")
 
 
@@ -155,13 +155,13 @@ class Randomisation:
         for kind in self.loss_kinds:
             choice("randomisation", "loss_kinds", kind, drawable(LOSSES, "with_mean"))
         if self.loss_kinds and self.loss_range[1] >= 1.0:
-            raise ValueError(f"randomisation.loss_range: got {self.loss_range}; allowed: high < 1 "
+            raise InputError(f"randomisation.loss_range: got {self.loss_range}; allowed: high < 1 "
                              "with loss_kinds (a bursty channel that never recovers has no rate)")
         for name, bounds, top in (("tau_range", self.tau_range, math.inf),
                                   ("loss_range", self.loss_range, 1.0)):
             lo, hi = bounds
             if not (0 <= lo <= hi <= top and math.isfinite(hi)):
-                raise ValueError(f"randomisation.{name}: got {bounds}; allowed: 0 <= low <= "
+                raise InputError(f"randomisation.{name}: got {bounds}; allowed: 0 <= low <= "
                                  f"high{' <= 1' if top == 1.0 else ''}")
 
     @property
@@ -178,7 +178,7 @@ def build_registered(registry: Registry, data, where: str):
     ``save_toml`` wrote for it), and refused otherwise, naming the kind it belongs to.
     """
     if not isinstance(data, dict):
-        raise ValueError(f"{where}: got {data!r}; allowed: a table of keys")
+        raise InputError(f"{where}: got {data!r}; allowed: a table of keys")
     cls = registry.get(data.get("kind", "none"))
     own = {f.name for f in fields(cls)}
     kwargs = {}
@@ -186,7 +186,7 @@ def build_registered(registry: Registry, data, where: str):
         if key == "kind":
             continue
         if isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"{where}.{key}: got {value!r}; allowed: a number")
+            raise InputError(f"{where}.{key}: got {value!r}; allowed: a number")
         if key in own:
             kwargs[key] = tuple(value) if isinstance(value, list) else value
             continue
@@ -194,10 +194,10 @@ def build_registered(registry: Registry, data, where: str):
         if owner is None:
             allowed = ", ".join(sorted(set().union(*(
                 {f.name for f in fields(c)} for _, c in registry.items())) | {"kind"}))
-            raise ValueError(f"{where}: unknown key {key}; allowed: {allowed}")
+            raise InputError(f"{where}: unknown key {key}; allowed: {allowed}")
         kind, default = owner
         if value != default:
-            raise ValueError(f"{where}.{key}: got {value!r} with kind {cls.kind!r}; allowed: "
+            raise InputError(f"{where}.{key}: got {value!r} with kind {cls.kind!r}; allowed: "
                              f"the keys of kind {cls.kind!r} ({', '.join(sorted(own)) or 'none'})"
                              f"; {key} belongs to kind {kind!r}")
     return cls(**kwargs)

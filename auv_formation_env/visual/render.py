@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..validation import InputError
+
 
 def _plt(mode: str = "rgb_array"):
     """pyplot with a backend for the mode: off-screen (Agg) for frames, matplotlib's own choice of
@@ -152,7 +154,7 @@ def write_episode(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> 
 
     path = Path(path)
     if not frames:
-        raise ValueError("frames: got none; allowed: at least one RGB frame")
+        raise InputError("frames: got none; allowed: at least one RGB frame")
     if path.suffix.lower() == ".gif":
         import io
 
@@ -169,7 +171,7 @@ def write_episode(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> 
         from matplotlib.animation import FFMpegWriter
 
         if not FFMpegWriter.isAvailable():
-            raise ValueError("path: MP4 needs ffmpeg on PATH; allowed: a .gif path instead")
+            raise InputError("path: MP4 needs ffmpeg on PATH; allowed: a .gif path instead")
         fig, ax = plt.subplots()
         ax.axis("off")
         image = ax.imshow(frames[0])
@@ -180,4 +182,4 @@ def write_episode(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> 
                 writer.grab_frame()
         plt.close(fig)
         return
-    raise ValueError(f"path: got {path.suffix!r}; allowed: .gif or .mp4")
+    raise InputError(f"path: got {path.suffix!r}; allowed: .gif or .mp4")

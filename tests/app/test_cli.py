@@ -173,3 +173,22 @@ def test_simulate_takes_a_toml_scenario_and_an_action_level(capsys, tmp_path):
     assert code == 0 and json.loads(out)["scenario"] == "remus-hybrid"
     code, _, err = run_cli(capsys, "simulate", "--action-level", "actuator")
     assert code == 2 and "actuator only with fossen6dof" in err
+
+
+def test_bad_input_exits_2_but_a_bug_keeps_its_traceback(monkeypatch, capsys):
+    from auv_formation_env.app.cli import parser
+    from auv_formation_env.validation import InputError
+
+    def bug(args):
+        raise ValueError("shapes (3,) and (4,) not aligned")  # what a numpy bug raises
+
+    monkeypatch.setattr(parser, "cmd_topology", bug)
+    with pytest.raises(ValueError, match="not aligned"):
+        main(["topology", "--kind", "ring", "--n", "4"])
+
+    def bad_input(args):
+        raise InputError("n: got -1; allowed: at least 2")
+
+    monkeypatch.setattr(parser, "cmd_topology", bad_input)
+    assert main(["topology", "--kind", "ring", "--n", "4"]) == 2
+    assert capsys.readouterr().err.strip() == "auv-formation: error: n: got -1; allowed: at least 2"

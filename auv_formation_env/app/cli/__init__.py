@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
+from ...validation import InputError
 from .common import CliError
 from .parser import build_parser
 
@@ -25,7 +26,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    except (ValueError, OSError) as exc:
+    except (InputError, OSError) as exc:  # bad input; any other error is a bug: its traceback
         print(f"auv-formation: error: {exc}", file=sys.stderr)
         return 2
     except MemoryError:  # a size no check foresaw: still one line, not a traceback

@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from ...validation import InputError
 from .common import CliError, check_output_file
 
 
@@ -19,7 +20,7 @@ def _load_adjacency(path: str):
     try:
         a = np.loadtxt(path, delimiter="," if path.endswith(".csv") else None, ndmin=2)
     except (OSError, ValueError) as exc:
-        raise ValueError(f"adjacency file {path!r}: {exc}") from None
+        raise InputError(f"adjacency file {path!r}: {exc}") from None
     return Topology(a, directed=not np.array_equal(a, a.T), leader=0, name=Path(path).stem)
 
 

@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+from ...validation import InputError
+
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ..evaluation import Sweep, evaluate
@@ -16,7 +18,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     try:
         defaults = Sweep()
         if args.seeds is not None and args.seeds < 1:
-            raise ValueError(f"seeds: got {args.seeds}; allowed: --seeds N with N >= 1 "
+            raise InputError(f"seeds: got {args.seeds}; allowed: --seeds N with N >= 1 "
                              "(seeds 0..N-1), or --seed-list")
         if args.seed_list is not None:
             seeds = tuple(args.seed_list)

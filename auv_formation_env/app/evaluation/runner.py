@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ...util.atomic import atomic_write_text
+from ...validation import InputError
 from .report import write_report
 from .store import prior_rows, read_rows, row_line, sweep_manifest, write_rows
 from .sweep import (
@@ -95,7 +96,7 @@ def run_unit(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
     from ..simulation import run_episodes
 
     if len({unit_key(job) for job in jobs}) > 1:
-        raise ValueError(f"jobs: got jobs of {len({unit_key(j) for j in jobs})} policy and "
+        raise InputError(f"jobs: got jobs of {len({unit_key(j) for j in jobs})} policy and "
                          "scenario pairs; allowed: the jobs of one (see units())")
     built: dict[tuple, object] = {}
     scenarios = []
@@ -141,16 +142,16 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     workers are stopped and the rows appended so far are kept for ``resume``.
     """
     if backend not in BACKENDS:
-        raise ValueError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+        raise InputError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
     cap = max_workers()
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= cap:
-        raise ValueError(f"workers: got {workers!r}; allowed: 1 to {cap} ({WORKERS_PER_CORE} "
+        raise InputError(f"workers: got {workers!r}; allowed: 1 to {cap} ({WORKERS_PER_CORE} "
                          f"per core on {os.cpu_count() or 1} cores)")
     if backend == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise ValueError("backend: 'ray' needs Ray (pip install -e '.[ray]')") from None
+            raise InputError("backend: 'ray' needs Ray (pip install -e '.[ray]')") from None
     validate(sweep, out, resume)
     manifest = sweep_manifest(sweep)
     rows = prior_rows(sweep, out, manifest) if resume else {}

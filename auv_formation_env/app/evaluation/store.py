@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from ...util.atomic import atomic_write_text
+from ...validation import InputError
 from .sweep import (
     COLUMNS,
     ENDINGS,
@@ -93,7 +94,7 @@ def read_rows(path: Path, jobs: dict[str, dict] | None = None) -> dict[str, dict
     if not complete:
         return {}  # cut inside the header
     if complete[0] + "\n" != HEADER:
-        raise ValueError(f"{path}: not an episodes file of this version (columns differ); "
+        raise InputError(f"{path}: not an episodes file of this version (columns differ); "
                          "allowed: resume only into a folder written by this evaluate")
     rows: dict[str, dict] = {}
     for number, line in enumerate(complete[1:], start=2):
@@ -108,7 +109,7 @@ def read_rows(path: Path, jobs: dict[str, dict] | None = None) -> dict[str, dict
         if problem is not None:
             if number == len(complete) and lines[-1] == "":
                 break  # the last row: an interrupted write, run it again
-            raise ValueError(f"{path}, line {number}: malformed row ({problem}); allowed: whole "
+            raise InputError(f"{path}, line {number}: malformed row ({problem}); allowed: whole "
                              "rows written by evaluate (delete the line to run it again)")
         rows[row["job"]] = row
     return rows
@@ -209,27 +210,27 @@ def prior_rows(sweep: Sweep, out: Path, manifest: dict) -> dict[str, dict]:
     path = out / MANIFEST
     if not path.exists():
         if any(f.exists() for f in files):
-            raise ValueError(f"{path}: missing, so the sweep in {out} cannot be checked; "
+            raise InputError(f"{path}: missing, so the sweep in {out} cannot be checked; "
                              "allowed: --resume a folder written by this evaluate, or another "
                              "--out")
         return {}
     try:
         recorded = json.loads(path.read_text(encoding="utf-8"))
         if not isinstance(recorded, dict):
-            raise ValueError("not a JSON object")
+            raise InputError("not a JSON object")
     except ValueError as exc:
-        raise ValueError(f"{path}: not a manifest written by evaluate ({exc}); allowed: "
+        raise InputError(f"{path}: not a manifest written by evaluate ({exc}); allowed: "
                          "another --out") from None
     differences = manifest_differences(recorded, manifest)
     if differences:
-        raise ValueError(f"--resume: the sweep in {out} differs from the one given: "
+        raise InputError(f"--resume: the sweep in {out} differs from the one given: "
                          f"{'; '.join(differences)}; allowed: the recorded settings "
                          f"(see {path}), or another --out")
     jobs = {job["job"]: job for job in sweep.jobs()}
     rows = read_rows(files[0], jobs)
     for job, row in read_rows(files[1], jobs).items():
         if job in rows and rows[job] != row:
-            raise ValueError(f"{files[1]}: the row of {job} differs from the one in {files[0]}; "
+            raise InputError(f"{files[1]}: the row of {job} differs from the one in {files[0]}; "
                              "allowed: rows of one sweep (another --out)")
         rows[job] = row
     return rows

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ...validation import InputError
+
 COLUMNS = (
     "job", "policy", "scenario", "delay", "topology", "seed", "formation_error",
     "final_formation_error", "max_formation_error", "settling_time", "success",
@@ -83,22 +85,22 @@ class Sweep:
     def __post_init__(self) -> None:
         for name in ("policies", "scenarios", "delays", "topologies", "seeds"):
             if len(getattr(self, name)) == 0:
-                raise ValueError(f"{name}: got an empty list; allowed: at least one value")
+                raise InputError(f"{name}: got an empty list; allowed: at least one value")
         for name in ("policies", "scenarios", "topologies"):
             bad = [v for v in getattr(self, name) if not isinstance(v, str)
                    or "\n" in v or "\r" in v]
             if bad:
-                raise ValueError(f"{name}: got {bad}; allowed: names without line breaks")
+                raise InputError(f"{name}: got {bad}; allowed: names without line breaks")
         bad = [d for d in self.delays if d != SCENARIO_DELAY
                and not (isinstance(d, (int, float)) and not isinstance(d, bool)
                         and math.isfinite(d) and d >= 0)]
         if bad:
-            raise ValueError(f"delays: got {bad}; allowed: finite delays >= 0 s, or "
+            raise InputError(f"delays: got {bad}; allowed: finite delays >= 0 s, or "
                              f"{SCENARIO_DELAY!r}")
         bad = [s for s in self.seeds if not isinstance(s, (int, np.integer))
                or isinstance(s, bool) or s < 0]
         if bad:
-            raise ValueError(f"seeds: got {bad}; allowed: integers >= 0")
+            raise InputError(f"seeds: got {bad}; allowed: integers >= 0")
         # Job ids carry the delay as %g: two delays with one label would share their rows.
         for name, key in (("policies", None), ("scenarios", None), ("topologies", None),
                           ("seeds", int), ("delays", delay_label)):
@@ -106,13 +108,13 @@ class Sweep:
             if repeated:
                 what = "distinct values" if name != "delays" else \
                     "distinct delays (to 6 significant digits, as job ids write them)"
-                raise ValueError(f"{name}: got {', '.join(map(str, repeated))} more than once; "
+                raise InputError(f"{name}: got {', '.join(map(str, repeated))} more than once; "
                                  f"allowed: {what}")
         if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
                 and self.duration > 0):
-            raise ValueError(f"duration: got {self.duration!r}; allowed: > 0 s")
+            raise InputError(f"duration: got {self.duration!r}; allowed: > 0 s")
         if not isinstance(self.overrides, dict):
-            raise ValueError(f"overrides: got {self.overrides!r}; allowed: a dict of scenario "
+            raise InputError(f"overrides: got {self.overrides!r}; allowed: a dict of scenario "
                              "fields")
 
     def jobs(self) -> list[dict]:
@@ -232,7 +234,7 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
             continue
         for (name, topology, _), length in lengths.items():
             if space.shape[-1] != length:
-                raise ValueError(
+                raise InputError(
                     f"policies: {policy_name} observes {space.shape[-1]} values, but scenario "
                     f"{name} on the {topology} graph gives {length}; allowed: a model trained "
                     "on this scenario's observation layout (the same neighbour slots K)")
@@ -242,5 +244,5 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     if not resume:
         for name in (EPISODES, WORKING, MANIFEST):
             if (out / name).exists():
-                raise ValueError(f"{out / name} exists; allowed: --resume to continue it, or "
+                raise InputError(f"{out / name} exists; allowed: --resume to continue it, or "
                                  "another --out")

@@ -18,6 +18,8 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from ...validation import InputError
+
 #: Cross-flow summation choices of :class:`TorpedoSpec` (see its ``crossflow`` attribute).
 CROSSFLOW_KINDS = ("exact", "strips")
 #: Gravitational acceleration (m/s^2), standard value.
@@ -144,7 +146,7 @@ class TorpedoSpec:
 
     def __post_init__(self) -> None:
         if self.crossflow not in CROSSFLOW_KINDS:
-            raise ValueError(f"{self.name}.crossflow: got {self.crossflow!r}; allowed: "
+            raise InputError(f"{self.name}.crossflow: got {self.crossflow!r}; allowed: "
                              f"{', '.join(CROSSFLOW_KINDS)}")
         positive = (
             "length", "diameter", "density", "axial_drag_coefficient", "lift_area_fraction",
@@ -155,21 +157,21 @@ class TorpedoSpec:
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{self.name}.{name}: got {value!r}; allowed: a finite number > 0")
+                raise InputError(f"{self.name}.{name}: got {value!r}; allowed: a finite number > 0")
         if self.diameter >= self.length:
-            raise ValueError(
+            raise InputError(
                 f"{self.name}.diameter: got {self.diameter} >= length {self.length}; allowed: a "
                 "slender hull (diameter < length), as the prolate-spheroid formulas require"
             )
         if self.mass is not None and not self.mass > 0:
-            raise ValueError(f"{self.name}.mass: got {self.mass!r}; allowed: None or > 0 kg")
+            raise InputError(f"{self.name}.mass: got {self.mass!r}; allowed: None or > 0 kg")
         for part in (self.rudder, self.stern):
             if not (0 < part.max_angle_deg < 90 and part.time_constant > 0 and part.area > 0):
-                raise ValueError(f"{self.name}: fin {part}: need 0 < max_angle_deg < 90, "
+                raise InputError(f"{self.name}: fin {part}: need 0 < max_angle_deg < 90, "
                                  "time_constant > 0, area > 0")
         p = self.propeller
         if not (p.diameter > 0 and p.max_rpm > 0 and p.time_constant > 0 and p.j_max > 0):
-            raise ValueError(f"{self.name}: propeller {p}: need positive diameter, max_rpm, "
+            raise InputError(f"{self.name}: propeller {p}: need positive diameter, max_rpm, "
                              "time_constant and j_max")
 
     def to_dict(self) -> dict:
