@@ -266,6 +266,7 @@ def test_the_star_is_stable_far_beyond_the_papers_loop_margin():
 
 # --- the command ----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_margin_command_json_and_errors(capsys):
     assert main(["margin", "--topology", "paper", "--form", "symmetric", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)

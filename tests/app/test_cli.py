@@ -33,6 +33,7 @@ def test_maneuver_reproduces_the_published_top_speed(capsys, tmp_path):
     assert len(rows) == 1 + 2001
 
 
+@pytest.mark.slow
 def test_turning_circle_radius_is_consistent_with_speed_and_yaw_rate(capsys):
     code, out, _ = run_cli(capsys, "maneuver", "--rudder", "15", "--duration", "150",
                            "--dt", "0.05", "--json")

@@ -88,6 +88,7 @@ def test_non_writable_output_folder(tmp_path, capsys):
     assert capsys.readouterr().err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_ray_backend_gives_the_same_csv_as_processes(tmp_path, capsys):
     pytest.importorskip("ray")
     assert main(["evaluate", *SMALL, "--out", str(tmp_path / "proc")]) == 0
@@ -106,6 +107,7 @@ def test_random_delay_setting_keeps_the_scenarios_own_models(tmp_path, capsys):
     assert "| scenario |" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_action_level_override_composes_the_baselines(tmp_path, capsys):
     import csv
 
@@ -122,6 +124,7 @@ def test_action_level_override_composes_the_baselines(tmp_path, capsys):
     assert float(rows["acceleration"]["formation_error"]) < 1.0
 
 
+@pytest.mark.slow
 def test_batched_cells_give_the_csv_bytes_of_one_episode_at_a_time(tmp_path, monkeypatch):
     """A policy's cells run as the worlds of one batch; the CSV equals, byte for byte, the one
     written running every episode alone, for a stateful law, a random policy and a trained model,

@@ -354,6 +354,7 @@ def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
     sweep = ["--policies", "paper-consensus", "predictor", "zero", "random", "--delays", "0",
              "0.5", "--topologies", "paper", "--seeds", "2", "--duration", "3", "--no-progress"]

@@ -218,6 +218,7 @@ def test_paper_heterogeneous_law_forms_the_eq29_group_within_10_s(name, tau):
     assert errors[-1] > 0.5
 
 
+@pytest.mark.slow
 def test_paper_heterogeneous_as_printed_lags_in_proportion_to_the_delay():
     """Own current position against delayed neighbours: a steady offset growing with f tau."""
     finals = [heterogeneous_errors("paper-heterogeneous", tau, dt=0.01)[0][-1]
@@ -331,6 +332,7 @@ def test_composed_velocity_level_forms_the_formation(preset, name, tau, after_s,
     assert errors[int(after_s / dt):].max() < limit_m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("level", ["velocity", "actuator"])
 def test_remus_hybrid_composed_at_the_velocity_and_actuator_levels(level):
     """The same law through the environment's set-point map and autopilot, run policy-side

@@ -37,6 +37,7 @@ def test_leaving_the_region_is_said_in_the_last_infos():
     assert ENDINGS[info["ended_by"]] == "left_region" and info["steps"] == 1
 
 
+@pytest.mark.slow
 def test_a_collision_is_said_with_its_time_and_pair():
     from auv_formation_env.app.policies import resolve_policy
 

@@ -14,6 +14,7 @@ from auv_formation_env.dynamics.maneuver import STEP_TESTS, step_response, step_
 from auv_formation_env.dynamics.vehicles import REMUS100, REMUS600_SCALED
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", [REMUS100, REMUS600_SCALED], ids=lambda s: s.name)
 def test_feed_forward_rpm_gives_the_requested_speed_open_loop(spec):
     speeds = np.array([0.8, 1.5, 2.0])
@@ -31,6 +32,7 @@ def responses():
     return {r["loop"]: r for r in step_responses(REMUS100)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loop", list(STEP_TESTS))
 def test_step_responses_settle_without_large_overshoot(responses, loop):
     result = responses[loop]
@@ -55,6 +57,7 @@ def test_gains_are_validated():
         AutopilotGains(speed_kp=-1.0)
 
 
+@pytest.mark.slow
 def test_the_predictor_forms_paper_remus():
     """The §4.1 setting on four REMUS 100s (6-DoF through the autopilots), tau = 0.5 s: the
     predictor holds the formation within 0.2 m after 60 s (measured: 0.07-0.12 m at 120 s)."""

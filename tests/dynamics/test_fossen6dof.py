@@ -114,6 +114,7 @@ GOLDEN = {
 FOSSEN_FILE_TURN = (7.77, 18.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(GOLDEN), ids=str)
 def test_manoeuvres_match_the_golden_values(case):
     """1 % tolerance, so a 5 % change in turning radius, yaw rate or dive rate fails."""
@@ -195,6 +196,7 @@ def test_sign_conventions():
     assert end[0, 1, S.index("z")] > 3.0  # ... and it dives
 
 
+@pytest.mark.slow
 def test_roll_oscillation_matches_the_linearisation():
     """Small roll at rest: the coupled sway-roll linearisation predicts the damped frequency."""
     c = derive_coefficients(REMUS100)
@@ -218,6 +220,7 @@ def test_roll_oscillation_matches_the_linearisation():
     assert 2 * np.pi / period == pytest.approx(omega_d, rel=0.01)
 
 
+@pytest.mark.slow
 def test_drifts_with_the_current():
     """With the propeller stopped, the vehicle ends up moving with the water."""
     params = f.Fossen6DofParams.from_specs([REMUS100], current=(0.5, 0.2, 0.0))
@@ -288,6 +291,7 @@ def test_derived_mass_matches_the_handbook():
     assert np.all(np.linalg.eigvalsh(c.mass_matrix) > 0)
 
 
+@pytest.mark.slow
 def test_maneuver_cli_takes_the_crossflow(capsys):
     import json
 
