@@ -27,6 +27,7 @@ import numpy as np
 
 from auv_formation_env.dynamics.autopilot import AutopilotGains, autopilot_from_measurements
 from auv_formation_env.dynamics.fossen6dof import Fossen6DofParams
+from auv_formation_env.dynamics.models import MODELS
 from auv_formation_env.dynamics.vehicles import get_vehicle
 from auv_formation_env.task.actions import (
     acceleration_setpoint,
@@ -34,10 +35,9 @@ from auv_formation_env.task.actions import (
     point_velocity_action,
     velocity_action,
 )
+from auv_formation_env.validation import InputError
 
 from .policy import Policy, restart_rows
-
-POINT_MODELS = ("double_integrator", "delayed_nonlinear")
 
 
 class ComposedPolicy(Policy):
@@ -49,9 +49,9 @@ class ComposedPolicy(Policy):
                  gains: AutopilotGains | None = None):
         super().__init__(law.layout.slots, law.max_acceleration)
         if level not in ("velocity", "actuator"):
-            raise ValueError(f"level: got {level!r}; allowed: velocity, actuator")
+            raise InputError(f"level: got {level!r}; allowed: velocity, actuator")
         if level == "actuator" and model != "fossen6dof":
-            raise ValueError(f"level: got 'actuator' with model {model!r}; allowed: actuator "
+            raise InputError(f"level: got 'actuator' with model {model!r}; allowed: actuator "
                              "only with fossen6dof")
         self.law, self.level, self.model = law, level, model
         self.name = f"{law.name}@{level}"
@@ -65,13 +65,14 @@ class ComposedPolicy(Policy):
     def for_scenario(cls, law: Policy, scenario) -> ComposedPolicy:
         return cls(law, scenario.action_level, scenario.model, scenario.max_speed,
                    scenario.max_yaw_rate_deg, scenario.max_heave_rate, scenario.dt,
-                   scenario.vehicles, scenario.n_followers + int(scenario.leader == "agent"))
+                   getattr(scenario.vehicle, "vehicles", ("remus100",)),
+                   scenario.n_followers + int(scenario.leader == "agent"))
 
     def params(self, rows: int) -> Fossen6DofParams:
         """The vehicles' parameters for ``rows`` observations (agents repeated per world)."""
         if rows not in self._params:
             if rows % self.n_agents:
-                raise ValueError(f"observation: got {rows} rows; allowed: a multiple of the "
+                raise InputError(f"observation: got {rows} rows; allowed: a multiple of the "
                                  f"{self.n_agents} agents, in agent order")
             names = [self.vehicles[(j % self.n_agents) % len(self.vehicles)]
                      for j in range(rows)]
@@ -83,7 +84,7 @@ class ComposedPolicy(Policy):
         law_action, law_state = self.law.act_with_state(fields, law_state, episode_start)
         acceleration = np.clip(law_action, -1.0, 1.0) * self.max_acceleration
         velocity = fields["own_velocity"]
-        if self.model in POINT_MODELS:
+        if not MODELS.get(self.model).steered:  # a point: its acceleration directly
             return point_velocity_action(velocity, acceleration, self.max_speed), (
                 law_state, integrators)
         heading = np.arctan2(fields["own_heading"][:, 1], fields["own_heading"][:, 0])

@@ -6,9 +6,14 @@ Every random generator takes an explicit ``numpy.random.Generator``; none touche
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..registry import Registry
+from ..validation import InputError
 from .topology import Topology
 
 #: The paper's §4 adjacency (1 leader, node 0, and 4 followers), undirected, as printed.
@@ -36,10 +41,10 @@ def dense_gib(n: int) -> float:
 def _check_n(n: int, minimum: int, kind: str, name: str = "n") -> None:
     ok = isinstance(n, (int, np.integer)) and not isinstance(n, (bool, np.bool_))
     if not (ok and n >= minimum):
-        raise ValueError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
+        raise InputError(f"{name}: got {n!r}; allowed: an integer >= {minimum} for a {kind} "
                          "graph")
     if n > MAX_NODES:
-        raise ValueError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
+        raise InputError(f"{name}: got {n} nodes; allowed: {minimum}..{MAX_NODES} for a {kind} "
                          f"graph (its dense (n, n) matrices would need {dense_gib(n):.1f} GiB "
                          "each)")
 
@@ -68,7 +73,7 @@ def ring(n: int) -> Topology:
 def star(n: int, center: int = 0) -> Topology:
     _check_n(n, 2, "star")
     if not 0 <= center < n:
-        raise ValueError(f"center: got {center}; allowed: 0..{n - 1}")
+        raise InputError(f"center: got {center}; allowed: 0..{n - 1}")
     a = np.zeros((n, n))
     a[center, :] = a[:, center] = 1.0
     a[center, center] = 0.0
@@ -95,7 +100,7 @@ def knn(positions: np.ndarray, k: int, directed: bool = False) -> Topology:
     n = positions.shape[0]
     _check_n(n, 2, "k-nearest-neighbour")
     if not (isinstance(k, (int, np.integer)) and 1 <= k <= n - 1):
-        raise ValueError(f"k: got {k!r}; allowed: an integer in 1..{n - 1}")
+        raise InputError(f"k: got {k!r}; allowed: an integer in 1..{n - 1}")
     d = pairwise_distances(positions)
     np.fill_diagonal(d, np.inf)
     nearest = np.argsort(d, axis=1, kind="stable")[:, :k]
@@ -109,7 +114,7 @@ def knn(positions: np.ndarray, k: int, directed: bool = False) -> Topology:
 def proximity(positions: np.ndarray, comm_range: float) -> Topology:
     """Range-limited links: i and j hear each other when closer than ``comm_range`` (m)."""
     if not (np.isfinite(comm_range) and comm_range > 0):
-        raise ValueError(f"comm_range: got {comm_range!r}; allowed: a finite range > 0 m")
+        raise InputError(f"comm_range: got {comm_range!r}; allowed: a finite range > 0 m")
     positions = np.asarray(positions, dtype=float)
     a = (pairwise_distances(positions) <= comm_range).astype(float)
     np.fill_diagonal(a, 0.0)
@@ -123,7 +128,7 @@ def random_connected(
     by linking each further component to a random node of the first, with one random edge."""
     _check_n(n, 2, "random")
     if not (0 < p <= 1):
-        raise ValueError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
+        raise InputError(f"p: got {p!r}; allowed: an edge probability in (0, 1]")
     if not repair:
         _check_connectable(n, p, max_tries)
     for _ in range(1 if repair else max_tries):
@@ -133,7 +138,7 @@ def random_connected(
         if topo.is_connected:
             return Topology(a, leader=0, name=f"random-{n}-p{p:g}")
     if not repair:
-        raise ValueError(f"p: {p:g} gave no connected graph on {n} nodes in {max_tries} draws; "
+        raise InputError(f"p: {p:g} gave no connected graph on {n} nodes in {max_tries} draws; "
                          "allowed: a larger p, or repair=True")
     labels = _components(a)
     for label in range(1, labels.max() + 1):
@@ -154,7 +159,7 @@ def _check_connectable(n: int, p: float, tries: int) -> None:
         return
     log_bound = -mean + need * (1.0 + math.log(mean / need))
     if math.log(tries) + log_bound < math.log(1e-6):
-        raise ValueError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
+        raise InputError(f"p: got {p:g} on {n} nodes: a draw has about {mean:.0f} edges where a "
                          f"connected graph needs {need}; allowed: p well above {2 / n:.3g} "
                          "(about ln(n) / n), or repair=True")
 
@@ -175,10 +180,10 @@ def _components(a: np.ndarray) -> np.ndarray:
 def _check_hybrid(clusters: int, cluster_size: int) -> None:
     if not (isinstance(clusters, (int, np.integer)) and not isinstance(clusters, bool)
             and clusters >= 1):
-        raise ValueError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
+        raise InputError(f"clusters: got {clusters!r}; allowed: an integer >= 1")
     if not (isinstance(cluster_size, (int, np.integer)) and not isinstance(cluster_size, bool)
             and cluster_size >= 1):
-        raise ValueError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
+        raise InputError(f"cluster_size: got {cluster_size!r}; allowed: an integer >= 1 "
                          "(the pilot counts)")
     _check_n(1 + clusters * cluster_size, 2, "hybrid", name="1 + clusters * cluster_size")
 
@@ -202,7 +207,7 @@ def hybrid(
     """
     _check_hybrid(clusters, cluster_size)
     if member_links not in ("none", "all", "range"):
-        raise ValueError(f"member_links: got {member_links!r}; allowed: none, all, range")
+        raise InputError(f"member_links: got {member_links!r}; allowed: none, all, range")
     n = 1 + clusters * cluster_size
     a = np.zeros((n, n))
     pilots = 1 + cluster_size * np.arange(clusters)
@@ -215,10 +220,10 @@ def hybrid(
             a[block] = 1.0 - np.eye(len(members))
         elif member_links == "range":
             if positions is None or comm_range is None:
-                raise ValueError("member_links='range' needs positions and comm_range")
+                raise InputError("member_links='range' needs positions and comm_range")
             pos = np.asarray(positions, dtype=float)
             if pos.shape[0] != n:
-                raise ValueError(f"positions: got {pos.shape[0]} rows; allowed: {n}")
+                raise InputError(f"positions: got {pos.shape[0]} rows; allowed: {n}")
             close = pairwise_distances(pos[members]) <= comm_range
             np.fill_diagonal(close, False)
             a[np.ix_(members, members)] = close
@@ -249,7 +254,71 @@ def circle_layout(n: int, radius: float = 1.0) -> np.ndarray:
     return radius * np.stack((np.cos(angle), np.sin(angle)), axis=-1)
 
 
-KINDS = ("paper", "line", "ring", "star", "complete", "knn", "random", "proximity", "hybrid")
+# --- the registry of graph kinds (TopologySpec.kind) --------------------------------------
+
+@runtime_checkable
+class GraphGenerator(Protocol):
+    """Builds a graph of ``n`` nodes (node 0 the leader) and the node positions it used (m)."""
+
+    draws: bool  # whether it draws from rng (else the scenario alone fixes the graph)
+
+    def __call__(self, n: int, rng: np.random.Generator, **options) -> tuple[Topology,
+                                                                          np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class GraphKind:
+    """A registered generator: ``build(n, rng, **options)``; options are TopologySpec's k, p,
+    comm_range, clusters, cluster_size, member_links and the placement ``area`` (m)."""
+
+    build: Callable[..., tuple[Topology, np.ndarray]]
+    draws: bool = False
+
+    def __call__(self, n: int, rng: np.random.Generator, **options):
+        return self.build(n, rng, **options)
+
+
+#: Graph generators by kind.
+KINDS: Registry[GraphKind] = Registry("kind", GraphGenerator)
+
+
+def register_graph(name: str, build: Callable, draws: bool = False) -> GraphKind:
+    """Register a graph generator ``build(n, rng, **options) -> (Topology, positions)``."""
+    return KINDS.register(name, GraphKind(build, draws))
+
+
+def _hybrid(n, rng, *, comm_range, area, clusters, cluster_size, member_links, **_):
+    _check_hybrid(clusters, cluster_size)  # before the positions are drawn
+    positions = clustered_positions(clusters, cluster_size, area, rng)
+    topo = hybrid(clusters, cluster_size, member_links=member_links, positions=positions,
+                  comm_range=comm_range)
+    return topo, positions
+
+
+def _placed(kind: str):
+    """knn or proximity over positions drawn uniformly in an area x area square (m)."""
+    def build(n, rng, *, k, comm_range, area, **_):
+        _check_n(n, 2, kind)
+        positions = rng.uniform(0, area, size=(n, 2))
+        topo = knn(positions, k) if kind == "knn" else proximity(positions, comm_range)
+        return topo, positions
+    return build
+
+
+def _fixed(make: Callable[[int], Topology]):
+    return lambda n, rng, **_: (make(n), circle_layout(n))
+
+
+register_graph("paper", lambda n, rng, **_: (paper(), circle_layout(5)))
+register_graph("line", _fixed(line))
+register_graph("ring", _fixed(ring))
+register_graph("star", _fixed(star))
+register_graph("complete", _fixed(complete))
+register_graph("knn", _placed("knn"), draws=True)
+register_graph("random", lambda n, rng, *, p, **_: (random_connected(n, p, rng),
+                                                    circle_layout(n)), draws=True)
+register_graph("proximity", _placed("proximity"), draws=True)
+register_graph("hybrid", _hybrid)
 
 
 def from_kind(
@@ -268,23 +337,7 @@ def from_kind(
 
     Random kinds draw positions uniformly in an ``area`` x ``area`` square (m) from ``rng``.
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind: got {kind!r}; allowed: {', '.join(KINDS)}")
+    generator = KINDS.get(kind)
     rng = rng if rng is not None else np.random.default_rng(0)
-    if kind == "paper":
-        return paper(), circle_layout(5)
-    if kind == "hybrid":
-        _check_hybrid(clusters, cluster_size)  # before the positions are drawn
-        positions = clustered_positions(clusters, cluster_size, area, rng)
-        topo = hybrid(clusters, cluster_size, member_links=member_links,
-                      positions=positions, comm_range=comm_range)
-        return topo, positions
-    if kind in ("knn", "proximity"):
-        _check_n(n, 2, kind)
-        positions = rng.uniform(0, area, size=(n, 2))
-        topo = knn(positions, k) if kind == "knn" else proximity(positions, comm_range)
-        return topo, positions
-    builders = {"line": line, "ring": ring, "star": star, "complete": complete}
-    if kind == "random":
-        return random_connected(n, p, rng), circle_layout(n)
-    return builders[kind](n), circle_layout(n)
+    return generator(n, rng, k=k, p=p, comm_range=comm_range, area=area, clusters=clusters,
+                     cluster_size=cluster_size, member_links=member_links)
