@@ -118,6 +118,24 @@ def span(part: slice) -> str:
     return str(part.start) if last == part.start else f"{part.start}–{last}"
 
 
+def describe_delay(d) -> str:
+    """A registered delay model in words; models the docs do not know by their fields."""
+    get = lambda name: number(getattr(d, name))  # noqa: E731
+    if d.kind == "none":
+        return "no delay"
+    if d.kind == "constant":
+        return f"constant delay τ = {get('tau')} s"
+    if d.kind == "uniform":
+        return f"delay uniform in [{get('tau_min')}, {get('tau_max')}] s per message"
+    if d.kind == "per_link":
+        return f"delay per link in [{get('tau_min')}, {get('tau_max')}] s"
+    if d.kind == "acoustic":
+        return (f"acoustic delay (distance / {get('sound_speed')} m/s + {get('message_bits')} "
+                f"bits / {get('bit_rate')} bit/s + {get('processing')} s, lost beyond "
+                f"{get('max_range')} m)")
+    return f"{d.kind} delay ({short(d)})"
+
+
 def conditions(s) -> str:
     """The graph, delay and loss of a scenario in words, with what is drawn per episode."""
     t, d, loss, r = s.topology, s.delay, s.loss, s.randomisation
@@ -129,21 +147,13 @@ def conditions(s) -> str:
     if t.switching != "none":
         graph += (f", switching ({t.switching}) among {', '.join(t.switching_pool)} every "
                   f"{number(t.mean_dwell)} s on average")
-    delay = {
-        "none": "no delay",
-        "constant": f"constant delay τ = {number(d.tau)} s",
-        "uniform": f"delay uniform in [{number(d.tau_min)}, {number(d.tau_max)}] s per message",
-        "per_link": f"delay per link in [{number(d.tau_min)}, {number(d.tau_max)}] s",
-        "acoustic": (f"acoustic delay (distance / {number(d.sound_speed)} m/s + "
-                     f"{number(d.message_bits)} bits / {number(d.bit_rate)} bit/s + "
-                     f"{number(d.processing)} s, lost beyond {number(d.max_range)} m)"),
-    }.get(d.kind, d.kind)
+    delay = describe_delay(d)
     if r.delay_kinds:
         low, high = r.tau_range
         delay = (f"delay drawn per episode ({', '.join(r.delay_kinds)}, bound "
                  f"U({number(low)}, {number(high)}) s)")
-    lost = {"none": "no loss", "bernoulli": f"Bernoulli loss p = {number(loss.p)}",
-            "gilbert_elliott": "Gilbert-Elliott (bursty) loss"}.get(loss.kind, loss.kind)
+    lost = {"none": "no loss", "bernoulli": f"Bernoulli loss p = {number(getattr(loss, 'p', 0))}",
+            "gilbert_elliott": "Gilbert-Elliott (bursty) loss"}.get(loss.kind, short(loss))
     if r.loss_range[1] > 0:
         kinds = ", ".join(r.loss_kinds) if r.loss_kinds else "Bernoulli"
         lost = f"{kinds} loss, mean ~ U({number(r.loss_range[0])}, {number(r.loss_range[1])})"
@@ -347,10 +357,11 @@ class ActionTable(PresetDirective):
             from auv_formation_env.dynamics import fossen6dof
             from auv_formation_env.dynamics.vehicles import get_vehicle
 
-            p = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(s.vehicles[0])])
+            vehicle = s.vehicle.vehicles[0]
+            p = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(vehicle)])
             rows += [
                 ["actuator", "0", f"rudder action₀ × {math.degrees(p.rudder_max[0]):.0f}°",
-                 f"vehicle {s.vehicles[0]}"],
+                 f"vehicle {vehicle}"],
                 ["actuator", "1", f"stern plane action₁ × {math.degrees(p.stern_max[0]):.0f}°",
                  "positive pitches the nose down"],
                 ["actuator", "2", f"shaft speed (action₂ + 1)/2 × {p.rpm_max[0]:.0f} rpm", ""],
@@ -413,8 +424,15 @@ class ArgumentTable(PresetDirective):
         """The section's row (its class's summary) and one row per field of it."""
         cls = type(value)
         summary = (inspect.getdoc(cls) or doc).split("\n\n")[0]
-        rows = [[code(name), code(cls.__name__), "" if value == base else "changed",
+        kind = getattr(value, "kind", None)
+        label = f"{cls.__name__} (kind {kind!r})" if isinstance(kind, str) else cls.__name__
+        rows = [[code(name), code(label), "" if value == base else "changed",
                  rich(" ".join(summary.split()))]]
+        if type(base) is not cls:  # another registered model than the default's
+            try:
+                base = cls()
+            except TypeError:
+                base = value
         sub_docs = field_docs(cls)
         for f in dataclasses.fields(cls):
             rows.append(self._row(f"{name}.{f.name}", getattr(value, f.name),
