@@ -43,6 +43,8 @@ nb_execution_raise_on_error = True
 nb_execution_timeout = 300
 nb_execution_show_tb = True
 nb_merge_streams = True
+# Markdown outputs (the evaluation report) are parsed as MyST, so their tables render.
+nb_render_markdown_format = "myst"
 
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
