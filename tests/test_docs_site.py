@@ -19,6 +19,7 @@ SITE = ROOT / "docs" / "_build" / "html"
 BROWSER = shutil.which("chromium") or shutil.which("chromium-browser")
 
 pytestmark = [
+    pytest.mark.slow,
     pytest.mark.skipif(not (SITE / "index.html").exists(), reason="docs site not built"),
     pytest.mark.skipif(BROWSER is None, reason="chromium not installed"),
 ]
