@@ -38,6 +38,8 @@ class AUVFormationEnv(ParallelEnv):
         record: keep every step's true positions in :attr:`history` (rendering turns it on).
         max_cycles: end episodes by truncation after this many steps (PettingZoo's convention;
             None keeps the scenario's horizon).
+        backend: "numpy" or "numba" (compiled per-step kernels); None reads
+            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
         **overrides: scenario fields to replace (sections as dicts).
 
     Observations follow :class:`~auv_formation_env.task.observation.ObservationLayout`
@@ -61,7 +63,8 @@ class AUVFormationEnv(ParallelEnv):
 
     def __init__(self, scenario: str | Scenario = "paper-homogeneous",
                  render_mode: str | None = None, render_view: str = "top",
-                 record: bool = False, max_cycles: int | None = None, **overrides: Any):
+                 record: bool = False, max_cycles: int | None = None,
+                 backend: str | None = None, **overrides: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: got {render_mode!r}; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
@@ -78,7 +81,7 @@ class AUVFormationEnv(ParallelEnv):
         self.record = bool(record) or render_mode is not None
         self.scenario = get_scenario(scenario, **overrides)
         self.metadata = {**self.metadata, "name": _env_name(self.scenario)}
-        self.world = BatchedWorld(self.scenario, batch=1)
+        self.world = BatchedWorld(self.scenario, batch=1, backend=backend)
         self.layout = self.world.layout
         followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
         self.possible_agents = (["leader"] if self.world.lead_agent else []) + followers

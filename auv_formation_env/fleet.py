@@ -305,5 +305,11 @@ FLEETS = {
 }
 
 
-def make_fleet(scenario: Scenario, batch: int) -> Fleet:
+def make_fleet(scenario: Scenario, batch: int, backend: str = "numpy") -> Fleet:
+    """The scenario's fleet; ``backend="numba"`` picks its compiled twin where one exists."""
+    if backend == "numba":
+        from .core.compiled_fleet import COMPILED_FLEETS
+
+        if scenario.model in COMPILED_FLEETS:
+            return COMPILED_FLEETS[scenario.model](scenario, batch)
     return FLEETS[scenario.model](scenario, batch)

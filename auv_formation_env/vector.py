@@ -62,10 +62,10 @@ class AUVFormationVecEnv(OneObjectVecEnv):
     """See the module docstring. Observations are float32 for the policy network."""
 
     def __init__(self, scenario: str | Scenario, n_envs: int = 1, seed: int | None = None,
-                 render_mode: str | None = None, **overrides: Any):
+                 render_mode: str | None = None, backend: str | None = None, **overrides: Any):
         self.render_mode = render_mode  # before the base __init__, which reads it
         self.scenario = get_scenario(scenario, **overrides)
-        self.world = BatchedWorld(self.scenario, batch=n_envs)
+        self.world = BatchedWorld(self.scenario, batch=n_envs, backend=backend)
         self.n_worlds = n_envs
         self.n_agents = self.world.n_agents
         size = self.world.layout.size

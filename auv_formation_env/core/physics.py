@@ -83,10 +83,10 @@ class Physics:
     """Fleet, reference, links and channel of ``worlds`` worlds; see the module docstring."""
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
-                 lead_agent: bool, max_delay: float | None = None):
-        self.scenario, self.worlds = scenario, worlds
+                 lead_agent: bool, max_delay: float | None = None, backend: str = "numpy"):
+        self.scenario, self.worlds, self.backend = scenario, worlds, backend
         self.agent_nodes, self.lead_agent = agent_nodes, lead_agent
-        self.fleet = make_fleet(scenario, worlds)
+        self.fleet = make_fleet(scenario, worlds, backend)
         self.reference = ReferenceTable(scenario.reference, scenario.dt)
         self.offsets_leader_frame = scenario.formation.leader_frame_offsets(
             scenario.n_followers)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fleet import check_actions
+from ..kernels.backend import resolve_backend
 from ..task.scenario import Scenario, scenario_to_dict
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
 from .physics import Physics, Snapshot, scenario_max_delay
@@ -55,14 +56,17 @@ class BatchedWorld:
         conditions: optionally one scenario per world, differing from ``scenario`` only in their
             conditions (:data:`CONDITIONS`: delay and loss models, graph, randomisation), so that
             one batch can run several delays and graphs at once (the evaluation does).
+        backend: "numpy" (the reference) or "numba" (compiled per-step kernels); None reads
+            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
     """
 
     def __init__(self, scenario: Scenario, batch: int = 1,
-                 conditions: Sequence[Scenario] | None = None):
+                 conditions: Sequence[Scenario] | None = None, backend: str | None = None):
         if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
             raise ValueError(f"batch: got {batch!r}; allowed: an integer >= 1")
         self.scenario = scenario
         self.batch = batch
+        self.backend = resolve_backend(backend)
         self.conditions = self._check_conditions(scenario, batch, conditions)
         self.lead_agent = scenario.leader == "agent"
         self.n_agents = scenario.n_followers + int(self.lead_agent)
@@ -71,7 +75,8 @@ class BatchedWorld:
         for variant in {id(v): v for v in self.conditions}.values():
             check_slots_for_every_draw(variant, self.agent_nodes)
         self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
-                               max_delay=max(map(scenario_max_delay, self.conditions)))
+                               max_delay=max(map(scenario_max_delay, self.conditions)),
+                               backend=self.backend)
         self.task = Task(scenario, batch, self.agent_nodes)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch

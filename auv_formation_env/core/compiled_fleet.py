@@ -1,0 +1,70 @@
+"""Fleets on the ``numba`` backend: the reference fleets (:mod:`auv_formation_env.fleet`) with
+their per-step work done by one compiled call (:mod:`auv_formation_env.kernels`).
+
+A compiled step also produces the broadcast position and velocity and the attitude block, so
+``position_velocity`` and ``attitude`` of the state it returned are read back, not recomputed;
+``initial_state`` (an episode start writes states in place) forgets them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamics import fossen6dof
+from ..dynamics.integrate import check_finite
+from ..fleet import LEAD_TIME, Fossen6DofFleet
+
+
+class CompiledFossen6DofFleet(Fossen6DofFleet):
+    """:class:`~auv_formation_env.fleet.Fossen6DofFleet` through ``kernels.torpedo_step``."""
+
+    def __init__(self, scenario, batch):
+        super().__init__(scenario, batch)
+        from ..kernels import torpedo, torpedo_step
+
+        self._kernel = torpedo_step
+        self._packed = torpedo.pack(self.params)
+        self._gains = torpedo_step.pack_gains(self.gains)
+        s = scenario
+        self._settings = np.array([s.max_speed, np.radians(s.max_yaw_rate_deg),
+                                   s.max_heave_rate, s.max_acceleration, LEAD_TIME, s.dt])
+        self._level = {"actuator": torpedo_step.ACTUATOR, "velocity": torpedo_step.VELOCITY,
+                       "acceleration": torpedo_step.ACCELERATION}[s.action_level]
+        self._cache: tuple | None = None
+
+    def initial_state(self, positions, heading, speed):
+        self._cache = None
+        return super().initial_state(positions, heading, speed)
+
+    def step(self, state, actions, pv):
+        state = np.ascontiguousarray(state, dtype=float)
+        actions = np.ascontiguousarray(actions, dtype=float)
+        new = np.empty_like(state)
+        lead = state.shape[:-1]
+        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        c, mrb, minv, current = self._packed
+        bad = self._kernel.step(state, actions, self._level, c, mrb, minv, current, self._gains,
+                                self._settings, int(self.scenario.substeps),
+                                fossen6dof.BOUNDS, new, pv_out, attitude)
+        if bad:
+            check_finite(new[..., : fossen6dof.STATE.size], "state", fossen6dof.BOUNDS)
+        self._cache = (new, pv_out, attitude)
+        return new
+
+    def _outputs(self, state):
+        if self._cache is None or self._cache[0] is not state:
+            state = np.ascontiguousarray(state, dtype=float)
+            lead = state.shape[:-1]
+            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            self._kernel.outputs_all(state, pv, attitude)
+            self._cache = (state, pv, attitude)
+        return self._cache
+
+    def position_velocity(self, state):
+        return self._outputs(state)[1]
+
+    def attitude(self, state, pv):
+        return self._outputs(state)[2]
+
+
+COMPILED_FLEETS = {"fossen6dof": CompiledFossen6DofFleet}

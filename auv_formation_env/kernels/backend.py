@@ -1,0 +1,38 @@
+"""The backend setting: ``"numpy"`` (the reference implementation) or ``"numba"`` (compiled
+kernels for the per-step path).
+
+Resolution order: the ``backend=`` keyword of the environment, VecEnv or world constructors;
+else the environment variable ``AUV_FORMATION_BACKEND``; else :data:`DEFAULT`. Threads: the
+kernels that loop over worlds use ``prange`` only when :func:`threads` > 1, set by
+``AUV_FORMATION_THREADS`` (default 1: one thread, so results never depend on scheduling and a
+machine shared by several processes is not oversubscribed).
+"""
+
+from __future__ import annotations
+
+import os
+
+BACKENDS = ("numpy", "numba")
+#: The numba backend is the default: numba is a core dependency (issue #14); the numpy path is
+#: the reference, selected by ``backend="numpy"`` or ``AUV_FORMATION_BACKEND=numpy``.
+DEFAULT = "numba"
+ENV_VAR = "AUV_FORMATION_BACKEND"
+THREADS_VAR = "AUV_FORMATION_THREADS"
+
+
+def resolve_backend(backend: str | None = None) -> str:
+    """The backend to use: the argument, else ``$AUV_FORMATION_BACKEND``, else the default."""
+    source = "backend"
+    if backend is None:
+        backend, source = os.environ.get(ENV_VAR) or DEFAULT, ENV_VAR
+    if backend not in BACKENDS:
+        raise ValueError(f"{source}: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+    return backend
+
+
+def threads() -> int:
+    """Threads for the kernels that run worlds in parallel (``$AUV_FORMATION_THREADS``, 1)."""
+    raw = os.environ.get(THREADS_VAR, "1")
+    if not raw.isdigit() or int(raw) < 1:
+        raise ValueError(f"{THREADS_VAR}: got {raw!r}; allowed: an integer >= 1")
+    return int(raw)

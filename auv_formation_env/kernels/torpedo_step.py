@@ -1,0 +1,208 @@
+"""One control step of a 6-DoF fleet, compiled: the fleet's set-point map and autopilot
+(:mod:`auv_formation_env.fleet`, :mod:`auv_formation_env.dynamics.autopilot`), RK4 over the
+sub-steps with the quaternion renormalised after each, the bound guard, and the outputs the
+physics reads (broadcast position and NED velocity, attitude block), in one call over
+``(worlds, vehicles)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .torpedo import DECAY, CD0, D1, DIA, HRLA, KT0, KTF, KTS, LEN, NMAX, RMAX, SMAX, TDED, WAKE
+from .torpedo import derivative_one
+
+#: Action levels, as integers for the kernel.
+ACTUATOR, VELOCITY, ACCELERATION = 0, 1, 2
+#: Gain vector, in this order (``AutopilotGains`` field names; angles already in radians).
+GAINS = ("speed_kp", "speed_ki", "yaw_rate_kp", "yaw_rate_ki", "turning_gain", "nominal_speed",
+         "min_schedule_speed", "heave_kp", "heave_ki", "max_pitch", "sin_max_pitch",
+         "pitch_kp", "pitch_kd", "heading_kp", "max_yaw_rate")
+#: Scenario settings vector: max_speed (m/s), max yaw rate (rad/s), max heave rate (m/s),
+#: max acceleration (m/s^2), lead time of the acceleration level (s), dt (s).
+SETTINGS = ("max_speed", "max_yaw_rate", "max_heave_rate", "max_acceleration", "lead_time", "dt")
+
+
+def pack_gains(gains) -> np.ndarray:
+    """The kernel's gain vector from ``AutopilotGains``; radians converted as the reference."""
+    values = {name: getattr(gains, name) for name in GAINS if hasattr(gains, name)}
+    values["max_pitch"] = float(np.radians(gains.max_pitch_deg))
+    values["sin_max_pitch"] = float(np.sin(values["max_pitch"]))
+    values["max_yaw_rate"] = float(np.radians(gains.max_yaw_rate_deg))
+    return np.array([values[name] for name in GAINS], dtype=float)
+
+
+@njit(cache=True)
+def _clip(x, low, high):
+    return min(max(x, low), high)
+
+
+@njit(cache=True)
+def _steady_rpm(c, speed):
+    """``steady_rpm`` of one vehicle (rpm)."""
+    u = abs(speed)
+    drag = c[HRLA] * c[CD0] * u * u + c[D1] * math.exp(-c[DECAY] * u) * u
+    scale = (1 - c[TDED]) * c[KTF]
+    a = scale * c[KT0]
+    b = scale * c[KTS] * c[WAKE] * u / c[DIA]
+    n = (-b + math.sqrt(b * b + 4 * a * drag)) / (2 * a)
+    sign = 1.0 if speed > 0 else (-1.0 if speed < 0 else 0.0)
+    return sign * min(60.0 * n, c[NMAX])
+
+
+@njit(cache=True)
+def _wrap(angle):
+    two_pi = 2 * np.pi
+    return np.pi - (np.pi - angle) % two_pi
+
+
+@njit(cache=True)
+def _command(x, integ, action, level, c, g, s, cmd, integ_out):
+    """Actuator command and new integrators of one vehicle (the fleet's ``step`` up to RK4)."""
+    integ_out[0], integ_out[1], integ_out[2] = integ[0], integ[1], integ[2]
+    if level == ACTUATOR:
+        cmd[0] = action[0] * c[RMAX]
+        cmd[1] = action[1] * c[SMAX]
+        cmd[2] = (action[2] + 1) / 2 * c[NMAX]
+        return
+    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
+    u, v, w = x[7], x[8], x[9]
+    r31 = 2 * (qx * qz - qy * qw)
+    r32 = 2 * (qy * qz + qx * qw)
+    r33 = 1 - 2 * (qx * qx + qy * qy)
+    if level == VELOCITY:
+        u_d = (action[0] + 1) / 2 * s[0]
+        r_d = action[1] * s[1]
+        zdot_d = action[2] * s[2]
+    else:
+        r11 = 1 - 2 * (qy * qy + qz * qz)
+        r12 = 2 * (qx * qy - qz * qw)
+        r13 = 2 * (qx * qz + qy * qw)
+        r21 = 2 * (qx * qy + qz * qw)
+        r22 = 1 - 2 * (qx * qx + qz * qz)
+        r23 = 2 * (qy * qz - qx * qw)
+        vn, ve, vd = r11 * u + r12 * v + r13 * w, r21 * u + r22 * v + r23 * w, r31 * u + r32 * v + r33 * w
+        heading = math.atan2(2 * (qx * qy + qz * qw), 1 - 2 * (qy * qy + qz * qz))
+        t0 = vn + action[0] * s[3] * s[4]
+        t1 = ve + action[1] * s[3] * s[4]
+        t2 = vd + action[2] * s[3] * s[4]
+        desired = math.atan2(t1, t0)
+        u_d = min(math.hypot(t0, t1), s[0])
+        r_d = _clip(g[13] * _wrap(desired - heading), -g[14], g[14])
+        zdot_d = _clip(t2, -s[2], s[2])
+    q, r = x[11], x[12]
+    pitch = -math.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0))
+    heave = r31 * u + r32 * v + r33 * w
+    dt = s[5]
+    # Surge speed -> rpm.
+    e_speed = u_d - u
+    rpm_raw = _steady_rpm(c, u_d) + g[0] * e_speed + g[1] * integ[0]
+    rpm = _clip(rpm_raw, 0.0, c[NMAX])
+    integ_out[0] = integ[0] + (e_speed if rpm_raw == rpm else 0.0) * dt
+    # Yaw rate -> rudder, gain-scheduled on speed.
+    speed = max(abs(u), g[6])
+    schedule = g[5] / speed
+    e_yaw = r_d - r
+    rudder_raw = r_d * c[LEN] / (g[4] * speed) + schedule * (g[2] * e_yaw + g[3] * integ[1])
+    rudder = _clip(rudder_raw, -c[RMAX], c[RMAX])
+    integ_out[1] = integ[1] + (e_yaw if rudder_raw == rudder else 0.0) * dt
+    # Heave rate -> pitch set-point -> stern plane.
+    ratio = _clip(zdot_d / speed, -g[10], g[10])
+    e_heave = zdot_d - heave
+    theta_raw = -math.asin(ratio) - g[7] * e_heave - g[8] * integ[2]
+    theta_d = _clip(theta_raw, -g[9], g[9])
+    stern_raw = -g[11] * (theta_d - pitch) + g[12] * q
+    stern = _clip(stern_raw, -c[SMAX], c[SMAX])
+    unsaturated = theta_raw == theta_d and stern_raw == stern
+    integ_out[2] = integ[2] + (e_heave if unsaturated else 0.0) * dt
+    cmd[0], cmd[1], cmd[2] = rudder, stern, rpm
+
+
+@njit(cache=True)
+def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out):
+    """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``)."""
+    x = x0.copy()
+    k1, k2, k3, k4, y = np.empty(16), np.empty(16), np.empty(16), np.empty(16), np.empty(16)
+    for _ in range(substeps):
+        derivative_one(x, cmd, c, mrb, minv, cur, k1)
+        for i in range(16):
+            y[i] = x[i] + (0.5 * h) * k1[i]
+        derivative_one(y, cmd, c, mrb, minv, cur, k2)
+        for i in range(16):
+            y[i] = x[i] + (0.5 * h) * k2[i]
+        derivative_one(y, cmd, c, mrb, minv, cur, k3)
+        for i in range(16):
+            y[i] = x[i] + h * k3[i]
+        derivative_one(y, cmd, c, mrb, minv, cur, k4)
+        for i in range(16):
+            x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        norm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
+        for i in range(3, 7):
+            x[i] = x[i] / norm
+    for i in range(16):
+        out[i] = x[i]
+
+
+@njit(cache=True)
+def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
+         new_state, pv, attitude):
+    """Advance ``state`` ``(worlds, vehicles, 19)`` (16 vehicle entries, 3 integrators) by one
+    control step into ``new_state``; fill ``pv`` and ``attitude`` ``(worlds, vehicles, 6)``.
+    Returns how many vehicles hold a non-finite or out-of-bound entry (0: all well)."""
+    worlds, agents = state.shape[0], state.shape[1]
+    h = settings[5] / substeps
+    cmd = np.empty(3)
+    bad = 0
+    for b in range(worlds):
+        for a in range(agents):
+            x = state[b, a]
+            _command(x, x[16:19], actions[b, a], level, c[a], gains, settings, cmd,
+                     new_state[b, a, 16:19])
+            out = new_state[b, a]
+            _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16])
+            ok = True
+            for i in range(16):
+                if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too
+                    ok = False
+            if not ok:
+                bad += 1
+            outputs(out, pv[b, a], attitude[b, a])
+    return bad
+
+
+@njit(cache=True)
+def outputs(x, pv, attitude):
+    """``position_velocity`` and ``attitude`` of one vehicle state (16,)."""
+    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
+    u, v, w = x[7], x[8], x[9]
+    r11 = 1 - 2 * (qy * qy + qz * qz)
+    r12 = 2 * (qx * qy - qz * qw)
+    r13 = 2 * (qx * qz + qy * qw)
+    r21 = 2 * (qx * qy + qz * qw)
+    r22 = 1 - 2 * (qx * qx + qz * qz)
+    r23 = 2 * (qy * qz - qx * qw)
+    r31 = 2 * (qx * qz - qy * qw)
+    r32 = 2 * (qy * qz + qx * qw)
+    r33 = 1 - 2 * (qx * qx + qy * qy)
+    pv[0], pv[1], pv[2] = x[0], x[1], x[2]
+    pv[3] = r11 * u + r12 * v + r13 * w
+    pv[4] = r21 * u + r22 * v + r23 * w
+    pv[5] = r31 * u + r32 * v + r33 * w
+    norm = max(math.hypot(r11, r21), 1e-12)
+    attitude[0] = r11 / norm
+    attitude[1] = r21 / norm
+    attitude[2] = -math.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0))
+    attitude[3] = u
+    attitude[4] = x[12]
+    attitude[5] = x[11]
+
+
+@njit(cache=True)
+def outputs_all(state, pv, attitude):
+    """:func:`outputs` over ``(worlds, vehicles, >= 16)`` (after a reset)."""
+    for b in range(state.shape[0]):
+        for a in range(state.shape[1]):
+            outputs(state[b, a], pv[b, a], attitude[b, a])
