@@ -92,7 +92,10 @@ class Physics:
             scenario.n_followers)
         self.links = LinkTable(worlds, scenario.n_nodes)
         config = ChannelConfig(dt=scenario.dt, period=scenario.period, phase=scenario.phase)
-        self.channel = Channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
+        channel = Channel
+        if backend == "numba":
+            from ..comms.compiled_channel import CompiledChannel as channel
+        self.channel = channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
                                ring_ticks(scenario_max_delay(scenario) if max_delay is None
                                           else max_delay, scenario.dt, scenario.max_steps),
                                scenario.max_steps)

@@ -37,8 +37,10 @@ class Outcome:
 class Task:
     """Slots, observation, reward and termination of ``worlds`` worlds."""
 
-    def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray):
+    def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
+                 backend: str = "numpy"):
         self.scenario, self.worlds, self.agent_nodes = scenario, worlds, agent_nodes
+        self.backend = backend
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
 
@@ -48,13 +50,24 @@ class Task:
                             self.agent_nodes)
 
     def observe(self, snapshot) -> np.ndarray:
+        if self.backend == "numba":
+            from ..task import compiled
+
+            return compiled.build_observation(self.layout, snapshot, self.slots)
         return build_observation(self.layout, snapshot, self.slots)
 
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
         s = self.scenario
-        metrics = step_metrics(snapshot, self.agent_nodes)
-        reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
-                                     s.near_miss_distance, s.success_threshold)
+        if self.backend == "numba":
+            from ..task import compiled
+
+            metrics, reward, terms = compiled.metrics_and_rewards(
+                snapshot, self.agent_nodes, actions, s.rewards, s.collision_distance,
+                s.near_miss_distance, s.success_threshold)
+        else:
+            metrics = step_metrics(snapshot, self.agent_nodes)
+            reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
+                                         s.near_miss_distance, s.success_threshold)
         collision = metrics.min_separation < s.collision_distance
         lost = (metrics.distance_to_leader > s.region_radius).any(axis=1)
         collided = collision.any(axis=1) & s.terminate_on_collision

@@ -77,7 +77,7 @@ class BatchedWorld:
         self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
                                max_delay=max(map(scenario_max_delay, self.conditions)),
                                backend=self.backend)
-        self.task = Task(scenario, batch, self.agent_nodes)
+        self.task = Task(scenario, batch, self.agent_nodes, self.backend)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
         self._observation: np.ndarray | None = None

@@ -92,6 +92,17 @@ def _cross_flow(v, r, length, strips):
 
 
 @njit(cache=True)
+def _row(matrix, i, vector):
+    """Row i of ``matrix @ vector``, summing the nonzero entries in column order (the
+    reference's ``_matvec``)."""
+    acc = 0.0
+    for j in range(6):
+        if matrix[i, j] != 0:
+            acc = acc + matrix[i, j] * vector[j]
+    return acc
+
+
+@njit(cache=True)
 def derivative_one(x, cmd, c, mrb, minv, cur, out):
     """The reference's ``derivative`` for one vehicle: state ``x`` (16,), command (3,), its
     coefficient row ``c``, matrices (6, 6) and NED current (3,); writes ``out`` (16,)."""
@@ -161,13 +172,8 @@ def derivative_one(x, cmd, c, mrb, minv, cur, out):
     m2 = c[AX] * r32 - c[AY] * r31
     # Coriolis and centripetal (Kirchhoff form) with momentum p = MRB nu_r.
     nu = (ur, vr, wr, p, q, r)
-    mom = np.zeros(6)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            if mrb[i, j] != 0:
-                acc = acc + mrb[i, j] * nu[j]
-        mom[i] = acc
+    mom = (_row(mrb, 0, nu), _row(mrb, 1, nu), _row(mrb, 2, nu), _row(mrb, 3, nu),
+           _row(mrb, 4, nu), _row(mrb, 5, nu))
     c0 = q * mom[2] - r * mom[1]
     c1 = r * mom[0] - p * mom[2]
     c2 = p * mom[1] - q * mom[0]
@@ -176,20 +182,16 @@ def derivative_one(x, cmd, c, mrb, minv, cur, out):
     c5 = (ur * mom[1] - vr * mom[0]) + (p * mom[4] - q * mom[3])
     a22, a33, a44, a55, a66 = c[A22], c[A33], c[A44], c[A55], c[A66]
     fade = math.exp(-c[DECAY] * math.sqrt(rel_speed_sq))
-    net = np.empty(6)
-    net[0] = ((1 - c[TDED]) * thrust + x_fins + x_hull) - c0 - 0.0 - c[D1] * fade * ur + f0
-    net[1] = (y_rudder + y_cf) - c1 - (-a33 * wr * p) - c[D2] * fade * vr + f1
-    net[2] = (z_stern + z_hull + z_cf) - c2 - a22 * vr * p - c[D3] * wr + f2
-    net[3] = (c[ROLL] * torque - c3 - ((a33 - a22) * vr * wr + (a66 - a55) * q * r)
-              - c[D4] * p + m0)
-    net[4] = (-c[SX] * z_stern + m_cf) - c4 - (a44 - a66) * p * r - c[D5] * q + m1
-    net[5] = (c[RX] * y_rudder + n_cf) - c5 - (a55 - a44) * p * q - c[D6] * r + m2
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            if minv[i, j] != 0:
-                acc = acc + minv[i, j] * net[j]
-        mom[i] = acc
+    net = (
+        ((1 - c[TDED]) * thrust + x_fins + x_hull) - c0 - 0.0 - c[D1] * fade * ur + f0,
+        (y_rudder + y_cf) - c1 - (-a33 * wr * p) - c[D2] * fade * vr + f1,
+        (z_stern + z_hull + z_cf) - c2 - a22 * vr * p - c[D3] * wr + f2,
+        c[ROLL] * torque - c3 - ((a33 - a22) * vr * wr + (a66 - a55) * q * r) - c[D4] * p + m0,
+        (-c[SX] * z_stern + m_cf) - c4 - (a44 - a66) * p * r - c[D5] * q + m1,
+        (c[RX] * y_rudder + n_cf) - c5 - (a55 - a44) * p * q - c[D6] * r + m2,
+    )
+    mom = (_row(minv, 0, net), _row(minv, 1, net), _row(minv, 2, net), _row(minv, 3, net),
+           _row(minv, 4, net), _row(minv, 5, net))
     out[0] = r11 * u + r12 * v + r13 * w
     out[1] = r21 * u + r22 * v + r23 * w
     out[2] = r31 * u + r32 * v + r33 * w

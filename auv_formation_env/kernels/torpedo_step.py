@@ -84,7 +84,9 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
         r21 = 2 * (qx * qy + qz * qw)
         r22 = 1 - 2 * (qx * qx + qz * qz)
         r23 = 2 * (qy * qz - qx * qw)
-        vn, ve, vd = r11 * u + r12 * v + r13 * w, r21 * u + r22 * v + r23 * w, r31 * u + r32 * v + r33 * w
+        vn = r11 * u + r12 * v + r13 * w
+        ve = r21 * u + r22 * v + r23 * w
+        vd = r31 * u + r32 * v + r33 * w
         heading = math.atan2(2 * (qx * qy + qz * qw), 1 - 2 * (qy * qy + qz * qz))
         t0 = vn + action[0] * s[3] * s[4]
         t1 = ve + action[1] * s[3] * s[4]
@@ -122,10 +124,13 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
 
 
 @njit(cache=True)
-def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out):
-    """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``)."""
-    x = x0.copy()
-    k1, k2, k3, k4, y = np.empty(16), np.empty(16), np.empty(16), np.empty(16), np.empty(16)
+def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
+    """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``);
+    ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle."""
+    k1, k2, k3, k4, y = work[0], work[1], work[2], work[3], work[4]
+    x = out
+    for i in range(16):
+        x[i] = x0[i]
     for _ in range(substeps):
         derivative_one(x, cmd, c, mrb, minv, cur, k1)
         for i in range(16):
@@ -142,8 +147,6 @@ def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out):
         norm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
         for i in range(3, 7):
             x[i] = x[i] / norm
-    for i in range(16):
-        out[i] = x[i]
 
 
 @njit(cache=True)
@@ -155,6 +158,7 @@ def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bo
     worlds, agents = state.shape[0], state.shape[1]
     h = settings[5] / substeps
     cmd = np.empty(3)
+    work = np.empty((5, 16))
     bad = 0
     for b in range(worlds):
         for a in range(agents):
@@ -162,7 +166,8 @@ def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bo
             _command(x, x[16:19], actions[b, a], level, c[a], gains, settings, cmd,
                      new_state[b, a, 16:19])
             out = new_state[b, a]
-            _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16])
+            _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16],
+                     work)
             ok = True
             for i in range(16):
                 if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too

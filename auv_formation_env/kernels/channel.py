@@ -1,0 +1,119 @@
+"""The channel's tick (:meth:`auv_formation_env.comms.channel.Channel.step`) and its view,
+compiled: one pass over ``(world, link)``.
+
+Bit for bit the reference: the draws are the same SplitMix64 counters (:mod:`..comms.random`)
+in wrapping uint64 arithmetic, the delays the same sums, the tick rounding the same expression,
+and the rest integer bookkeeping.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_EPS = 1e-9
+DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM = 0, 2, 3
+
+
+@njit(cache=True)
+def _mix64(z):
+    z = z ^ (z >> np.uint64(30))
+    z = z * _M1
+    z = z ^ (z >> np.uint64(27))
+    z = z * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def uniform(key, stream, tick, link):
+    """``uniforms(keys, stream, ticks, count)[w, link]`` for one world's key and tick."""
+    counter = ((np.uint64(stream) << np.uint64(56)) + (np.uint64(tick + 1) << np.uint64(24))
+               + np.uint64(link))
+    z = _mix64(_mix64(counter * _GOLDEN) + key)
+    return np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def step(rows, payload, receivers, senders, weights, distance, ticks, phase, period_ticks, dt,
+         max_tick, history, weight_history, pending, held_tick, held_weight, content, own,
+         link_uniform, loss_state, fixed, span, per_link, inv_speed, comm_range, p_gb, p_bg,
+         loss_good, loss_bad, delay_keys, loss_keys, sent, dropped, last_delays,
+         any_span, any_loss):
+    """Advance the worlds where ``rows`` is True by one tick, in place (the reference's order:
+    record, send with drawn delays and drops, deliver what is due)."""
+    worlds, cap = weights.shape
+    ring = history.shape[0]
+    nodes, dim = payload.shape[1], payload.shape[2]
+    for b in range(worlds):
+        if rows[b]:
+            ticks[b] += 1
+        tick = ticks[b]
+        slot = tick % ring
+        if rows[b]:
+            for n in range(nodes):
+                for d in range(dim):
+                    history[slot, b, n, d] = payload[b, n, d]
+            for k in range(cap):
+                weight_history[slot, b, k] = weights[b, k]
+        for k in range(cap):
+            delay = fixed[b] + distance[b, k] * inv_speed[b]
+            if any_span:
+                u = link_uniform[b, k] if per_link[b] else uniform(delay_keys[b], DELAY_STREAM,
+                                                                   tick, k)
+                delay = delay + span[b] * u
+            last_delays[b, k] = delay
+            drop = False
+            if any_loss:
+                switch = uniform(loss_keys[b], LOSS_SWITCH_STREAM, tick, k)
+                drop_u = uniform(loss_keys[b], LOSS_DROP_STREAM, tick, k)
+                bad = switch >= p_bg[b] if loss_state[b, k] else switch < p_gb[b]
+                drop = drop_u < (loss_bad[b] if bad else loss_good[b])
+                if rows[b]:
+                    loss_state[b, k] = bad
+            if not rows[b]:
+                continue
+            sending = (tick - phase[senders[b, k]]) % period_ticks == 0
+            attempt = sending and weights[b, k] > 0 and distance[b, k] <= comm_range[b]
+            if not attempt:
+                continue
+            sent[b] += 1
+            if drop:
+                dropped[b] += 1
+                continue
+            lag = max(np.int64(math.ceil(delay / dt - _EPS)), 0)
+            arrive = tick + lag
+            if arrive <= max_tick:
+                s = arrive % ring
+                pending[s, b, k] = max(pending[s, b, k], tick)
+        if not rows[b]:
+            continue
+        for k in range(cap):
+            due = pending[slot, b, k]
+            if due > held_tick[b, k]:
+                h = due % ring
+                held_tick[b, k] = due
+                held_weight[b, k] = weight_history[h, b, k]
+                for d in range(dim):
+                    content[b, k, d] = history[h, b, senders[b, k], d]
+                    own[b, k, d] = history[h, b, receivers[b, k], d]
+            pending[slot, b, k] = -1
+
+
+@njit(cache=True)
+def view(ticks, held_tick, held_weight, dt, weight, send_time, age, valid, now):
+    """The reference's ``Channel.view`` arrays, written into the given ones."""
+    worlds, cap = held_tick.shape
+    for b in range(worlds):
+        now[b] = ticks[b] * dt
+        for k in range(cap):
+            held = held_tick[b, k]
+            ok = held >= 0
+            valid[b, k] = ok
+            weight[b, k] = held_weight[b, k] if ok else 0.0
+            send_time[b, k] = held * dt if ok else -np.inf
+            age[b, k] = (ticks[b] - held) * dt if ok else np.inf

@@ -1,0 +1,59 @@
+"""The task's per-step work on the ``numba`` backend: the observation, the true metrics and the
+reward terms, each one compiled call (:mod:`auv_formation_env.kernels`), returning what the
+numpy functions of :mod:`.observation` and :mod:`.reward` return, bit for bit
+(tests/test_kernels_task.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .observation import ObservationLayout, SlotMap
+from .reward import PAIRWISE_LIMIT, StepMetrics, nearest_distance
+from .scenario import RewardWeights
+
+#: The reward's terms, in :func:`~.reward.reward_terms`' order.
+TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus", "control_effort",
+         "near_miss", "collision", "success")
+
+
+def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np.ndarray:
+    """:func:`~.observation.build_observation`, compiled."""
+    from ..kernels import observation as kernel
+
+    worlds, agents = snapshot.agent_position.shape[:2]
+    out = np.empty((worlds, agents, layout.size))
+    view = snapshot.channel
+    kernel.build(snapshot.agent_position, snapshot.agent_velocity, snapshot.agent_attitude,
+                 snapshot.agent_offset, snapshot.reference_velocity,
+                 snapshot.reference_acceleration, view.valid, view.age, view.weight,
+                 view.content, view.own_at_send, snapshot.node_offset, slots.links,
+                 slots.present, slots.senders, slots.from_leader, out)
+    return out
+
+
+def metrics_and_rewards(snapshot, agent_nodes: np.ndarray, actions: np.ndarray,
+                        weights: RewardWeights, collision_distance: float,
+                        near_miss_distance: float, success_threshold: float):
+    """``(StepMetrics, reward, terms)`` as :func:`~.reward.step_metrics` then
+    :func:`~.reward.reward_terms` give them."""
+    from ..kernels import metrics as kernel
+
+    pos = snapshot.node_position
+    worlds, agents = snapshot.agent_position.shape[:2]
+    values = np.empty((5, worlds, agents))
+    pairwise = pos.shape[1] <= PAIRWISE_LIMIT
+    kernel.step_metrics(pos, snapshot.node_offset, snapshot.agent_position,
+                        snapshot.agent_velocity, snapshot.agent_offset,
+                        snapshot.reference_position, snapshot.reference_velocity,
+                        snapshot.link_receivers, snapshot.link_senders, snapshot.link_weights,
+                        agent_nodes, pairwise, values)
+    if pos.shape[1] < 2:
+        values[3] = np.inf
+    elif not pairwise:
+        values[3] = nearest_distance(pos)[:, agent_nodes]
+    metrics = StepMetrics(values[0], values[1], values[2], values[3], values[4])
+    w = np.array([getattr(weights, name) for name in TERMS], dtype=float)
+    terms, total = np.empty((7, worlds, agents)), np.empty((worlds, agents))
+    kernel.reward_terms(values, np.ascontiguousarray(actions, dtype=float), w,
+                        collision_distance, near_miss_distance, success_threshold, terms, total)
+    return metrics, total, dict(zip(TERMS, terms, strict=True))
