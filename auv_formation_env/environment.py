@@ -128,13 +128,15 @@ class AUVFormationEnv(ParallelEnv):
         if self.record:
             self._history.append(self._frame())
         names = self.agents
-        observations = {a: result.observation[0, i].copy() for i, a in enumerate(names)}
-        rewards = {a: float(result.reward[0, i]) for i, a in enumerate(names)}
+        rows = result.observation[0].copy()  # one copy; each agent gets its own row of it
+        observations = {a: rows[i] for i, a in enumerate(names)}
+        rewards = dict(zip(names, result.reward[0].tolist(), strict=True))
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
-        infos = {a: self._info(result.terms, result.formation_error, result.min_separation,
-                               result.collision, i) for i, a in enumerate(names)}
+        lists = self._info_lists(result.terms, result.formation_error, result.min_separation,
+                                 result.collision)
+        infos = {a: self._info(*lists, i) for i, a in enumerate(names)}
         if terminated or truncated:
             end = self.end_info(result.ended_by[0])
             for info in infos.values():
@@ -157,16 +159,26 @@ class AUVFormationEnv(ParallelEnv):
 
     def _info(self, terms, error, separation, collision, i) -> dict:
         """One agent's info: the same keys at reset and at every step, all numbers, so that
-        clients that build their info specs from reset (TorchRL) carry every one of them."""
-        info = {f"reward_{k}": float(v[0, i]) for k, v in terms.items()}
-        info["formation_error"] = float(error[0, i])
-        info["min_separation"] = float(separation[0, i])
-        info["collision"] = bool(collision[0, i])
+        clients that build their info specs from reset (TorchRL) carry every one of them.
+        Arrays are turned into Python numbers once per step (:meth:`_info_lists`)."""
+        if not isinstance(error, list):
+            terms, error, separation, collision = self._info_lists(terms, error, separation,
+                                                                   collision)
+        info = {key: values[i] for key, values in terms}
+        info["formation_error"] = error[i]
+        info["min_separation"] = separation[i]
+        info["collision"] = collision[i]
         info["steps"] = int(self.world.snapshot.ticks[0])
         info["ended_by"] = 0  # an index into ENDINGS: still running
         info["end_time"] = -1.0  # s; -1 while the episode runs
         info["collision_pair"] = [-1, -1]
         return info
+
+    @staticmethod
+    def _info_lists(terms, error, separation, collision):
+        """World 0's per-agent values as Python lists, for :meth:`_info`."""
+        return ([(f"reward_{k}", v[0].tolist()) for k, v in terms.items()], error[0].tolist(),
+                separation[0].tolist(), [bool(c) for c in collision[0].tolist()])
 
     def _action_array(self, actions) -> np.ndarray:
         """The actions dict as ``(agents, 3)`` floats; anything else is a ``ValueError``."""
@@ -180,6 +192,10 @@ class AUVFormationEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"actions: missing for {', '.join(missing)}")
+        values = [actions[a] for a in self.agents]
+        if all(isinstance(v, np.ndarray) and v.shape == (3,) and v.dtype.kind in "biuf"
+               for v in values):
+            return np.array(values, dtype=float)  # real triples: one conversion, no checks left
         rows = []
         for a in self.agents:
             value = np.asarray(actions[a])

@@ -74,9 +74,15 @@ class BatchedWorld:
         self.agent_nodes = np.arange(self.n_agents) + (0 if self.lead_agent else 1)
         for variant in {id(v): v for v in self.conditions}.values():
             check_slots_for_every_draw(variant, self.agent_nodes)
-        self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
-                               max_delay=max(map(scenario_max_delay, self.conditions)),
-                               backend=self.backend)
+        max_delay = max(map(scenario_max_delay, self.conditions))
+        if self.backend == "numba":
+            from .compiled_physics import CompiledPhysics
+
+            self.physics = CompiledPhysics(scenario, batch, self.agent_nodes, self.lead_agent,
+                                           max_delay=max_delay)
+        else:
+            self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
+                                   max_delay=max_delay)
         self.task = Task(scenario, batch, self.agent_nodes, self.backend)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
