@@ -467,6 +467,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     import os
     import platform
 
+    if args.peers:
+        from .benchmarks.peers import print_peers, run_peers
+
+        result = run_peers(quick=args.quick)
+        print(json.dumps(result)) if args.json else print_peers(result)
+        return 0
     from .benchmarks.env import run_all
 
     result = run_all(quick=args.quick)
@@ -666,6 +672,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")
     bench.add_argument("--json", action="store_true")
+    bench.add_argument("--peers", action="store_true",
+                       help="MPE2 simple_spread and our cases, interleaved, with ratios")
     bench.set_defaults(func=_cmd_bench)
     return parser
 

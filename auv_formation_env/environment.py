@@ -115,6 +115,7 @@ class AUVFormationEnv(ParallelEnv):
         s = self.scenario
         _, terms = reward_terms(metrics, np.zeros((1, len(self.agents), 3)), s.rewards,
                                 s.collision_distance, s.near_miss_distance, s.success_threshold)
+        self._steps = int(self.world.snapshot.ticks[0])
         infos = {a: self._info(terms, metrics.formation_error, metrics.min_separation,
                                metrics.min_separation < s.collision_distance, i)
                  for i, a in enumerate(self.agents)}
@@ -134,6 +135,7 @@ class AUVFormationEnv(ParallelEnv):
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
+        self._steps = int(self.world.snapshot.ticks[0])
         lists = self._info_lists(result.terms, result.formation_error, result.min_separation,
                                  result.collision)
         infos = {a: self._info(*lists, i) for i, a in enumerate(names)}
@@ -168,7 +170,7 @@ class AUVFormationEnv(ParallelEnv):
         info["formation_error"] = error[i]
         info["min_separation"] = separation[i]
         info["collision"] = collision[i]
-        info["steps"] = int(self.world.snapshot.ticks[0])
+        info["steps"] = self._steps
         info["ended_by"] = 0  # an index into ENDINGS: still running
         info["end_time"] = -1.0  # s; -1 while the episode runs
         info["collision_pair"] = [-1, -1]

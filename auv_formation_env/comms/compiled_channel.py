@@ -6,22 +6,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels import channel as kernel
 from .channel import Channel, ChannelView, _read_only
 
 
 class CompiledChannel(Channel):
     """See the module docstring."""
 
-    def step(self, payload, receivers, senders, weights, distance=None, rows=None):
-        from ..kernels import channel as kernel
+    _flags: tuple | None = None
 
+    def configure(self, world, delay, loss, delay_key, loss_key):
+        self._flags = None  # recomputed at the next step
+        super().configure(world, delay, loss, delay_key, loss_key)
+
+    def step(self, payload, receivers, senders, weights, distance=None, rows=None):
+        if self._flags is None:
+            self._flags = (bool(self._span.any()), bool(self._p_gb.any() or
+                                                        self._loss_good.any()),
+                           self.needs_distance)
+        any_span, any_loss, needs_distance = self._flags
         w, cap = self.worlds, self.capacity
         if payload.shape != (w, self.n_nodes, self.payload_dim):
             raise ValueError(f"payload: got shape {payload.shape}; allowed: "
                              f"{(w, self.n_nodes, self.payload_dim)}")
         rows = np.ones(w, dtype=bool) if rows is None else np.ascontiguousarray(rows, dtype=bool)
         if distance is None:
-            if self.needs_distance:
+            if needs_distance:
                 raise ValueError("distance: this channel's delay models need link lengths; "
                                  "allowed: an array (worlds, links)")
             distance = np.zeros((w, cap))
@@ -36,12 +46,10 @@ class CompiledChannel(Channel):
                     self._span, self._per_link, self._inv_speed, self._range, self._p_gb,
                     self._p_bg, self._loss_good, self._loss_bad, self._delay_keys,
                     self._loss_keys, self.sent, self.dropped, self.last_delays,
-                    bool(self._span.any()), bool(self._p_gb.any() or self._loss_good.any()))
+                    any_span, any_loss)
         return self.view()
 
     def view(self) -> ChannelView:
-        from ..kernels import channel as kernel
-
         shape = self._held_tick.shape
         weight, send_time, age = np.empty(shape), np.empty(shape), np.empty(shape)
         valid, now = np.empty(shape, dtype=bool), np.empty(self.worlds)

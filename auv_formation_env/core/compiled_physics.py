@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels.physics import assemble
 from .physics import Physics, Snapshot
 
 
@@ -21,8 +22,6 @@ class CompiledPhysics(Physics):
         return super().start(rows, setups)
 
     def _advance(self, rows):
-        from ..kernels.physics import assemble
-
         s, links, worlds = self.scenario, self.links, self.worlds
         if self._flags is None:
             self._flags = (links.needs_distance, links.needs_distance or

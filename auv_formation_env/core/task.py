@@ -41,6 +41,10 @@ class Task:
                  backend: str = "numpy"):
         self.scenario, self.worlds, self.agent_nodes = scenario, worlds, agent_nodes
         self.backend = backend
+        if backend == "numba":
+            from ..task import compiled
+
+            self._compiled = compiled
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
 
@@ -51,17 +55,13 @@ class Task:
 
     def observe(self, snapshot) -> np.ndarray:
         if self.backend == "numba":
-            from ..task import compiled
-
-            return compiled.build_observation(self.layout, snapshot, self.slots)
+            return self._compiled.build_observation(self.layout, snapshot, self.slots)
         return build_observation(self.layout, snapshot, self.slots)
 
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
         s = self.scenario
         if self.backend == "numba":
-            from ..task import compiled
-
-            metrics, reward, terms = compiled.metrics_and_rewards(
+            metrics, reward, terms = self._compiled.metrics_and_rewards(
                 snapshot, self.agent_nodes, actions, s.rewards, s.collision_distance,
                 s.near_miss_distance, s.success_threshold)
         else:

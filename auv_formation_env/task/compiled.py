@@ -5,8 +5,12 @@ numpy functions of :mod:`.observation` and :mod:`.reward` return, bit for bit
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
+from ..kernels import metrics as metrics_kernel
+from ..kernels import observation as observation_kernel
 from .observation import ObservationLayout, SlotMap
 from .reward import PAIRWISE_LIMIT, StepMetrics, nearest_distance
 from .scenario import RewardWeights
@@ -16,12 +20,16 @@ TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus", "cont
          "near_miss", "collision", "success")
 
 
+@lru_cache(maxsize=64)
+def _weights(weights: RewardWeights) -> np.ndarray:
+    return np.array([getattr(weights, name) for name in TERMS], dtype=float)
+
+
 def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np.ndarray:
     """:func:`~.observation.build_observation`, compiled."""
-    from ..kernels import observation as kernel
-
+    kernel = observation_kernel
     worlds, agents = snapshot.agent_position.shape[:2]
-    out = np.empty((worlds, agents, layout.size))
+    out = np.empty((worlds, agents, kernel.OWN_SIZE + kernel.SLOT_SIZE * layout.slots))
     view = snapshot.channel
     kernel.build(snapshot.agent_position, snapshot.agent_velocity, snapshot.agent_attitude,
                  snapshot.agent_offset, snapshot.reference_velocity,
@@ -36,8 +44,7 @@ def metrics_and_rewards(snapshot, agent_nodes: np.ndarray, actions: np.ndarray,
                         near_miss_distance: float, success_threshold: float):
     """``(StepMetrics, reward, terms)`` as :func:`~.reward.step_metrics` then
     :func:`~.reward.reward_terms` give them."""
-    from ..kernels import metrics as kernel
-
+    kernel = metrics_kernel
     pos = snapshot.node_position
     worlds, agents = snapshot.agent_position.shape[:2]
     values = np.empty((5, worlds, agents))
@@ -52,7 +59,7 @@ def metrics_and_rewards(snapshot, agent_nodes: np.ndarray, actions: np.ndarray,
     elif not pairwise:
         values[3] = nearest_distance(pos)[:, agent_nodes]
     metrics = StepMetrics(values[0], values[1], values[2], values[3], values[4])
-    w = np.array([getattr(weights, name) for name in TERMS], dtype=float)
+    w = _weights(weights)
     terms, total = np.empty((7, worlds, agents)), np.empty((worlds, agents))
     kernel.reward_terms(values, np.ascontiguousarray(actions, dtype=float), w,
                         collision_distance, near_miss_distance, success_threshold, terms, total)

@@ -1,0 +1,137 @@
+"""Side by side: MPE2's ``simple_spread`` (the usual PettingZoo reference, N = 10) and our
+cases, timed interleaved in one process so that a loaded or throttled machine slows every case
+alike, and reported as agent-steps/s with the ratio to MPE2.
+
+Run: ``auv-formation bench --peers [--quick] [--json]``. MPE2 is the ``bench`` extra
+(``pip install auv-formation-env[bench]``); without it our cases are still timed and MPE2 is
+reported as missing. Each case takes ``rounds`` timed blocks, one per round, in rotation; the
+figure is its best block (the least disturbed). One thread: set ``OMP_NUM_THREADS=1``. Actions
+are random, drawn once per case. The numba kernels are compiled (or loaded from the cache)
+before the timing starts, and that first-call time is reported separately.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .env import _scenario
+
+
+def _mpe2_case(n: int) -> Callable[[int], None] | None:
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        return None
+    env = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = {a: rng.uniform(0, 1, env.action_space(a).shape).astype(np.float32)
+               for a in env.agents}
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            env.step(actions)
+
+    return run
+
+
+def _parallel_case(model: str, n: int, backend: str) -> Callable[[int], None]:
+    from ..environment import AUVFormationEnv
+
+    env = AUVFormationEnv("paper-homogeneous", backend=backend, **_scenario(model, n))
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = {a: v for a, v in zip(env.agents, rng.uniform(-0.2, 0.2, (n, 3)), strict=True)}
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            env.step(actions)
+
+    return run
+
+
+def _vec_case(model: str, slots: int, n: int, backend: str) -> Callable[[int], None]:
+    from ..vector import make_vec_env
+
+    venv = make_vec_env("paper-homogeneous", n_envs=slots // n, seed=0, backend=backend,
+                        **_scenario(model, n))
+    venv.reset()
+    actions = np.random.default_rng(0).uniform(-0.2, 0.2, (venv.num_envs, 3))
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            venv.step(actions)
+
+    return run
+
+
+def cases(quick: bool = False) -> list[dict]:
+    """The cases: name, agents per env-step, steps per timed block, and the step function."""
+    slots = 256 if quick else 4096
+    rows = [
+        ("mpe2 simple_spread N=10", 10, 60, lambda: _mpe2_case(10)),
+        ("ParallelEnv 6-DoF REMUS 100 N=10 (numba)", 10, 300,
+         lambda: _parallel_case("fossen6dof", 10, "numba")),
+        ("ParallelEnv 6-DoF REMUS 100 N=10 (numpy)", 10, 30,
+         lambda: _parallel_case("fossen6dof", 10, "numpy")),
+        ("ParallelEnv kinematic N=4 (numba)", 4, 300,
+         lambda: _parallel_case("kinematic", 4, "numba")),
+        (f"VecEnv 6-DoF {slots} slots (numba)", slots, 5 if quick else 20,
+         lambda: _vec_case("fossen6dof", slots, 4, "numba")),
+        (f"VecEnv kinematic {slots} slots (numba)", slots, 5 if quick else 20,
+         lambda: _vec_case("kinematic", slots, 4, "numba")),
+    ]
+    out = []
+    for name, agents, steps, make in rows:
+        start = time.perf_counter()
+        fn = make()
+        if fn is not None:
+            fn(1)  # the first step compiles (or loads) every kernel the case uses
+        out.append({"case": name, "agents": agents, "steps": max(steps // 10, 3) if quick
+                    else steps, "fn": fn, "setup_s": time.perf_counter() - start})
+    return out
+
+
+def run_peers(quick: bool = False, rounds: int = 5) -> dict:
+    """Time every case ``rounds`` times, interleaved; agent-steps/s and the ratio to MPE2."""
+    table = cases(quick)
+    for row in table:
+        if row["fn"] is not None:
+            row["fn"](max(row["steps"] // 5, 1))  # warm-up
+        row["best"] = float("inf")
+    for _ in range(2 if quick else rounds):
+        for row in table:
+            if row["fn"] is None:
+                continue
+            start = time.perf_counter()
+            row["fn"](row["steps"])
+            row["best"] = min(row["best"], time.perf_counter() - start)
+    mpe = table[0]
+    reference = (mpe["steps"] * mpe["agents"] / mpe["best"]) if mpe["fn"] is not None else None
+    result = []
+    for row in table:
+        entry = {"case": row["case"], "setup_and_first_step_s": row["setup_s"]}
+        if row["fn"] is None:
+            entry["missing"] = "mpe2 not installed (pip install auv-formation-env[bench])"
+        else:
+            entry["env_steps_per_s"] = row["steps"] / row["best"]
+            entry["agent_steps_per_s"] = row["steps"] * row["agents"] / row["best"]
+            if reference:
+                entry["ratio_to_mpe2"] = entry["agent_steps_per_s"] / reference
+        result.append(entry)
+    return {"peers": result}
+
+
+def print_peers(result: dict) -> None:
+    print("Side by side, interleaved in one process (best of the rounds; agent-steps/s):")
+    for row in result["peers"]:
+        if "missing" in row:
+            print(f"  {row['case']:<44} {row['missing']}")
+            continue
+        ratio = f"{row['ratio_to_mpe2']:7.2f}x mpe2" if "ratio_to_mpe2" in row else ""
+        print(f"  {row['case']:<44} {row['env_steps_per_s']:>10,.0f} env-steps/s "
+              f"{row['agent_steps_per_s']:>12,.0f} agent-steps/s {ratio}"
+              f"  (set-up + first step {row['setup_and_first_step_s']:.2f} s)")
