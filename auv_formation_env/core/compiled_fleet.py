@@ -10,9 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import fossen6dof
+from ..dynamics import double_integrator, fossen6dof, kinematic
 from ..dynamics.integrate import check_finite
-from ..fleet import LEAD_TIME, Fossen6DofFleet
+from ..fleet import (
+    LEAD_TIME,
+    VELOCITY_TIME_CONSTANT,
+    DoubleIntegratorFleet,
+    Fossen6DofFleet,
+    KinematicFleet,
+)
 
 
 class CompiledFossen6DofFleet(Fossen6DofFleet):
@@ -67,4 +73,76 @@ class CompiledFossen6DofFleet(Fossen6DofFleet):
         return self._outputs(state)[2]
 
 
-COMPILED_FLEETS = {"fossen6dof": CompiledFossen6DofFleet}
+class _CompiledPointFleet:
+    """The double integrator and kinematic fleets through ``kernels.point``."""
+
+    _model: int
+    _bounds: np.ndarray
+
+    def _setup(self):
+        from ..kernels import point
+
+        s = self.scenario
+        self._kernel = point
+        self._level = point.ACCELERATION if s.action_level == "acceleration" else point.VELOCITY
+        self._settings = np.array([s.max_acceleration, s.max_speed,
+                                   np.radians(s.max_yaw_rate_deg), s.max_heave_rate,
+                                   VELOCITY_TIME_CONSTANT, s.dt])
+        params = getattr(self, "params", None)
+        self._params = (point.pack_kinematic(params, self.n) if params is not None
+                        else np.zeros((self.n, len(point.KINEMATIC_FIELDS))))
+        self._cache = None
+
+    def initial_state(self, positions, heading, speed):
+        self._cache = None
+        return super().initial_state(positions, heading, speed)
+
+    def step(self, state, actions, pv):
+        state = np.ascontiguousarray(state, dtype=float)
+        actions = np.ascontiguousarray(actions, dtype=float)
+        new = np.empty_like(state)
+        lead = state.shape[:-1]
+        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        bad = self._kernel.step(self._model, state, actions, self._level, self._params,
+                                self._settings, int(self.scenario.substeps), self._bounds, new,
+                                pv_out, attitude)
+        if bad:
+            check_finite(new, "state", self._bounds)
+        self._cache = (new, pv_out, attitude)
+        return new
+
+    def _outputs(self, state):
+        if self._cache is None or self._cache[0] is not state:
+            state = np.ascontiguousarray(state, dtype=float)
+            lead = state.shape[:-1]
+            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            self._kernel.outputs_all(self._model, state, self._params, pv, attitude)
+            self._cache = (state, pv, attitude)
+        return self._cache
+
+    def position_velocity(self, state):
+        return self._outputs(state)[1]
+
+    def attitude(self, state, pv):
+        return self._outputs(state)[2]
+
+
+class CompiledDoubleIntegratorFleet(_CompiledPointFleet, DoubleIntegratorFleet):
+    _model, _bounds = 0, double_integrator.BOUNDS
+
+    def __init__(self, scenario, batch):
+        DoubleIntegratorFleet.__init__(self, scenario, batch)
+        self._setup()
+
+
+class CompiledKinematicFleet(_CompiledPointFleet, KinematicFleet):
+    _model, _bounds = 1, kinematic.BOUNDS
+
+    def __init__(self, scenario, batch):
+        KinematicFleet.__init__(self, scenario, batch)
+        self._setup()
+
+
+COMPILED_FLEETS = {"fossen6dof": CompiledFossen6DofFleet,
+                   "double_integrator": CompiledDoubleIntegratorFleet,
+                   "kinematic": CompiledKinematicFleet}

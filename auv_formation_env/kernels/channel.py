@@ -20,7 +20,7 @@ _EPS = 1e-9
 DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM = 0, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mix64(z):
     z = z ^ (z >> np.uint64(30))
     z = z * _M1
@@ -29,7 +29,7 @@ def _mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uniform(key, stream, tick, link):
     """``uniforms(keys, stream, ticks, count)[w, link]`` for one world's key and tick."""
     counter = ((np.uint64(stream) << np.uint64(56)) + (np.uint64(tick + 1) << np.uint64(24))
@@ -38,7 +38,7 @@ def uniform(key, stream, tick, link):
     return np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step(rows, payload, receivers, senders, weights, distance, ticks, phase, period_ticks, dt,
          max_tick, history, weight_history, pending, held_tick, held_weight, content, own,
          link_uniform, loss_state, fixed, span, per_link, inv_speed, comm_range, p_gb, p_bg,
@@ -104,7 +104,7 @@ def step(rows, payload, receivers, senders, weights, distance, ticks, phase, per
             pending[slot, b, k] = -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def view(ticks, held_tick, held_weight, dt, weight, send_time, age, valid, now):
     """The reference's ``Channel.view`` arrays, written into the given ones."""
     worlds, cap = held_tick.shape

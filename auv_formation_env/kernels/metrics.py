@@ -13,12 +13,12 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _norm3(a0, a1, a2):
     return math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_metrics(node_position, node_offset, agent_position, agent_velocity, agent_offset,
                  reference_position, reference_velocity, receivers, senders, link_weights,
                  agent_nodes, pairwise, out):
@@ -72,7 +72,7 @@ def step_metrics(node_position, node_offset, agent_position, agent_velocity, age
             out[3, b, a] = nearest[agent_nodes[a]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reward_terms(metrics, actions, weights, collision_distance, near_miss_distance,
                  success_threshold, terms, total):
     """``terms`` ``(7, worlds, agents)`` in ``reward_terms``' order, and their sum ``total``."""

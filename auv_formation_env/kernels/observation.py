@@ -11,7 +11,7 @@ OWN_SIZE = 19
 SLOT_SIZE = 22
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build(position, velocity, attitude, offset, reference_velocity, reference_acceleration,
           valid, age, weight, content, own_at_send, node_offset, slot_links, slot_present,
           slot_senders, slot_leader, out):

@@ -11,7 +11,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def assemble(reference, leader_start, cos_h, sin_h, offsets, agent_pv, lead_agent, ticks,
              receivers, senders, table, starts, seg_graph, comm_range, scheduled,
              need_distance, range_limited, reference_position, node_offset, node_pv, payload,

@@ -35,12 +35,12 @@ def pack_gains(gains) -> np.ndarray:
     return np.array([values[name] for name in GAINS], dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip(x, low, high):
     return min(max(x, low), high)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _steady_rpm(c, speed):
     """``steady_rpm`` of one vehicle (rpm)."""
     u = abs(speed)
@@ -53,13 +53,13 @@ def _steady_rpm(c, speed):
     return sign * min(60.0 * n, c[NMAX])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(angle):
     two_pi = 2 * np.pi
     return np.pi - (np.pi - angle) % two_pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     """Actuator command and new integrators of one vehicle (the fleet's ``step`` up to RK4)."""
     integ_out[0], integ_out[1], integ_out[2] = integ[0], integ[1], integ[2]
@@ -123,7 +123,7 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     cmd[0], cmd[1], cmd[2] = rudder, stern, rpm
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
     """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``);
     ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle."""
@@ -149,7 +149,7 @@ def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
             x[i] = x[i] / norm
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
          new_state, pv, attitude):
     """Advance ``state`` ``(worlds, vehicles, 19)`` (16 vehicle entries, 3 integrators) by one
@@ -178,7 +178,7 @@ def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bo
     return bad
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def outputs(x, pv, attitude):
     """``position_velocity`` and ``attitude`` of one vehicle state (16,)."""
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
@@ -205,7 +205,7 @@ def outputs(x, pv, attitude):
     attitude[5] = x[11]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def outputs_all(state, pv, attitude):
     """:func:`outputs` over ``(worlds, vehicles, >= 16)`` (after a reset)."""
     for b in range(state.shape[0]):
