@@ -1,7 +1,16 @@
-"""Shared test helpers."""
+"""Shared test helpers.
+
+The suite tests the numpy reference unless ``AUV_FORMATION_BACKEND`` says otherwise: CI runs it
+as is, then runs the API and determinism modules again with ``AUV_FORMATION_BACKEND=numba``
+(.ci/run); tests/test_kernels_*.py compare the two backends directly.
+"""
+
+import os
 
 import numpy as np
 import pytest
+
+os.environ.setdefault("AUV_FORMATION_BACKEND", "numpy")
 
 
 @pytest.fixture
