@@ -1,11 +1,12 @@
 """Whole episodes on the numba backend against the numpy reference, and the API, seeding and
 guard tests on the numba backend.
 
-Bit for bit for the double integrator, kinematic and Eq. 29 models (every compiled step is the
-reference's arithmetic in its order; the Eq. 29 fleet itself runs the reference); within 1e-9
-for the 6-DoF model, whose derivative calls atan2, exp and asin from LLVM's libm where numpy
-uses its own loops, so the last bit of a few values differs and the error grows, slowly, along
-the episode (the derivative agrees to 1e-12, tests/test_kernels_torpedo.py).
+Bit for bit for the double integrator and the kinematic model (every compiled step is the
+reference's arithmetic in its order, and cos and sin agree to the bit here); within 1e-9 for
+the 6-DoF and Eq. 29 models, whose steps call atan2, exp, asin and tanh from the C library
+where numpy uses its own SIMD loops, so the last bit of a few values differs and the difference
+grows, slowly, along the episode (the 6-DoF derivative agrees to 1e-12,
+tests/test_kernels_torpedo.py). The channel, observation, metrics and rewards are exact.
 """
 
 import numpy as np
@@ -66,7 +67,7 @@ def test_episodes_match_the_reference(name):
     scenario = get_scenario("paper-homogeneous", **{**BASE, **CASES[name]})
     expected, ref = run(scenario, "numpy")
     got, compiled = run(scenario, "numba")
-    if scenario.model == "fossen6dof":
+    if scenario.model in ("fossen6dof", "delayed_nonlinear"):
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
     else:
         np.testing.assert_array_equal(got, expected)
@@ -116,7 +117,7 @@ def test_backend_setting(monkeypatch):
     monkeypatch.setenv("AUV_FORMATION_BACKEND", "numba")
     assert resolve_backend() == "numba" and resolve_backend("numpy") == "numpy"
     monkeypatch.setenv("AUV_FORMATION_BACKEND", "fortran")
-    with pytest.raises(ValueError, match="AUV_FORMATION_BACKEND.*allowed: numpy, numba"):
+    with pytest.raises(ValueError, match=r"AUV_FORMATION_BACKEND.*allowed: numpy, numba"):
         resolve_backend()
     with pytest.raises(ValueError, match="backend: got 'c'"):
         AUVFormationEnv("paper-homogeneous", backend="c")

@@ -11,10 +11,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import double_integrator, fossen6dof, kinematic
-from ..dynamics.integrate import check_finite
+from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
 from ..fleet import (
     LEAD_TIME,
     VELOCITY_TIME_CONSTANT,
+    DelayedNonlinearFleet,
     DoubleIntegratorFleet,
     Fossen6DofFleet,
     KinematicFleet,
@@ -87,10 +88,17 @@ class _CompiledPointFleet:
         self._level = point.ACCELERATION if s.action_level == "acceleration" else point.VELOCITY
         self._settings = np.array([s.max_acceleration, s.max_speed,
                                    np.radians(s.max_yaw_rate_deg), s.max_heave_rate,
-                                   VELOCITY_TIME_CONSTANT, s.dt])
+                                   VELOCITY_TIME_CONSTANT, s.dt, s.dt / s.substeps])
         params = getattr(self, "params", None)
-        self._params = (point.pack_kinematic(params, self.n) if params is not None
-                        else np.zeros((self.n, len(point.KINEMATIC_FIELDS))))
+        if isinstance(params, kinematic.KinematicParams):
+            self._params = point.pack_kinematic(params, self.n)
+        elif params is not None:  # Eq. 29: damping, A, B, lag per vehicle
+            self._params = np.ascontiguousarray(np.stack(
+                (params.damping, params.gain, params.delayed_gain, params.lag), axis=1),
+                dtype=float)
+            self._settings[6] = params.step
+        else:
+            self._params = np.zeros((self.n, len(point.KINEMATIC_FIELDS)))
         self._cache = None
 
     def initial_state(self, positions, heading, speed):
@@ -143,6 +151,17 @@ class CompiledKinematicFleet(_CompiledPointFleet, KinematicFleet):
         self._setup()
 
 
-COMPILED_FLEETS = {"fossen6dof": CompiledFossen6DofFleet,
+class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
+    _model = 2
+
+    def __init__(self, scenario, batch):
+        DelayedNonlinearFleet.__init__(self, scenario, batch)
+        self._bounds = np.full(self.state_dim, SPEED_BOUND)  # as delayed_nonlinear.step's
+        self._bounds[0:3] = POSITION_BOUND
+        self._setup()
+
+
+COMPILED_FLEETS = {"delayed_nonlinear": CompiledDelayedNonlinearFleet,
+                   "fossen6dof": CompiledFossen6DofFleet,
                    "double_integrator": CompiledDoubleIntegratorFleet,
                    "kinematic": CompiledKinematicFleet}

@@ -1,9 +1,10 @@
 """The point-like models' control step, compiled: the double integrator
-(:mod:`auv_formation_env.dynamics.double_integrator`) and the Eq. 11 kinematic vehicle
-(:mod:`auv_formation_env.dynamics.kinematic`, both action levels), each with the fleet's action
-map (:mod:`auv_formation_env.fleet`), RK4 over the sub-steps, the bound guard and the outputs
-the physics reads, in one call over ``(worlds, vehicles)``. The formulas are the reference's,
-in its order of operations."""
+(:mod:`auv_formation_env.dynamics.double_integrator`), the Eq. 11 kinematic vehicle
+(:mod:`auv_formation_env.dynamics.kinematic`, both action levels) and the Eq. 29 delayed vehicle
+(:mod:`auv_formation_env.dynamics.delayed_nonlinear`): models 0, 1 and 2. Each with the
+fleet's action map (:mod:`auv_formation_env.fleet`), RK4 over the sub-steps, the bound guard and
+the outputs the physics reads, in one call over ``(worlds, vehicles)``. The formulas are the
+reference's, in its order of operations."""
 
 from __future__ import annotations
 
@@ -82,16 +83,51 @@ def _rk4(model, x, u, p, level, h, substeps, out, work):
 
 
 @njit(cache=True, error_model="numpy")
+def _acceleration(v, delayed, u, p, i):
+    """v' of Eq. 29 on axis i: ``p`` is (damping, A, B, lag)."""
+    return -p[0] * v + p[1] * math.tanh(v / 1.0) + p[2] * math.tanh(delayed / 1.0) + u[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _delayed_rk4(x, u, p, h, substeps, out, work):
+    """``delayed_nonlinear.step`` on one vehicle: RK4 by the method of steps, the delayed
+    velocity read from the history (midpoint by quadratic interpolation), history shifted."""
+    n = x.shape[0]
+    lag = int(p[3])
+    hist = work[0, : n - 3]  # v(t), then the stored history: entry L is v(t - L h)
+    for i in range(n):
+        out[i] = x[i]
+    for _ in range(substeps):
+        for i in range(n - 3):
+            hist[i] = out[3 + i]
+        for i in range(3):
+            v = hist[i]
+            at, newer, older = hist[3 * lag + i], hist[3 * (lag - 1) + i], hist[3 * (lag + 1) + i]
+            mid = -0.125 * older + 0.75 * at + 0.375 * newer
+            k1 = _acceleration(v, at, u, p, i)
+            v2 = v + 0.5 * h * k1
+            k2 = _acceleration(v2, mid, u, p, i)
+            v3 = v + 0.5 * h * k2
+            k3 = _acceleration(v3, mid, u, p, i)
+            v4 = v + h * k3
+            k4 = _acceleration(v4, newer, u, p, i)
+            out[i] = out[i] + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+            out[3 + i] = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        for i in range(n - 6):
+            out[6 + i] = hist[i]
+
+
+@njit(cache=True, error_model="numpy")
 def step(model, state, actions, level, params, settings, substeps, bounds, new_state, pv,
          attitude):
     """One control step of every vehicle into ``new_state``; fills ``pv`` and ``attitude``.
     ``settings``: max_acceleration (m/s^2), max_speed (m/s), max yaw rate (rad/s), max heave
-    rate (m/s), velocity time constant (s), dt (s). Returns the number of vehicles beyond
-    their bounds or not finite."""
+    rate (m/s), velocity time constant (s), dt (s), the Eq. 29 integration step (s). Returns
+    the number of vehicles beyond their bounds or not finite."""
     worlds, agents, n = state.shape
     h = settings[5] / substeps
     u = np.empty(3)
-    work = np.empty((5, n))
+    work = np.empty((5, max(n, 7)))
     bad = 0
     for b in range(worlds):
         for a in range(agents):
@@ -99,7 +135,7 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
             if level == ACCELERATION:
                 for i in range(3):
                     u[i] = act[i] * settings[0]
-            elif model == 0:
+            elif model != 1:
                 for i in range(3):
                     u[i] = (act[i] * settings[1] - x[3 + i]) / settings[4]
             else:
@@ -107,7 +143,10 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
                 u[1] = act[1] * settings[2]
                 u[2] = act[2] * settings[3]
             out = new_state[b, a]
-            _rk4(model, x, u, params[a], level, h, substeps, out, work)
+            if model == 2:
+                _delayed_rk4(x, u, params[a], settings[6], substeps, out, work)
+            else:
+                _rk4(model, x, u, params[a], level, h, substeps, out, work)
             ok = True
             for i in range(n):
                 if not abs(out[i]) <= bounds[i]:
@@ -123,7 +162,7 @@ def outputs(model, x, p, pv, attitude):
     """``position_velocity`` and ``attitude`` of one state (the fleets' own)."""
     for i in range(6):
         attitude[i] = 0.0
-    if model == 0:
+    if model != 1:
         for i in range(6):
             pv[i] = x[i]
         speed = math.hypot(x[3], x[4])

@@ -12,8 +12,23 @@ import math
 import numpy as np
 from numba import njit
 
-from .torpedo import DECAY, CD0, D1, DIA, HRLA, KT0, KTF, KTS, LEN, NMAX, RMAX, SMAX, TDED, WAKE
-from .torpedo import derivative_one
+from .torpedo import (
+    CD0,
+    D1,
+    DECAY,
+    DIA,
+    HRLA,
+    KT0,
+    KTF,
+    KTS,
+    LEN,
+    NMAX,
+    RMAX,
+    SMAX,
+    TDED,
+    WAKE,
+    derivative_one,
+)
 
 #: Action levels, as integers for the kernel.
 ACTUATOR, VELOCITY, ACCELERATION = 0, 1, 2
