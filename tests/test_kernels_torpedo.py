@@ -111,3 +111,15 @@ def test_guard_names_the_world_and_agent_like_the_reference(bad):
             fleet.step(state, np.zeros((2, 3, 3)), fleet.position_velocity(state))
         messages.append(str(info.value))
     assert messages[0] == messages[1] and "(1, 2)" in messages[1]
+
+
+def test_parallel_worlds_give_the_serial_results(monkeypatch):
+    serial = fleets("acceleration")[1]
+    monkeypatch.setenv("AUV_FORMATION_THREADS", "2")
+    parallel = fleets("acceleration")[1]
+    assert parallel._step is not serial._step
+    rng = np.random.default_rng(1)
+    state = np.concatenate((random_states(rng, (2, 3), 1.0), np.zeros((2, 3, 3))), axis=-1)
+    actions = rng.uniform(-1, 1, (2, 3, 3))
+    np.testing.assert_array_equal(serial.step(state, actions, None),
+                                  parallel.step(state, actions, None))

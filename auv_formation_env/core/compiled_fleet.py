@@ -20,6 +20,7 @@ from ..fleet import (
     Fossen6DofFleet,
     KinematicFleet,
 )
+from ..kernels.backend import threads
 
 
 class CompiledFossen6DofFleet(Fossen6DofFleet):
@@ -38,6 +39,13 @@ class CompiledFossen6DofFleet(Fossen6DofFleet):
         self._level = {"actuator": torpedo_step.ACTUATOR, "velocity": torpedo_step.VELOCITY,
                        "acceleration": torpedo_step.ACCELERATION}[s.action_level]
         self._cache: tuple | None = None
+        self._step = torpedo_step.step
+        count = threads()
+        if count > 1:  # worlds in parallel; the default (one thread) never starts a pool
+            import numba
+
+            numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
+            self._step = torpedo_step.step_parallel
 
     def initial_state(self, positions, heading, speed):
         self._cache = None
@@ -50,9 +58,9 @@ class CompiledFossen6DofFleet(Fossen6DofFleet):
         lead = state.shape[:-1]
         pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
         c, mrb, minv, current = self._packed
-        bad = self._kernel.step(state, actions, self._level, c, mrb, minv, current, self._gains,
-                                self._settings, int(self.scenario.substeps),
-                                fossen6dof.BOUNDS, new, pv_out, attitude)
+        bad = self._step(state, actions, self._level, c, mrb, minv, current, self._gains,
+                         self._settings, int(self.scenario.substeps), fossen6dof.BOUNDS, new,
+                         pv_out, attitude)
         if bad:
             check_finite(new[..., : fossen6dof.STATE.size], "state", fossen6dof.BOUNDS)
         self._cache = (new, pv_out, attitude)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .torpedo import (
     CD0,
@@ -165,31 +165,50 @@ def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
 
 
 @njit(cache=True, error_model="numpy")
+def _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
+           new_state, pv, attitude, cmd, work):
+    """One world's vehicles; returns how many are beyond their bounds or not finite."""
+    h = settings[5] / substeps
+    bad = 0
+    for a in range(state.shape[1]):
+        x = state[b, a]
+        _command(x, x[16:19], actions[b, a], level, c[a], gains, settings, cmd,
+                 new_state[b, a, 16:19])
+        out = new_state[b, a]
+        _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16], work)
+        ok = True
+        for i in range(16):
+            if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too
+                ok = False
+        if not ok:
+            bad += 1
+        outputs(out, pv[b, a], attitude[b, a])
+    return bad
+
+
+@njit(cache=True, error_model="numpy")
 def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
          new_state, pv, attitude):
     """Advance ``state`` ``(worlds, vehicles, 19)`` (16 vehicle entries, 3 integrators) by one
     control step into ``new_state``; fill ``pv`` and ``attitude`` ``(worlds, vehicles, 6)``.
     Returns how many vehicles hold a non-finite or out-of-bound entry (0: all well)."""
-    worlds, agents = state.shape[0], state.shape[1]
-    h = settings[5] / substeps
-    cmd = np.empty(3)
-    work = np.empty((5, 16))
+    cmd, work = np.empty(3), np.empty((5, 16))
     bad = 0
-    for b in range(worlds):
-        for a in range(agents):
-            x = state[b, a]
-            _command(x, x[16:19], actions[b, a], level, c[a], gains, settings, cmd,
-                     new_state[b, a, 16:19])
-            out = new_state[b, a]
-            _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16],
-                     work)
-            ok = True
-            for i in range(16):
-                if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too
-                    ok = False
-            if not ok:
-                bad += 1
-            outputs(out, pv[b, a], attitude[b, a])
+    for b in range(state.shape[0]):
+        bad += _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps,
+                      bounds, new_state, pv, attitude, cmd, work)
+    return bad
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def step_parallel(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
+                  new_state, pv, attitude):
+    """:func:`step` with the worlds spread over numba's threads (``AUV_FORMATION_THREADS``);
+    each world is computed alone, so the results do not depend on the thread count."""
+    bad = 0
+    for b in prange(state.shape[0]):
+        bad += _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps,
+                      bounds, new_state, pv, attitude, np.empty(3), np.empty((5, 16)))
     return bad
 
 
