@@ -31,11 +31,13 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np
     worlds, agents = snapshot.agent_position.shape[:2]
     out = np.empty((worlds, agents, kernel.OWN_SIZE + kernel.SLOT_SIZE * layout.slots))
     view = snapshot.channel
-    kernel.build(snapshot.agent_position, snapshot.agent_velocity, snapshot.agent_attitude,
-                 snapshot.agent_offset, snapshot.reference_velocity,
-                 snapshot.reference_acceleration, view.valid, view.age, view.weight,
-                 view.content, view.own_at_send, snapshot.node_offset, slots.links,
-                 slots.present, slots.senders, slots.from_leader, out)
+    c = np.ascontiguousarray  # one layout whatever the batch size: one compiled signature
+    kernel.build(c(snapshot.agent_position), c(snapshot.agent_velocity),
+                 c(snapshot.agent_attitude), c(snapshot.agent_offset),
+                 c(snapshot.reference_velocity), c(snapshot.reference_acceleration),
+                 c(view.valid), c(view.age), c(view.weight), c(view.content),
+                 c(view.own_at_send), c(snapshot.node_offset), slots.links, slots.present,
+                 slots.senders, slots.from_leader, out)
     return out
 
 
@@ -49,11 +51,12 @@ def metrics_and_rewards(snapshot, agent_nodes: np.ndarray, actions: np.ndarray,
     worlds, agents = snapshot.agent_position.shape[:2]
     values = np.empty((5, worlds, agents))
     pairwise = pos.shape[1] <= PAIRWISE_LIMIT
-    kernel.step_metrics(pos, snapshot.node_offset, snapshot.agent_position,
-                        snapshot.agent_velocity, snapshot.agent_offset,
-                        snapshot.reference_position, snapshot.reference_velocity,
-                        snapshot.link_receivers, snapshot.link_senders, snapshot.link_weights,
-                        agent_nodes, pairwise, values)
+    c = np.ascontiguousarray  # one layout whatever the batch size: one compiled signature
+    kernel.step_metrics(c(pos), c(snapshot.node_offset), c(snapshot.agent_position),
+                        c(snapshot.agent_velocity), c(snapshot.agent_offset),
+                        c(snapshot.reference_position), c(snapshot.reference_velocity),
+                        c(snapshot.link_receivers), c(snapshot.link_senders),
+                        c(snapshot.link_weights), c(agent_nodes), pairwise, values)
     if pos.shape[1] < 2:
         values[3] = np.inf
     elif not pairwise:
