@@ -20,7 +20,7 @@ _EPS = 1e-9
 DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM = 0, 2, 3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _mix64(z):
     z = z ^ (z >> np.uint64(30))
     z = z * _M1
@@ -29,7 +29,7 @@ def _mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def uniform(key, stream, tick, link):
     """``uniforms(keys, stream, ticks, count)[w, link]`` for one world's key and tick."""
     counter = ((np.uint64(stream) << np.uint64(56)) + (np.uint64(tick + 1) << np.uint64(24))

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _norm3(a0, a1, a2):
     return math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
 

@@ -27,7 +27,7 @@ def pack_kinematic(params, n: int) -> np.ndarray:
         axis=1))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _kinematic_derivative(x, u, p, level, out):
     """Eq. 11 (velocity level: ``u`` is the set-point) or Eq. 11 closed by Eq. 13-14
     (acceleration level: ``u`` is the hand-point acceleration)."""
@@ -54,7 +54,7 @@ def _kinematic_derivative(x, u, p, level, out):
     out[6] = (vz0 - vz) / p[2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rk4(model, x, u, p, level, h, substeps, out, work):
     """RK4 of ``rk4_step`` on one vehicle; model 0 is the double integrator, 1 the kinematic."""
     n = x.shape[0]
@@ -82,13 +82,13 @@ def _rk4(model, x, u, p, level, h, substeps, out, work):
             out[i] = out[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _acceleration(v, delayed, u, p, i):
     """v' of Eq. 29 on axis i: ``p`` is (damping, A, B, lag)."""
     return -p[0] * v + p[1] * math.tanh(v / 1.0) + p[2] * math.tanh(delayed / 1.0) + u[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _delayed_rk4(x, u, p, h, substeps, out, work):
     """``delayed_nonlinear.step`` on one vehicle: RK4 by the method of steps, the delayed
     velocity read from the history (midpoint by quadratic interpolation), history shifted."""
@@ -157,7 +157,7 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
     return bad
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def outputs(model, x, p, pv, attitude):
     """``position_velocity`` and ``attitude`` of one state (the fleets' own)."""
     for i in range(6):

@@ -56,17 +56,17 @@ def pack(params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return coefficients, mrb, minv, current
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _clip(x, low, high):
     return min(max(x, low), high)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cross_flow(v, r, length, strips):
     """(F, N) of :func:`~auv_formation_env.dynamics.fossen6dof.cross_flow` for one vehicle."""
     if strips:
@@ -91,7 +91,7 @@ def _cross_flow(v, r, length, strips):
     return sgn_l * (v * v + rh * rh / 3.0), sgn_l * v * rh * length / 3.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _row(matrix, i, vector):
     """Row i of ``matrix @ vector``, summing the nonzero entries in column order (the
     reference's ``_matvec``)."""
@@ -102,7 +102,7 @@ def _row(matrix, i, vector):
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def derivative_one(x, cmd, c, mrb, minv, cur, out):
     """The reference's ``derivative`` for one vehicle: state ``x`` (16,), command (3,), its
     coefficient row ``c``, matrices (6, 6) and NED current (3,); writes ``out`` (16,)."""

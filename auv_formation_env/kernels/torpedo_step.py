@@ -50,12 +50,12 @@ def pack_gains(gains) -> np.ndarray:
     return np.array([values[name] for name in GAINS], dtype=float)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _clip(x, low, high):
     return min(max(x, low), high)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _steady_rpm(c, speed):
     """``steady_rpm`` of one vehicle (rpm)."""
     u = abs(speed)
@@ -68,13 +68,13 @@ def _steady_rpm(c, speed):
     return sign * min(60.0 * n, c[NMAX])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _wrap(angle):
     two_pi = 2 * np.pi
     return np.pi - (np.pi - angle) % two_pi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     """Actuator command and new integrators of one vehicle (the fleet's ``step`` up to RK4)."""
     integ_out[0], integ_out[1], integ_out[2] = integ[0], integ[1], integ[2]
@@ -138,7 +138,7 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     cmd[0], cmd[1], cmd[2] = rudder, stern, rpm
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
     """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``);
     ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle."""
@@ -212,7 +212,7 @@ def step_parallel(state, actions, level, c, mrb, minv, cur, gains, settings, sub
     return bad
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def outputs(x, pv, attitude):
     """``position_velocity`` and ``attitude`` of one vehicle state (16,)."""
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
