@@ -3,7 +3,9 @@ VecEnv's agent-steps/s at n_envs x N = 4,096, for each vehicle model; plus the P
 the hybrid topology up to 1,000 followers (cost against agents + links).
 
 Run: ``auv-formation bench [--json]``. Random actions are drawn once, not per step; each figure
-is the best of three timed runs after a warm-up; one thread.
+is the best of three timed runs after a warm-up; one thread. The backend is the process default
+(``AUV_FORMATION_BACKEND``, numba unless set; the result names it); ``bench --peers``
+(:mod:`.peers`) times both backends beside MPE2.
 """
 
 from __future__ import annotations
@@ -86,7 +88,9 @@ def run_all(quick: bool = False) -> dict:
     parallel += [{"model": "fossen6dof", "followers": 10,
                   "env_steps_per_s": parallel_env_rate("fossen6dof", 10,
                                                        steps=20 if quick else 200)}]
-    result = {"parallel_env": parallel}
+    from ..kernels.backend import resolve_backend
+
+    result = {"backend": resolve_backend(), "parallel_env": parallel}
     try:
         result["vec_env"] = [{"model": m, "slots": 4096 if not quick else 64,
                               "agent_steps_per_s": vec_env_rate(m, 64 if quick else 4096,

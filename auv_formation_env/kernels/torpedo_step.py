@@ -141,22 +141,24 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
 @njit(cache=True, error_model="numpy", inline="always")
 def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
     """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``);
-    ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle."""
-    k1, k2, k3, k4, y = work[0], work[1], work[2], work[3], work[4]
+    ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle. The four stages share
+    one call of the derivative, so it is compiled (inlined) once."""
+    y = work[4]
     x = out
     for i in range(16):
         x[i] = x0[i]
     for _ in range(substeps):
-        derivative_one(x, cmd, c, mrb, minv, cur, k1)
-        for i in range(16):
-            y[i] = x[i] + (0.5 * h) * k1[i]
-        derivative_one(y, cmd, c, mrb, minv, cur, k2)
-        for i in range(16):
-            y[i] = x[i] + (0.5 * h) * k2[i]
-        derivative_one(y, cmd, c, mrb, minv, cur, k3)
-        for i in range(16):
-            y[i] = x[i] + h * k3[i]
-        derivative_one(y, cmd, c, mrb, minv, cur, k4)
+        for stage in range(4):
+            if stage == 0:
+                for i in range(16):
+                    y[i] = x[i]
+            else:
+                scale = h if stage == 3 else 0.5 * h
+                prev = work[stage - 1]
+                for i in range(16):
+                    y[i] = x[i] + scale * prev[i]
+            derivative_one(y, cmd, c, mrb, minv, cur, work[stage])
+        k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
         for i in range(16):
             x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
         norm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
