@@ -81,6 +81,8 @@ def cases(quick: bool = False) -> list[dict]:
          lambda: _parallel_case("kinematic", 4, "numba")),
         (f"VecEnv 6-DoF {slots} slots (numba)", slots, 5 if quick else 20,
          lambda: _vec_case("fossen6dof", slots, 4, "numba")),
+        (f"VecEnv 6-DoF {slots} slots (numpy)", slots, 5 if quick else 10,
+         lambda: _vec_case("fossen6dof", slots, 4, "numpy")),
         (f"VecEnv kinematic {slots} slots (numba)", slots, 5 if quick else 20,
          lambda: _vec_case("kinematic", slots, 4, "numba")),
     ]
