@@ -131,3 +131,14 @@ def test_import_does_not_import_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_default_backend_is_numba_and_numpy_without_it(monkeypatch):
+    import importlib.util
+
+    monkeypatch.delenv("AUV_FORMATION_BACKEND", raising=False)
+    assert resolve_backend() == "numba"
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "numba" else real(name, *a))
+    assert resolve_backend() == "numpy"

@@ -10,6 +10,7 @@ machine shared by several processes is not oversubscribed).
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 BACKENDS = ("numpy", "numba")
@@ -21,10 +22,13 @@ THREADS_VAR = "AUV_FORMATION_THREADS"
 
 
 def resolve_backend(backend: str | None = None) -> str:
-    """The backend to use: the argument, else ``$AUV_FORMATION_BACKEND``, else the default."""
+    """The backend to use: the argument, else ``$AUV_FORMATION_BACKEND``, else the default
+    (numba, or numpy where numba cannot be found: a platform without its wheels)."""
     source = "backend"
     if backend is None:
-        backend, source = os.environ.get(ENV_VAR) or DEFAULT, ENV_VAR
+        backend, source = os.environ.get(ENV_VAR), ENV_VAR
+        if not backend:
+            return DEFAULT if importlib.util.find_spec("numba") is not None else "numpy"
     if backend not in BACKENDS:
         raise ValueError(f"{source}: got {backend!r}; allowed: {', '.join(BACKENDS)}")
     return backend
