@@ -471,7 +471,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from .benchmarks.peers import print_peers, run_peers
 
         result = run_peers(quick=args.quick)
-        print(json.dumps(result)) if args.json else print_peers(result)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            print_peers(result)
         return 0
     from .benchmarks.env import run_all
 
