@@ -171,7 +171,7 @@ def test_the_manifest_records_the_sweep(reference):
     assert manifest["sweep"] == {"policies": ["paper-consensus", "zero"],
                                  "scenarios": ["paper-homogeneous"], "delays": [0.0],
                                  "topologies": ["paper"], "seeds": [0, 1, 2], "duration": 2.0,
-                                 "overrides": {}}
+                                 "overrides": {}, "simulator": "numpy"}
     assert manifest["columns"] == list(evaluation.COLUMNS)
     assert manifest["scenarios"]["paper-homogeneous"]["dt"] > 0
     assert manifest["models"] == {}
@@ -502,3 +502,17 @@ def test_robustness_figure_has_no_overlapping_panels_and_one_legend_for_all():
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+
+
+def test_resume_on_the_other_simulator_backend_is_refused(tmp_path, capsys, reference,
+                                                          monkeypatch):
+    """numba's 6-DoF rows differ from numpy's in the last digits: one sweep, one backend."""
+    monkeypatch.setenv("AUV_FORMATION_BACKEND", "numpy")  # restored after the command sets it
+    target = tmp_path / "other"
+    shutil.copytree(reference, target)
+    before = _files(target)
+    assert main(["evaluate", *TINY, "--simulator", "numba", "--out", str(target),
+                 "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert 'simulator (recorded "numpy", given "numba")' in err and err.count("\n") == 1
+    assert _files(target) == before

@@ -175,11 +175,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "refused if its manifest.json records other settings")
     ev.add_argument("--backend", choices=["process", "ray"], default="process",
                     help="local processes, or Ray tasks (the ray extra)")
+    ev.add_argument("--simulator", choices=["numba", "numpy"], default=None,
+                    help="the simulator's backend: compiled kernels, or the numpy reference "
+                         "(default: $AUV_FORMATION_BACKEND, else numba)")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 
     bench = sub.add_parser("bench", help="environment throughput (prints measured figures)")
     bench.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")
     bench.add_argument("--json", action="store_true")
+    bench.add_argument("--peers", action="store_true",
+                       help="MPE2 simple_spread and our cases, interleaved, with ratios")
     bench.set_defaults(func=cmd_bench)
     return parser

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -15,6 +16,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from ..evaluation import Sweep, evaluate
 
     out = Path(args.out)
+    if args.simulator:  # through the environment, so worker processes use it too
+        os.environ["AUV_FORMATION_BACKEND"] = args.simulator
     try:
         defaults = Sweep()
         if args.seeds is not None and args.seeds < 1:
@@ -48,6 +51,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import os
     import platform
 
+    if args.peers:
+        from ..benchmarks.peers import print_peers, run_peers
+
+        result = run_peers(quick=args.quick)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            print_peers(result)
+        return 0
     from ..benchmarks.env import run_all
 
     result = run_all(quick=args.quick)

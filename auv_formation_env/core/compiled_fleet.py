@@ -1,0 +1,169 @@
+"""Fleets on the ``numba`` backend: the reference fleets (:mod:`auv_formation_env.core.fleet`) with
+their per-step work done by one compiled call (:mod:`auv_formation_env.kernels`).
+
+A compiled step also produces the broadcast position and velocity and the attitude block, so
+``position_velocity`` and ``attitude`` of the state it returned are read back, not recomputed;
+``initial_state`` (an episode start writes states in place) forgets them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamics import double_integrator, fossen6dof, kinematic
+from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
+from ..kernels.backend import threads
+from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
+from .fleet import DelayedNonlinearFleet, DoubleIntegratorFleet, Fossen6DofFleet, KinematicFleet
+
+
+class CompiledFossen6DofFleet(Fossen6DofFleet):
+    """:class:`~auv_formation_env.core.fleet.Fossen6DofFleet` through ``kernels.torpedo_step``."""
+
+    def __init__(self, scenario, batch):
+        super().__init__(scenario, batch)
+        from ..kernels import torpedo, torpedo_step
+
+        self._kernel = torpedo_step
+        self._packed = torpedo.pack(self.params)
+        self._gains = torpedo_step.pack_gains(self.gains)
+        s = scenario
+        self._settings = np.array([s.max_speed, np.radians(s.max_yaw_rate_deg),
+                                   s.max_heave_rate, s.max_acceleration, LEAD_TIME, s.dt])
+        self._level = {"actuator": torpedo_step.ACTUATOR, "velocity": torpedo_step.VELOCITY,
+                       "acceleration": torpedo_step.ACCELERATION}[s.action_level]
+        self._cache: tuple | None = None
+        self._step = torpedo_step.step
+        count = threads()
+        if count > 1:  # worlds in parallel; the default (one thread) never starts a pool
+            import numba
+
+            numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
+            self._step = torpedo_step.step_parallel
+
+    def initial_state(self, positions, heading, speed):
+        self._cache = None
+        return super().initial_state(positions, heading, speed)
+
+    def step(self, state, actions, pv):
+        state = np.ascontiguousarray(state, dtype=float)
+        actions = np.ascontiguousarray(actions, dtype=float)
+        new = np.empty_like(state)
+        lead = state.shape[:-1]
+        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        c, mrb, minv, current = self._packed
+        bad = self._step(state, actions, self._level, c, mrb, minv, current, self._gains,
+                         self._settings, int(self.scenario.substeps), fossen6dof.BOUNDS, new,
+                         pv_out, attitude)
+        if bad:
+            check_finite(new[..., : fossen6dof.STATE.size], "state", fossen6dof.BOUNDS)
+        self._cache = (new, pv_out, attitude)
+        return new
+
+    def _outputs(self, state):
+        if self._cache is None or self._cache[0] is not state:
+            state = np.ascontiguousarray(state, dtype=float)
+            lead = state.shape[:-1]
+            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            self._kernel.outputs_all(state, pv, attitude)
+            self._cache = (state, pv, attitude)
+        return self._cache
+
+    def position_velocity(self, state):
+        return self._outputs(state)[1]
+
+    def attitude(self, state, pv):
+        return self._outputs(state)[2]
+
+
+class _CompiledPointFleet:
+    """The double integrator and kinematic fleets through ``kernels.point``."""
+
+    _model: int
+    _bounds: np.ndarray
+
+    def _setup(self):
+        from ..kernels import point
+
+        s = self.scenario
+        self._kernel = point
+        self._level = point.ACCELERATION if s.action_level == "acceleration" else point.VELOCITY
+        self._settings = np.array([s.max_acceleration, s.max_speed,
+                                   np.radians(s.max_yaw_rate_deg), s.max_heave_rate,
+                                   VELOCITY_TIME_CONSTANT, s.dt, s.dt / s.substeps])
+        params = getattr(self, "params", None)
+        if isinstance(params, kinematic.KinematicParams):
+            self._params = point.pack_kinematic(params, self.n)
+        elif params is not None:  # Eq. 29: damping, A, B, lag per vehicle
+            self._params = np.ascontiguousarray(np.stack(
+                (params.damping, params.gain, params.delayed_gain, params.lag), axis=1),
+                dtype=float)
+            self._settings[6] = params.step
+        else:
+            self._params = np.zeros((self.n, len(point.KINEMATIC_FIELDS)))
+        self._cache = None
+
+    def initial_state(self, positions, heading, speed):
+        self._cache = None
+        return super().initial_state(positions, heading, speed)
+
+    def step(self, state, actions, pv):
+        state = np.ascontiguousarray(state, dtype=float)
+        actions = np.ascontiguousarray(actions, dtype=float)
+        new = np.empty_like(state)
+        lead = state.shape[:-1]
+        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        bad = self._kernel.step(self._model, state, actions, self._level, self._params,
+                                self._settings, int(self.scenario.substeps), self._bounds, new,
+                                pv_out, attitude)
+        if bad:
+            check_finite(new, "state", self._bounds)
+        self._cache = (new, pv_out, attitude)
+        return new
+
+    def _outputs(self, state):
+        if self._cache is None or self._cache[0] is not state:
+            state = np.ascontiguousarray(state, dtype=float)
+            lead = state.shape[:-1]
+            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            self._kernel.outputs_all(self._model, state, self._params, pv, attitude)
+            self._cache = (state, pv, attitude)
+        return self._cache
+
+    def position_velocity(self, state):
+        return self._outputs(state)[1]
+
+    def attitude(self, state, pv):
+        return self._outputs(state)[2]
+
+
+class CompiledDoubleIntegratorFleet(_CompiledPointFleet, DoubleIntegratorFleet):
+    _model, _bounds = 0, double_integrator.BOUNDS
+
+    def __init__(self, scenario, batch):
+        DoubleIntegratorFleet.__init__(self, scenario, batch)
+        self._setup()
+
+
+class CompiledKinematicFleet(_CompiledPointFleet, KinematicFleet):
+    _model, _bounds = 1, kinematic.BOUNDS
+
+    def __init__(self, scenario, batch):
+        KinematicFleet.__init__(self, scenario, batch)
+        self._setup()
+
+
+class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
+    _model = 2
+
+    def __init__(self, scenario, batch):
+        DelayedNonlinearFleet.__init__(self, scenario, batch)
+        self._bounds = np.full(self.state_dim, SPEED_BOUND)  # as delayed_nonlinear.step's
+        self._bounds[0:3] = POSITION_BOUND
+        self._setup()
+
+
+COMPILED_FLEETS = {"delayed_nonlinear": CompiledDelayedNonlinearFleet,
+                   "fossen6dof": CompiledFossen6DofFleet,
+                   "double_integrator": CompiledDoubleIntegratorFleet,
+                   "kinematic": CompiledKinematicFleet}
