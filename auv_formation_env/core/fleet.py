@@ -279,5 +279,11 @@ register_fleet("kinematic", KinematicFleet)
 register_fleet("fossen6dof", Fossen6DofFleet)
 
 
-def make_fleet(scenario: Scenario, batch: int) -> Fleet:
+def make_fleet(scenario: Scenario, batch: int, backend: str = "numpy") -> Fleet:
+    """The scenario's fleet; ``backend="numba"`` picks its compiled twin where one exists."""
+    if backend == "numba":
+        from .compiled_fleet import COMPILED_FLEETS
+
+        if scenario.model in COMPILED_FLEETS:
+            return COMPILED_FLEETS[scenario.model](scenario, batch)
     return FLEETS.get(scenario.model)(scenario, batch)

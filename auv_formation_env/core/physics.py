@@ -83,16 +83,19 @@ class Physics:
     """Fleet, reference, links and channel of ``worlds`` worlds; see the module docstring."""
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
-                 lead_agent: bool, max_delay: float | None = None):
-        self.scenario, self.worlds = scenario, worlds
+                 lead_agent: bool, max_delay: float | None = None, backend: str = "numpy"):
+        self.scenario, self.worlds, self.backend = scenario, worlds, backend
         self.agent_nodes, self.lead_agent = agent_nodes, lead_agent
-        self.fleet = make_fleet(scenario, worlds)
+        self.fleet = make_fleet(scenario, worlds, backend)
         self.reference = ReferenceTable(scenario.reference, scenario.dt)
         self.offsets_leader_frame = scenario.formation.leader_frame_offsets(
             scenario.n_followers)
         self.links = LinkTable(worlds, scenario.n_nodes)
         config = ChannelConfig(dt=scenario.dt, period=scenario.period, phase=scenario.phase)
-        self.channel = Channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
+        channel = Channel
+        if backend == "numba":
+            from ..comms.compiled_channel import CompiledChannel as channel
+        self.channel = channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
                                ring_ticks(scenario_max_delay(scenario) if max_delay is None
                                           else max_delay, scenario.dt, scenario.max_steps),
                                scenario.max_steps)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels.backend import resolve_backend
 from ..task.scenario import Scenario, scenario_to_dict
 from ..validation import InputError
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
@@ -56,14 +57,17 @@ class BatchedWorld:
         conditions: optionally one scenario per world, differing from ``scenario`` only in their
             conditions (:data:`CONDITIONS`: delay and loss models, graph, randomisation), so that
             one batch can run several delays and graphs at once (the evaluation does).
+        backend: "numpy" (the reference) or "numba" (compiled per-step kernels); None reads
+            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
     """
 
     def __init__(self, scenario: Scenario, batch: int = 1,
-                 conditions: Sequence[Scenario] | None = None):
+                 conditions: Sequence[Scenario] | None = None, backend: str | None = None):
         if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
             raise InputError(f"batch: got {batch!r}; allowed: an integer >= 1")
         self.scenario = scenario
         self.batch = batch
+        self.backend = resolve_backend(backend)
         self.conditions = self._check_conditions(scenario, batch, conditions)
         self.lead_agent = scenario.leader == "agent"
         self.n_agents = scenario.n_followers + int(self.lead_agent)
@@ -71,9 +75,16 @@ class BatchedWorld:
         self.agent_nodes = np.arange(self.n_agents) + (0 if self.lead_agent else 1)
         for variant in {id(v): v for v in self.conditions}.values():
             check_slots_for_every_draw(variant, self.agent_nodes)
-        self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
-                               max_delay=max(map(scenario_max_delay, self.conditions)))
-        self.task = Task(scenario, batch, self.agent_nodes)
+        max_delay = max(map(scenario_max_delay, self.conditions))
+        if self.backend == "numba":
+            from .compiled_physics import CompiledPhysics
+
+            self.physics = CompiledPhysics(scenario, batch, self.agent_nodes, self.lead_agent,
+                                           max_delay=max_delay)
+        else:
+            self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
+                                   max_delay=max_delay)
+        self.task = Task(scenario, batch, self.agent_nodes, self.backend)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
         self._observation: np.ndarray | None = None

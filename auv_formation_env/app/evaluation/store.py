@@ -140,9 +140,12 @@ def _model_files(policies: tuple[str, ...]) -> dict[str, dict[str, str]]:
 
 def sweep_manifest(sweep: Sweep) -> dict:
     """What the sweep is, as JSON data: its settings, the package version, the scenario overrides
-    and the resolved presets they apply to, the CSV's columns and the trained models' digests.
-    Workers and backend are left out: they do not change a row."""
+    and the resolved presets they apply to, the CSV's columns, the trained models' digests and the
+    simulator backend (numba's 6-DoF rows differ from numpy's in the last digits, so a sweep is
+    never resumed on the other one). Workers and the executor (processes or Ray) are left out:
+    they do not change a row."""
     from ... import __version__
+    from ...kernels.backend import resolve_backend
     from ...task.scenario import get_scenario, scenario_to_dict
 
     data = {
@@ -151,7 +154,8 @@ def sweep_manifest(sweep: Sweep) -> dict:
         "sweep": {"policies": list(sweep.policies), "scenarios": list(sweep.scenarios),
                   "delays": [d if d == SCENARIO_DELAY else float(d) for d in sweep.delays],
                   "topologies": list(sweep.topologies), "seeds": [int(s) for s in sweep.seeds],
-                  "duration": float(sweep.duration), "overrides": sweep.overrides},
+                  "duration": float(sweep.duration), "overrides": sweep.overrides,
+                  "simulator": resolve_backend()},
         "scenarios": {name: scenario_to_dict(get_scenario(scenario_base(name),
                                                           **sweep.overrides))
                       for name in sweep.scenarios},
@@ -189,8 +193,10 @@ def manifest_differences(recorded: dict, given: dict) -> list[str]:
             out.append(f"{key} (recorded {_short(recorded.get(key))}, given {_short(given[key])})")
     old = recorded.get("sweep") or {}
     for key, value in given["sweep"].items():
-        if not _same(old.get(key), value):
-            out.append(f"{key} (recorded {_short(old.get(key))}, given {_short(value)})")
+        # a manifest from before the compiled backend existed was written by the numpy one
+        recorded_value = old.get(key, "numpy" if key == "simulator" else None)
+        if not _same(recorded_value, value):
+            out.append(f"{key} (recorded {_short(recorded_value)}, given {_short(value)})")
     old = {name: _current_form(value) for name, value in (recorded.get("scenarios") or {}).items()}
     for name, value in given["scenarios"].items():
         if name in old and not _same(old[name], value):
