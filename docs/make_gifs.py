@@ -24,7 +24,6 @@ EPISODES = {
     "paper-homogeneous": (30.0, {}),
     "paper-heterogeneous": (30.0, {}),
     "paper-random-delay": (30.0, {}),
-    "random-topology": (30.0, {}),
     "switching-topology": (30.0, {}),
     "paper-remus": (60.0, {}),
     "remus-hybrid": (120.0, {}),
