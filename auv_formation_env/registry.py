@@ -7,7 +7,7 @@ names is copied anywhere. Bottom layer: imports nothing from the package.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Generic, TypeVar
 
 from .validation import InputError
@@ -50,10 +50,6 @@ class Registry(Generic[T]):
         except (KeyError, TypeError):
             raise InputError(f"{self.what}: got {name!r}; allowed: "
                              f"{', '.join(self._entries)}") from None
-
-    def decorator(self, name: str) -> Callable[[T], T]:
-        """``@registry.decorator("name")`` on a class or function registers it."""
-        return lambda factory: self.register(name, factory)
 
     def names(self) -> tuple[str, ...]:
         return tuple(self._entries)

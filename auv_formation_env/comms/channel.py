@@ -92,10 +92,6 @@ class ChannelConfig:
     def period_ticks(self) -> int:
         return 1 if self.period is None else round(self.period / self.dt)
 
-    @property
-    def max_delay_ticks(self) -> int:
-        return delay_ticks(self.delay.max_delay, self.dt)
-
     def phase_ticks(self, n_nodes: int) -> np.ndarray:
         if self.phase == "none":
             return np.zeros(n_nodes, dtype=np.int64)

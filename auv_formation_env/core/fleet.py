@@ -16,26 +16,37 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..dynamics import delayed_nonlinear, double_integrator, fossen6dof, kinematic
-from ..dynamics.autopilot import AutopilotGains, autopilot_command, steady_rpm
+from ..dynamics.autopilot import INTEGRATORS, AutopilotGains, autopilot_command, steady_rpm
 from ..dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
 from ..dynamics.integrate import rk4_step
+from ..dynamics.layout import Layout
 from ..dynamics.models import MODELS, DoubleIntegratorParameters, register_model
 from ..dynamics.vehicles import get_vehicle
 from ..registry import Registry
 from ..task import actions as actions_
+from ..task.observation import ATTITUDE, POSITION_VELOCITY
 from ..task.scenario import Scenario
 from ..validation import InputError
+
+_VELOCITY = POSITION_VELOCITY.slice("velocity")
+#: A 6-DoF fleet's state: the vehicle's, then its autopilot's integrators.
+FOSSEN_FLEET_STATE = Layout(
+    fields=(*fossen6dof.STATE.fields, *(f"integral_{f}" for f in INTEGRATORS.fields)),
+    groups={"vehicle": fossen6dof.STATE.fields,
+            "integrators": tuple(f"integral_{f}" for f in INTEGRATORS.fields)},
+)
 
 
 def point_attitude(velocity: np.ndarray) -> np.ndarray:
     """:meth:`Fleet.attitude` of a point: course and horizontal speed, zero pitch and rates."""
-    speed = np.hypot(velocity[..., 0], velocity[..., 1])
+    north, east = velocity[..., 0], velocity[..., 1]
+    speed = np.hypot(north, east)
     moving = speed > 1e-9
     safe = np.where(moving, speed, 1.0)
-    out = np.zeros((*velocity.shape[:-1], 6))
-    out[..., 0] = np.where(moving, velocity[..., 0] / safe, 1.0)
-    out[..., 1] = np.where(moving, velocity[..., 1] / safe, 0.0)
-    out[..., 3] = speed
+    out = ATTITUDE.zeros(velocity.shape[:-1])
+    out[..., ATTITUDE.index("cos_heading")] = np.where(moving, north / safe, 1.0)
+    out[..., ATTITUDE.index("sin_heading")] = np.where(moving, east / safe, 0.0)
+    out[..., ATTITUDE.index("surge")] = speed
     return out
 
 
@@ -98,22 +109,23 @@ class Fleet(ABC):
         """``(batch, followers, 6)``: cos psi, sin psi, pitch, surge speed, yaw rate, pitch rate
         (the observation's own-vehicle block). Point models, which have no heading, report the
         course and horizontal speed of their velocity and zero angles and rates."""
-        return point_attitude(pv[..., 3:6])
+        return point_attitude(pv[..., _VELOCITY])
 
 
 class DoubleIntegratorFleet(Fleet):
     state_dim = double_integrator.STATE.size
 
     def initial_state(self, positions, heading, speed):
-        state = np.zeros((*positions.shape[:-1], 6))
-        state[..., 0:3] = positions
-        state[..., 3] = speed * np.cos(heading)
-        state[..., 4] = speed * np.sin(heading)
+        s = double_integrator.STATE
+        state = s.zeros(positions.shape[:-1])
+        state[..., s.slice("position")] = positions
+        state[..., s.index("vx")] = speed * np.cos(heading)
+        state[..., s.index("vy")] = speed * np.sin(heading)
         return state
 
     def step(self, state, actions, pv):
         s = self.scenario
-        accel = point_command(actions, state[..., 3:6], s)
+        accel = point_command(actions, state[..., double_integrator.STATE.slice("velocity")], s)
         return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps,
                         bound=double_integrator.BOUNDS)
 
@@ -162,10 +174,11 @@ class KinematicFleet(Fleet):
     def attitude(self, state, pv):
         s = kinematic.STATE
         psi = state[..., s.index("psi")]
-        out = np.zeros((*psi.shape, 6))
-        out[..., 0], out[..., 1] = np.cos(psi), np.sin(psi)
-        out[..., 3] = state[..., s.index("v")]
-        out[..., 4] = state[..., s.index("r")]
+        out = ATTITUDE.zeros(psi.shape)
+        out[..., ATTITUDE.index("cos_heading")] = np.cos(psi)
+        out[..., ATTITUDE.index("sin_heading")] = np.sin(psi)
+        out[..., ATTITUDE.index("surge")] = state[..., s.index("v")]
+        out[..., ATTITUDE.index("yaw_rate")] = state[..., s.index("r")]
         return out
 
 
@@ -173,7 +186,7 @@ class Fossen6DofFleet(Fleet):
     """6-DoF vehicles; the autopilot integrators are part of the fleet's state (after the 16
     vehicle entries), so a whole world is one array."""
 
-    state_dim = fossen6dof.STATE.size + 3
+    state_dim = FOSSEN_FLEET_STATE.size
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
@@ -181,8 +194,8 @@ class Fossen6DofFleet(Fleet):
                  for k in range(self.n)]
         self.params = fossen6dof.Fossen6DofParams.from_specs([get_vehicle(v) for v in names])
         self.gains = AutopilotGains()
-        self._vehicle = slice(0, fossen6dof.STATE.size)
-        self._integrators = slice(fossen6dof.STATE.size, self.state_dim)
+        self._vehicle = FOSSEN_FLEET_STATE.slice("vehicle")
+        self._integrators = FOSSEN_FLEET_STATE.slice("integrators")
 
     def initial_state(self, positions, heading, speed):
         vehicle = fossen6dof.initial_state(
@@ -200,7 +213,7 @@ class Fossen6DofFleet(Fleet):
             p = self.params
             command = actions_.actuator_command(actions, p.rudder_max, p.stern_max, p.rpm_max)
         else:
-            setpoint = self._setpoint(vehicle, actions, pv[..., 3:6])
+            setpoint = self._setpoint(vehicle, actions, pv[..., _VELOCITY])
             command, integrators = autopilot_command(setpoint, vehicle, integrators,
                                                      self.params, self.gains, s.dt)
         vehicle = rk4_step(fossen6dof.derivative, vehicle, command, self.params, s.dt,
@@ -253,11 +266,11 @@ class DelayedNonlinearFleet(Fleet):
 
     def step(self, state, actions, pv):
         s = self.scenario
-        command = point_command(actions, state[..., 3:6], s)
+        command = point_command(actions, state[..., _VELOCITY], s)
         return delayed_nonlinear.step(state, command, self.params, s.substeps)
 
     def position_velocity(self, state):
-        return state[..., 0:6]
+        return state[..., :POSITION_VELOCITY.size]  # the state starts with p and v
 
 
 #: Fleet classes by vehicle model name (``Scenario.model``, registered in ``dynamics.models``).

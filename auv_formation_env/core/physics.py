@@ -14,8 +14,9 @@ import numpy as np
 
 from ..comms.channel import Channel, ChannelConfig, ChannelView, ring_ticks
 from ..comms.links import LinkTable
+from ..dynamics.layout import Layout
 from ..task.formation import offsets_in_ned
-from ..task.observation import PAYLOAD_DIM
+from ..task.observation import PAYLOAD_DIM, POSITION_VELOCITY
 from ..task.reference import ReferencePath
 from ..task.scenario import Scenario
 from .episode import EpisodeSetup
@@ -47,6 +48,16 @@ class Snapshot:
     link_weights: np.ndarray  # now (true; for rewards and metrics, never observations)
     channel: ChannelView
 
+_POSITION, _VELOCITY = POSITION_VELOCITY.slice("position"), POSITION_VELOCITY.slice("velocity")
+#: One row of :class:`ReferenceTable`: the path's displacement, velocity and acceleration (NED)
+#: and its heading atan2(v_east, v_north).
+REFERENCE_ROW = Layout(
+    fields=("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "heading"),
+    groups={"displacement": ("x", "y", "z"), "velocity": ("vx", "vy", "vz"),
+            "acceleration": ("ax", "ay", "az")},
+    units={"x": "m", "vx": "m/s", "ax": "m/s^2", "heading": "rad"},
+)
+
 
 class ReferenceTable:
     """The reference path on the tick grid, cached in blocks: worlds on different clocks read
@@ -56,7 +67,7 @@ class ReferenceTable:
 
     def __init__(self, path: ReferencePath, dt: float):
         self.path, self.dt = path, dt
-        self._values = np.zeros((0, 10))  # displacement, velocity, acceleration, heading
+        self._values = REFERENCE_ROW.zeros((0,))
 
     def at(self, ticks: np.ndarray) -> np.ndarray:
         need = int(ticks.max(initial=0)) + 1
@@ -146,15 +157,17 @@ class Physics:
         (all worlds if None)."""
         s = self.scenario
         reference = self.reference.at(self.ticks)
-        reference_position = self.leader_start + reference[:, 0:3]
-        reference_velocity, reference_acceleration = reference[:, 3:6], reference[:, 6:9]
-        followers = offsets_in_ned(self.offsets_leader_frame, reference[:, 9])
+        row = REFERENCE_ROW
+        reference_position = self.leader_start + reference[:, row.slice("displacement")]
+        reference_velocity = reference[:, row.slice("velocity")]
+        reference_acceleration = reference[:, row.slice("acceleration")]
+        followers = offsets_in_ned(self.offsets_leader_frame, reference[:, row.index("heading")])
         node_offset = np.concatenate((np.zeros((self.worlds, 1, 3)), followers), axis=1)
         agent_pv = self.agent_pv
         node_pv = agent_pv if self.lead_agent else np.concatenate(
             (np.concatenate((reference_position, reference_velocity), axis=1)[:, None],
              agent_pv), axis=1)
-        node_position = node_pv[..., 0:3]
+        node_position = node_pv[..., _POSITION]
         links = self.links
         distance = links.distances(node_position) if (
             links.needs_distance or self.channel.needs_distance) else None
@@ -166,10 +179,10 @@ class Physics:
                                  rows)
         self.snapshot = Snapshot(
             time=self.ticks * s.dt, ticks=self.ticks.copy(),
-            agent_position=agent_pv[..., 0:3], agent_velocity=agent_pv[..., 3:6],
+            agent_position=agent_pv[..., _POSITION], agent_velocity=agent_pv[..., _VELOCITY],
             agent_attitude=self.fleet.attitude(self.state, agent_pv),
             agent_offset=node_offset[:, self.agent_nodes], node_position=node_position,
-            node_velocity=node_pv[..., 3:6], node_offset=node_offset,
+            node_velocity=node_pv[..., _VELOCITY], node_offset=node_offset,
             reference_position=reference_position, reference_velocity=reference_velocity,
             reference_acceleration=reference_acceleration, link_receivers=links.receivers,
             link_senders=links.senders, link_weights=weights, channel=view)

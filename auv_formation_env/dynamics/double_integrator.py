@@ -17,7 +17,6 @@ STATE = Layout(
     groups={"position": ("x", "y", "z"), "velocity": ("vx", "vy", "vz")},
     units={"x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"},
 )
-COMMAND = Layout(fields=("ax", "ay", "az"), units={"ax": "m/s^2", "ay": "m/s^2", "az": "m/s^2"})
 _POS, _VEL = STATE.slice("position"), STATE.slice("velocity")
 #: Physical bounds on |state| for the integrator's guard (see :mod:`.integrate`).
 BOUNDS = np.array([POSITION_BOUND] * 3 + [SPEED_BOUND] * 3)

@@ -109,7 +109,7 @@ class KinematicParams:
 
 def saturate(command: np.ndarray, params: KinematicParams) -> tuple[np.ndarray, ...]:
     """The command ``(v0, r0, vz0)`` clipped to the vehicle's limits, as three arrays."""
-    v0, r0, vz0 = command[..., 0], command[..., 1], command[..., 2]
+    v0, r0, vz0 = (command[..., COMMAND.index(name)] for name in COMMAND.fields)
     if not params.limited:
         return v0, r0, vz0
     return (np.minimum(np.maximum(v0, params.min_speed), params.max_speed),

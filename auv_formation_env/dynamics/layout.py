@@ -47,11 +47,5 @@ class Layout:
         start = self.index(members[0])
         return slice(start, start + len(members))
 
-    def get(self, array: np.ndarray, name: str) -> np.ndarray:
-        """View of one field or group along the last axis."""
-        if name in self.groups:
-            return array[..., self.slice(name)]
-        return array[..., self.index(name)]
-
     def zeros(self, shape: tuple[int, ...] = ()) -> np.ndarray:
         return np.zeros((*shape, self.size))

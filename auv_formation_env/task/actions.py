@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics.autopilot import AutopilotGains, heading_to_yaw_rate
+from ..dynamics.autopilot import SETPOINT, AutopilotGains, heading_to_yaw_rate
+from ..dynamics.fossen6dof import COMMAND as ACTUATORS
 
 #: 6-DoF acceleration level: the autopilots track v + a * LEAD_TIME (s).
 LEAD_TIME = 1.0
@@ -49,31 +50,38 @@ def point_velocity_action(velocity: np.ndarray, acceleration: np.ndarray,
 
 def velocity_setpoint(actions: np.ndarray, max_speed: float, max_yaw_rate: float,
                       max_heave_rate: float) -> np.ndarray:
-    """The velocity level's set-points ``(..., 3)``: surge speed (m/s), yaw rate (rad/s) and
-    heave rate (m/s down), from actions in [-1, 1]."""
-    return np.stack(((actions[..., 0] + 1) / 2 * max_speed,
-                     actions[..., 1] * max_yaw_rate,
-                     actions[..., 2] * max_heave_rate), axis=-1)
+    """The velocity level's set-points (``autopilot.SETPOINT``: surge speed m/s, yaw rate rad/s,
+    heave rate m/s down), from actions in [-1, 1]."""
+    out = SETPOINT.zeros(actions.shape[:-1])
+    out[..., SETPOINT.index("surge_speed")] = (actions[..., 0] + 1) / 2 * max_speed
+    out[..., SETPOINT.index("yaw_rate")] = actions[..., 1] * max_yaw_rate
+    out[..., SETPOINT.index("heave_rate")] = actions[..., 2] * max_heave_rate
+    return out
 
 
 def velocity_action(setpoint: np.ndarray, max_speed: float, max_yaw_rate: float,
                     max_heave_rate: float) -> np.ndarray:
     """Inverse of :func:`velocity_setpoint`."""
-    return np.stack((2 * setpoint[..., 0] / max_speed - 1,
-                     setpoint[..., 1] / max_yaw_rate,
-                     setpoint[..., 2] / max_heave_rate), axis=-1)
+    return np.stack((2 * setpoint[..., SETPOINT.index("surge_speed")] / max_speed - 1,
+                     setpoint[..., SETPOINT.index("yaw_rate")] / max_yaw_rate,
+                     setpoint[..., SETPOINT.index("heave_rate")] / max_heave_rate), axis=-1)
 
 
 def actuator_command(actions: np.ndarray, rudder_max, stern_max, rpm_max) -> np.ndarray:
-    """The actuator level's commands ``(..., 3)``: rudder and stern plane (rad), shaft (rpm)."""
-    return np.stack((actions[..., 0] * rudder_max, actions[..., 1] * stern_max,
-                     (actions[..., 2] + 1) / 2 * rpm_max), axis=-1)
+    """The actuator level's commands (``fossen6dof.COMMAND``: rudder and stern plane rad, shaft
+    rpm)."""
+    out = ACTUATORS.zeros(actions.shape[:-1])
+    out[..., ACTUATORS.index("rudder")] = actions[..., 0] * rudder_max
+    out[..., ACTUATORS.index("stern")] = actions[..., 1] * stern_max
+    out[..., ACTUATORS.index("rpm")] = (actions[..., 2] + 1) / 2 * rpm_max
+    return out
 
 
 def actuator_action(command: np.ndarray, rudder_max, stern_max, rpm_max) -> np.ndarray:
     """Inverse of :func:`actuator_command`."""
-    return np.stack((command[..., 0] / rudder_max, command[..., 1] / stern_max,
-                     2 * command[..., 2] / rpm_max - 1), axis=-1)
+    return np.stack((command[..., ACTUATORS.index("rudder")] / rudder_max,
+                     command[..., ACTUATORS.index("stern")] / stern_max,
+                     2 * command[..., ACTUATORS.index("rpm")] / rpm_max - 1), axis=-1)
 
 
 def acceleration_setpoint(velocity: np.ndarray, heading: np.ndarray, acceleration: np.ndarray,

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dynamics.layout import Layout
 from ..validation import InputError
 
 OWN_FIELDS = (
@@ -76,8 +77,30 @@ SLOT_FIELDS = (
 )
 #: The own-vehicle block that the fleets report (Fleet.attitude), contiguous and in this order.
 ATTITUDE_FIELDS = ("own_heading", "own_pitch", "own_surge", "own_yaw_rate", "own_pitch_rate")
-#: Payload each vehicle broadcasts: position (3), velocity (3), reference velocity f (3).
-PAYLOAD_DIM = 9
+_NED = {"north": "m/s", "east": "m/s", "down": "m/s"}
+#: What a fleet reports per vehicle (``Fleet.position_velocity``): position and NED velocity.
+POSITION_VELOCITY = Layout(
+    fields=("x", "y", "z", "v_north", "v_east", "v_down"),
+    groups={"position": ("x", "y", "z"), "velocity": ("v_north", "v_east", "v_down")},
+    units={"x": "m", "y": "m", "z": "m", "v_north": "m/s", "v_east": "m/s", "v_down": "m/s"},
+)
+#: What each vehicle broadcasts: its position and velocity, and the reference velocity f.
+PAYLOAD = Layout(
+    fields=(*POSITION_VELOCITY.fields, "f_north", "f_east", "f_down"),
+    groups={**POSITION_VELOCITY.groups, "reference_velocity": ("f_north", "f_east", "f_down")},
+    units={**POSITION_VELOCITY.units, "f_north": "m/s", "f_east": "m/s", "f_down": "m/s"},
+)
+PAYLOAD_DIM = PAYLOAD.size
+#: ``Fleet.attitude``: the heading as a unit vector, pitch, surge speed, yaw and pitch rates
+#: (the observation's own-vehicle block, ATTITUDE_FIELDS, in this order).
+ATTITUDE = Layout(
+    fields=("cos_heading", "sin_heading", "pitch", "surge", "yaw_rate", "pitch_rate"),
+    groups={"heading": ("cos_heading", "sin_heading")},
+    units={"pitch": "rad", "surge": "m/s", "yaw_rate": "rad/s", "pitch_rate": "rad/s"},
+)
+
+_POSITION, _VELOCITY = PAYLOAD.slice("position"), PAYLOAD.slice("velocity")
+_REFERENCE_VELOCITY = PAYLOAD.slice("reference_velocity")
 
 
 def _offsets(spec) -> dict[str, slice]:
@@ -175,12 +198,12 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np
         "age": view.age.reshape(-1)[flat][..., None],
         "is_leader": slots.from_leader[..., None].astype(float),
         "weight": view.weight.reshape(-1)[flat][..., None],
-        "relative_position": content[..., 0:3] - here,
-        "velocity": content[..., 3:6],
+        "relative_position": content[..., _POSITION] - here,
+        "velocity": content[..., _VELOCITY],
         "offset": sender_offset,
-        "own_relative_position_at_send": own_then[..., 0:3] - here,
-        "own_velocity_at_send": own_then[..., 3:6],
-        "reference_velocity_at_send": content[..., 6:9],
+        "own_relative_position_at_send": own_then[..., _POSITION] - here,
+        "own_velocity_at_send": own_then[..., _VELOCITY],
+        "reference_velocity_at_send": content[..., _REFERENCE_VELOCITY],
     }
     # Every slot field in one block, in the layout's order, masked once: fewer passes over
     # (worlds, agents, K) than one masked write per field.

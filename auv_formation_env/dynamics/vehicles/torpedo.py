@@ -14,7 +14,7 @@ Another torpedo-shaped vehicle is a new spec, not new code. Every default below 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -174,9 +174,6 @@ class TorpedoSpec:
             raise InputError(f"{self.name}: propeller {p}: need positive diameter, max_rpm, "
                              "time_constant and j_max")
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
 class TorpedoCoefficients:
@@ -329,6 +326,3 @@ def derive_coefficients(spec: TorpedoSpec) -> TorpedoCoefficients:
         pitch_frequency=pitch_frequency,
     )
 
-
-def spec_field_names() -> tuple[str, ...]:
-    return tuple(f.name for f in fields(TorpedoSpec))
