@@ -69,6 +69,14 @@ class Args:
     """GAE lambda"""
     ent_coef: float = 0.0
     """entropy bonus"""
+    clip_range: float = 0.2
+    """PPO's clip range of the probability ratio"""
+    target_kl: float = 0.0
+    """stop an update's epochs early once the approximate KL passes 1.5 x this (0: never)"""
+    share_extractor: bool = True
+    """one features extractor for the policy and the value function; --no-share-extractor gives
+    the value function its own (copied from the policy's with --init-from), so the value loss
+    cannot move the policy's features"""
     net_arch: list[int] = field(default_factory=lambda: [64, 64])
     """hidden layer sizes of the policy and value networks"""
     policy: str = "set"
@@ -88,6 +96,9 @@ class Args:
     """largest delay bound drawn with --randomise (s)"""
     loss_max: float = 0.2
     """largest mean loss drawn with --randomise"""
+    train_overrides: str = ""
+    """JSON of scenario overrides for the training VecEnvs only (not the evaluation's held-out
+    curve), e.g. '{"rewards": {"success": 1.0}, "success_threshold": 0.25}'"""
     teams: list[int] = field(default_factory=list)
     """team sizes trained together, one VecEnv of n_envs worlds each (default: the scenario's)"""
     init_from: str = ""
@@ -179,6 +190,8 @@ def training_overrides(args: Args, team: int | None = None) -> dict:
             "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
             "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),
             "topology_kinds": tuple(args.graphs.split(","))}
+    if args.train_overrides:
+        overrides.update(json.loads(args.train_overrides))
     return overrides
 
 
@@ -242,18 +255,29 @@ def main(argv: list[str] | None = None) -> Path:
         else:
             kwargs = {"net_arch": list(args.net_arch)}
         kwargs["log_std_init"] = args.log_std_init
+        kwargs["share_features_extractor"] = args.share_extractor
         model = TimedPPO(
             "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps,
             batch_size=args.batch_size, n_epochs=args.n_epochs, gamma=args.gamma,
             gae_lambda=args.gae_lambda, ent_coef=args.ent_coef, seed=args.seed,
+            clip_range=args.clip_range, target_kl=args.target_kl or None,
             policy_kwargs=kwargs, tensorboard_log=tensorboard, device="cpu", verbose=0,
         )
     model.env_timer = timed
     if newest is None and args.init_from:
-        model.set_parameters(args.init_from, exact_match=True, device="cpu")
+        from stable_baselines3.common.save_util import load_from_zip_file
+
+        # The network only: a fresh Adam (the source's state is of another loss, and of other
+        # parameter groups when the extractor is not shared). A shared-extractor source holds
+        # the extractor under all three names, so an unshared value extractor starts as a copy.
+        _, params, _ = load_from_zip_file(args.init_from, device="cpu")
+        model.policy.load_state_dict(params["policy"], strict=True)
         with torch.no_grad():  # the exploration noise of this run, not of the source's
             model.policy.log_std.fill_(args.log_std_init)
         print(f"weights from {args.init_from}")
+        # The starting network's score, the "before" of the curve.
+        _append_eval(folder / "eval.csv", {"steps": 0, **evaluate(model, args),
+                                           "agent_steps_per_s": 0.0})
 
     class Periodic(BaseCallback):
         """Checkpoints, evaluation on fixed seeds, and the optional delay curriculum."""
@@ -335,6 +359,19 @@ def check_args(args: Args) -> None:
         raise ValueError(f"teams: got {args.teams}; allowed: team sizes >= 1")
     if not (args.tau_max >= 0 and math.isfinite(args.tau_max)):
         raise ValueError(f"tau_max: got {args.tau_max}; allowed: a finite delay >= 0 s")
+    if not 0 < args.clip_range:
+        raise ValueError(f"clip_range: got {args.clip_range}; allowed: > 0")
+    if args.target_kl < 0:
+        raise ValueError(f"target_kl: got {args.target_kl}; allowed: >= 0 (0: no early stop)")
+    if args.train_overrides:
+        try:
+            parsed = json.loads(args.train_overrides)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"train_overrides: got {args.train_overrides!r}; allowed: a JSON "
+                             f"object of scenario overrides ({exc})") from None
+        if not isinstance(parsed, dict):
+            raise ValueError(f"train_overrides: got {args.train_overrides!r}; allowed: a JSON "
+                             "object of scenario overrides")
     if not 0 <= args.loss_max < 1:
         raise ValueError(f"loss_max: got {args.loss_max}; allowed: 0 <= loss < 1")
 
@@ -574,10 +611,13 @@ def _set_curriculum(world, tau_max: float, fraction: float) -> None:
 
 
 def _freeze_policy(model, frozen: bool) -> None:
-    """Freeze (or free) everything but the value head: no gradient, so Adam leaves it as is."""
+    """Freeze (or free) everything but the value function: no gradient, so Adam leaves it as
+    is. The value function is its head and, unshared (``--no-share-extractor``), its own
+    features extractor; a shared extractor is the policy's and freezes with it."""
     policy = model.policy
+    own = () if policy.share_features_extractor else policy.vf_features_extractor.parameters()
     value = {id(p) for p in (*policy.mlp_extractor.value_net.parameters(),
-                             *policy.value_net.parameters())}
+                             *policy.value_net.parameters(), *own)}
     for parameter in policy.parameters():
         if id(parameter) not in value:
             parameter.requires_grad_(not frozen)

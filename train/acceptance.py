@@ -1,0 +1,88 @@
+"""The acceptance table of issue 11 from an ``auv-formation evaluate`` folder's episodes.csv.
+
+One row per graph and delay: each policy's formation error (mean over seeds with a 95 % Student-t
+half-width, episodes that reached the horizon only, as the evaluation report counts them), and
+the three checks: the candidate below ``random`` in every cell, below ``paper-consensus`` in every
+cell with tau >= 0.2 s, and its mean over the cells at most 1.5 m.
+
+    python train/acceptance.py evaluation/episodes.csv --candidate ppo-generalist
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from collections import defaultdict
+
+import numpy as np
+
+
+def cell_stats(values: list[float]) -> tuple[float, float]:
+    """Mean and 95 % Student-t half-width."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return float(x.mean()), math.nan
+    half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+    return float(x.mean()), float(half)
+
+
+def table(path: str, candidate: str, policies: list[str]) -> str:
+    cells: dict[tuple, list[float]] = defaultdict(list)
+    with open(path) as handle:
+        for row in csv.DictReader(handle):
+            if row["ended_by"] != "horizon":
+                continue
+            key = (row["topology"], float(row["delay"]), row["policy"])
+            cells[key].append(float(row["formation_error"]))
+    graphs = list(dict.fromkeys(k[0] for k in cells))
+    delays = sorted({k[1] for k in cells})
+    lines = ["| graph | tau (s) | " + " | ".join(policies) + " | better than random | "
+             "better than paper-consensus (tau >= 0.2) |",
+             "|---|---|" + "---|" * (len(policies) + 2)]
+    means, checks = [], {"random": True, "consensus": True}
+    for graph in graphs:
+        for tau in delays:
+            stats = {p: cell_stats(cells[(graph, tau, p)]) for p in policies
+                     if cells.get((graph, tau, p))}
+            mine = stats[candidate][0]
+            means.append(mine)
+            beats_random = mine < stats["random"][0]
+            beats_consensus = mine < stats["paper-consensus"][0] if tau >= 0.2 else None
+            checks["random"] &= beats_random
+            if beats_consensus is not None:
+                checks["consensus"] &= beats_consensus
+            text = [f"{stats[p][0]:.2f} ± {stats[p][1]:.2f}" if p in stats else "–"
+                    for p in policies]
+            lines.append(f"| {graph} | {tau:g} | " + " | ".join(text) +
+                         f" | {'yes' if beats_random else 'NO'} | " +
+                         ("–" if beats_consensus is None else
+                          "yes" if beats_consensus else "NO") + " |")
+    mean = float(np.mean(means))
+    lines.append("")
+    lines.append(f"{candidate}: mean over the {len(means)} cells {mean:.3f} m (at most 1.5: "
+                 f"{'yes' if mean <= 1.5 else 'NO'}); better than random everywhere: "
+                 f"{'yes' if checks['random'] else 'NO'}; better than paper-consensus at "
+                 f"tau >= 0.2 s: {'yes' if checks['consensus'] else 'NO'}")
+    for p in policies:
+        if p != candidate:
+            values = [cell_stats(cells[(g, t, p)])[0] for g in graphs for t in delays
+                      if cells.get((g, t, p))]
+            lines.append(f"{p}: mean over the cells {np.mean(values):.3f} m")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("episodes")
+    parser.add_argument("--candidate", default="ppo-generalist")
+    parser.add_argument("--policies", nargs="+",
+                        default=["ppo-generalist", "predictor", "paper-consensus", "random"])
+    args = parser.parse_args()
+    print(table(args.episodes, args.candidate, args.policies))
+
+
+if __name__ == "__main__":
+    main()
