@@ -235,3 +235,58 @@ def test_the_delay_curriculum_bounds_the_delays_every_world_draws():
     venv.reset()
     drawn = [c["delay"]["max_delay"] for part in venv.parts for c in part.episode_conditions()]
     assert len(drawn) == 6 and max(drawn) <= 0.15 + 1e-12 and max(drawn) > 0
+
+
+def _load_script():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_ppo", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script  # dataclasses look their module up there
+    spec.loader.exec_module(script)
+    return script
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_value_warmup_trains_the_value_function_only(tmp_path, shared):
+    """--init-from then --value-warmup past the run's end: every policy parameter (its extractor,
+    head, action net and log-std) is bit for bit the source's, and the value head changes; with
+    --no-share-extractor the value function's own extractor, copied from the policy's, learns
+    too (a shared extractor is the policy's and stays)."""
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    script = _load_script()
+    common = ["--scenario", "paper-homogeneous", "--n-envs", "1", "--n-steps", "64",
+              "--batch-size", "64", "--n-epochs", "2", "--duration", "3", "--eval-every",
+              "100000", "--checkpoint-every", "100000", "--eval-seeds", "1",
+              "--no-heldout-curve", "--no-progress", "--log-std-init", "-1.0"]
+    source = script.main([*common, "--total-timesteps", "64", "--out", str(tmp_path / "a")])
+    extra = [] if shared else ["--no-share-extractor"]
+    tuned = script.main([*common, *extra, "--total-timesteps", "256", "--value-warmup", "10000",
+                         "--init-from", str(source / "model.zip"), "--learning-rate", "1e-2",
+                         "--out", str(tmp_path / "b")])
+    before = load_from_zip_file(str(source / "model.zip"), device="cpu")[1]["policy"]
+    after = load_from_zip_file(str(tuned / "model.zip"), device="cpu")[1]["policy"]
+    policy = [k for k in before if k.startswith(("pi_features_extractor.", "mlp_extractor."
+                                                 "policy_net.", "action_net."))]
+    value = [k for k in before if k.startswith(("mlp_extractor.value_net.", "value_net."))]
+    learned = [k for k in before if k.startswith("vf_features_extractor.")
+               and not k.endswith("_scale")]
+    assert policy and value and learned
+    for key in policy:
+        assert torch.equal(before[key], after[key]), key
+    assert torch.equal(after["log_std"], torch.full((3,), -1.0))  # --log-std-init's, kept
+    assert all(not torch.equal(before[k], after[k]) for k in value)
+    moved = [not torch.equal(before[k], after[k]) for k in learned]
+    assert all(moved) if not shared else not any(moved)
+
+
+def test_ppo_options_are_refused_naming_them():
+    script = _load_script()
+    for extra, fragment in ((["--clip-range", "0"], "clip_range: got 0.0"),
+                            (["--target-kl", "-1"], "target_kl: got -1.0"),
+                            (["--train-overrides", "[1]"], "train_overrides: got '[1]'"),
+                            (["--train-overrides", "{bad"], "train_overrides: got")):
+        with pytest.raises(ValueError, match=fragment.replace("[", "\\[")):
+            script.check_args(script.parse_args(extra))
