@@ -20,10 +20,10 @@ import numpy as np
 
 def rollout(policy: str, sigma: float, team: int, n_envs: int, seed: int, overrides: dict,
             scenario: str = "paper-homogeneous", randomise: bool = True) -> dict:
+    import ppo  # train/ppo.py: the script's folder is on sys.path
+
     from auv_formation_env.policies import resolve_policy
     from auv_formation_env.vector import make_vec_env
-
-    import train.ppo as ppo
 
     args = ppo.Args(scenario=scenario, randomise=randomise)
     kw = ppo.training_overrides(args, team)
