@@ -59,3 +59,23 @@ def test_every_package_folder_has_a_layer():
     folders = {p.stem for p in (ROOT / "auv_formation_env").iterdir()
                if (p.suffix == ".py" or (p / "__init__.py").exists()) and p.stem != "__init__"}
     assert folders <= set(RANK), f"no layer for {sorted(folders - set(RANK))}"
+
+
+@pytest.mark.parametrize("path", modules("auv_formation_env") + modules("baselines"),
+                         ids=Path.as_posix)
+def test_every_import_of_the_package_names_a_module_that_exists(path):
+    """A relative import one dot short (easy after a move) fails only when its line runs."""
+    import importlib.util
+
+    missing = []
+    for name in imports(path):
+        if name.split(".")[0] not in ("auv_formation_env", "baselines"):
+            continue
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except ModuleNotFoundError:
+            found = False
+        parent = name.rpartition(".")[0]
+        if not found and not (parent and importlib.util.find_spec(parent) is not None):
+            missing.append(name)  # neither a module nor a name inside one
+    assert not missing, f"{path} imports what does not exist: {missing}"
