@@ -68,7 +68,7 @@ def _sign(x):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _cross_flow(v, r, length, strips):
-    """(F, N) of :func:`~auv_formation_env.dynamics.fossen6dof.cross_flow` for one vehicle."""
+    """(F, N) of :func:`~auv_formation_env.dynamics.cross_flow.cross_flow` for one vehicle."""
     if strips:
         dx = length * (1.0 / 20.0)
         f_sum = 0.0

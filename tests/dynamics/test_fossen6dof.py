@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from auv_formation_env.dynamics import cross_flow as cf
 from auv_formation_env.dynamics import fossen6dof as f
 from auv_formation_env.dynamics.frames import quaternion_from_euler
 from auv_formation_env.dynamics.integrate import rk4_step
@@ -87,12 +88,12 @@ def test_a_mixed_crossflow_fleet_equals_its_members(rng):
 def test_strip_sum_is_fossens_21_nodes():
     """Pure sway: 21/20 of the integral; pure yaw rate: sum |x_k|^3 dx against L^4 / 32."""
     length = np.array([1.6])
-    f_sway, _ = f.cross_flow_strips(np.array([0.3]), np.array([0.0]), length)
+    f_sway, _ = cf.cross_flow_strips(np.array([0.3]), np.array([0.0]), length)
     assert float(f_sway[0]) == pytest.approx(21 / 20 * 0.3**2 * 1.6, rel=1e-12)
-    _, n_yaw = f.cross_flow_strips(np.array([0.0]), np.array([0.5]), length)
+    _, n_yaw = cf.cross_flow_strips(np.array([0.0]), np.array([0.5]), length)
     nodes = 1.6 * (np.arange(21) / 20 - 0.5)
     assert float(n_yaw[0]) == pytest.approx(0.25 * 0.08 * np.sum(np.abs(nodes) ** 3), rel=1e-12)
-    _, n_exact = f.cross_flow_integrals(np.array([0.0]), np.array([0.5]), length)
+    _, n_exact = cf.cross_flow_integrals(np.array([0.0]), np.array([0.5]), length)
     assert float(n_yaw[0] / np.ravel(n_exact)[0]) == pytest.approx(1.21, abs=0.001)
 
 
@@ -156,7 +157,7 @@ def test_cross_flow_integrals_match_quadrature(rng):
 
     length = 1.6
     for v, r in [*list(rng.normal(0, 1, size=(20, 2))), (0.0, 0.0), (0.3, 0.0), (0.0, 0.5)]:
-        fx, nx = f.cross_flow_integrals(np.array(v), np.array(r), length)
+        fx, nx = cf.cross_flow_integrals(np.array(v), np.array(r), length)
         s = lambda x, v=v, r=r: abs(v + x * r) * (v + x * r)  # noqa: E731
         f_ref = quad(s, -length / 2, length / 2, points=[-v / r] if r else None)[0]
         n_ref = quad(lambda x, s=s: x * s(x), -length / 2, length / 2,
