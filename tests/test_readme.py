@@ -43,7 +43,7 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_readme_python_example_runs(tmp_path):
-    (example,) = blocks("python")
+    example = blocks("python")[0]  # "A first episode"; the add-your-own lines are the guide's
     assert len(example.strip().splitlines()) <= 10
     out = subprocess.run([sys.executable, "-c", example], cwd=tmp_path, capture_output=True,
                          text=True, timeout=300,
@@ -63,3 +63,12 @@ def test_readme_is_short_and_its_links_resolve():
     assert targets
     missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
     assert not missing
+
+
+def test_readme_add_your_own_lines_are_the_guides_tested_calls():
+    """The README's registry lines are shorthand for the guide's examples, which
+    tests/test_registries.py runs: each registered name must be one the guide registers."""
+    guide = (ROOT / "docs" / "reference" / "add-your-own.md").read_text()
+    snippet = blocks("python")[1]
+    for name in ("modem_slot", "match-reference", "remus100-long"):
+        assert name in snippet and name in guide
