@@ -17,7 +17,41 @@ from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
 from .fleet import DelayedNonlinearFleet, DoubleIntegratorFleet, Fossen6DofFleet, KinematicFleet
 
 
-class CompiledFossen6DofFleet(Fossen6DofFleet):
+class _CompiledOutputs:
+    """What every compiled fleet shares: its step writes the outputs (position-velocity and
+    attitude) beside the new state, and they are kept for exactly that state."""
+
+    _cache: tuple | None = None
+
+    def initial_state(self, positions, heading, speed):
+        self._cache = None
+        return super().initial_state(positions, heading, speed)
+
+    @staticmethod
+    def _buffers(state, actions):
+        """Contiguous inputs and fresh outputs: the new state, position-velocity and attitude."""
+        state = np.ascontiguousarray(state, dtype=float)
+        lead = state.shape[:-1]
+        return (state, np.ascontiguousarray(actions, dtype=float), np.empty_like(state),
+                np.empty((*lead, 6)), np.empty((*lead, 6)))
+
+    def _outputs(self, state):
+        if self._cache is None or self._cache[0] is not state:
+            state = np.ascontiguousarray(state, dtype=float)
+            lead = state.shape[:-1]
+            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            self._compute_outputs(state, pv, attitude)
+            self._cache = (state, pv, attitude)
+        return self._cache
+
+    def position_velocity(self, state):
+        return self._outputs(state)[1]
+
+    def attitude(self, state, pv):
+        return self._outputs(state)[2]
+
+
+class CompiledFossen6DofFleet(_CompiledOutputs, Fossen6DofFleet):
     """:class:`~auv_formation_env.core.fleet.Fossen6DofFleet` through ``kernels.torpedo_step``."""
 
     def __init__(self, scenario, batch):
@@ -41,16 +75,8 @@ class CompiledFossen6DofFleet(Fossen6DofFleet):
             numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
             self._step = torpedo_step.step_parallel
 
-    def initial_state(self, positions, heading, speed):
-        self._cache = None
-        return super().initial_state(positions, heading, speed)
-
     def step(self, state, actions, pv):
-        state = np.ascontiguousarray(state, dtype=float)
-        actions = np.ascontiguousarray(actions, dtype=float)
-        new = np.empty_like(state)
-        lead = state.shape[:-1]
-        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        state, actions, new, pv_out, attitude = self._buffers(state, actions)
         c, mrb, minv, current = self._packed
         bad = self._step(state, actions, self._level, c, mrb, minv, current, self._gains,
                          self._settings, int(self.scenario.substeps), fossen6dof.BOUNDS, new,
@@ -60,23 +86,11 @@ class CompiledFossen6DofFleet(Fossen6DofFleet):
         self._cache = (new, pv_out, attitude)
         return new
 
-    def _outputs(self, state):
-        if self._cache is None or self._cache[0] is not state:
-            state = np.ascontiguousarray(state, dtype=float)
-            lead = state.shape[:-1]
-            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
-            self._kernel.outputs_all(state, pv, attitude)
-            self._cache = (state, pv, attitude)
-        return self._cache
-
-    def position_velocity(self, state):
-        return self._outputs(state)[1]
-
-    def attitude(self, state, pv):
-        return self._outputs(state)[2]
+    def _compute_outputs(self, state, pv, attitude):
+        self._kernel.outputs_all(state, pv, attitude)
 
 
-class _CompiledPointFleet:
+class _CompiledPointFleet(_CompiledOutputs):
     """The double integrator and kinematic fleets through ``kernels.point``."""
 
     _model: int
@@ -103,16 +117,8 @@ class _CompiledPointFleet:
             self._params = np.zeros((self.n, len(point.KINEMATIC_FIELDS)))
         self._cache = None
 
-    def initial_state(self, positions, heading, speed):
-        self._cache = None
-        return super().initial_state(positions, heading, speed)
-
     def step(self, state, actions, pv):
-        state = np.ascontiguousarray(state, dtype=float)
-        actions = np.ascontiguousarray(actions, dtype=float)
-        new = np.empty_like(state)
-        lead = state.shape[:-1]
-        pv_out, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+        state, actions, new, pv_out, attitude = self._buffers(state, actions)
         bad = self._kernel.step(self._model, state, actions, self._level, self._params,
                                 self._settings, int(self.scenario.substeps), self._bounds, new,
                                 pv_out, attitude)
@@ -121,20 +127,8 @@ class _CompiledPointFleet:
         self._cache = (new, pv_out, attitude)
         return new
 
-    def _outputs(self, state):
-        if self._cache is None or self._cache[0] is not state:
-            state = np.ascontiguousarray(state, dtype=float)
-            lead = state.shape[:-1]
-            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
-            self._kernel.outputs_all(self._model, state, self._params, pv, attitude)
-            self._cache = (state, pv, attitude)
-        return self._cache
-
-    def position_velocity(self, state):
-        return self._outputs(state)[1]
-
-    def attitude(self, state, pv):
-        return self._outputs(state)[2]
+    def _compute_outputs(self, state, pv, attitude):
+        self._kernel.outputs_all(self._model, state, self._params, pv, attitude)
 
 
 class CompiledDoubleIntegratorFleet(_CompiledPointFleet, DoubleIntegratorFleet):

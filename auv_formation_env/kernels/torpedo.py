@@ -92,6 +92,14 @@ def _cross_flow(v, r, length, strips):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def rotation(qw, qx, qy, qz):
+    """R(q), body -> NED, of a unit quaternion (Fossen 2021, Eq. 2.72): nine entries, by rows."""
+    return (1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw),
+            2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw),
+            2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _row(matrix, i, vector):
     """Row i of ``matrix @ vector`` in column order. The reference's ``_matvec`` skips the zero
     entries; adding their exact zeros changes no finite result (at most the sign of a zero) and
@@ -113,15 +121,7 @@ def derivative_one(x, cmd, c, mrb, minv, cur, out):
     stern_cmd = _clip(cmd[1], -c[SMAX], c[SMAX])
     rpm_cmd = _clip(cmd[2], -c[NMAX], c[NMAX])
     # Rotation body -> NED, R(q) (Fossen 2021, Eq. 2.72).
-    r11 = 1 - 2 * (qy * qy + qz * qz)
-    r12 = 2 * (qx * qy - qz * qw)
-    r13 = 2 * (qx * qz + qy * qw)
-    r21 = 2 * (qx * qy + qz * qw)
-    r22 = 1 - 2 * (qx * qx + qz * qz)
-    r23 = 2 * (qy * qz - qx * qw)
-    r31 = 2 * (qx * qz - qy * qw)
-    r32 = 2 * (qy * qz + qx * qw)
-    r33 = 1 - 2 * (qx * qx + qy * qy)
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
     if cur[0] != 0 or cur[1] != 0 or cur[2] != 0:
         uc = r11 * cur[0] + r21 * cur[1] + r31 * cur[2]
         vvc = r12 * cur[0] + r22 * cur[1] + r32 * cur[2]

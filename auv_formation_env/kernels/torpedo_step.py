@@ -28,6 +28,7 @@ from .torpedo import (
     TDED,
     WAKE,
     derivative_one,
+    rotation,
 )
 
 #: Action levels, as integers for the kernel.
@@ -85,20 +86,12 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
         return
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
     u, v, w = x[7], x[8], x[9]
-    r31 = 2 * (qx * qz - qy * qw)
-    r32 = 2 * (qy * qz + qx * qw)
-    r33 = 1 - 2 * (qx * qx + qy * qy)
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
     if level == VELOCITY:
         u_d = (action[0] + 1) / 2 * s[0]
         r_d = action[1] * s[1]
         zdot_d = action[2] * s[2]
     else:
-        r11 = 1 - 2 * (qy * qy + qz * qz)
-        r12 = 2 * (qx * qy - qz * qw)
-        r13 = 2 * (qx * qz + qy * qw)
-        r21 = 2 * (qx * qy + qz * qw)
-        r22 = 1 - 2 * (qx * qx + qz * qz)
-        r23 = 2 * (qy * qz - qx * qw)
         vn = r11 * u + r12 * v + r13 * w
         ve = r21 * u + r22 * v + r23 * w
         vd = r31 * u + r32 * v + r33 * w
@@ -219,15 +212,7 @@ def outputs(x, pv, attitude):
     """``position_velocity`` and ``attitude`` of one vehicle state (16,)."""
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
     u, v, w = x[7], x[8], x[9]
-    r11 = 1 - 2 * (qy * qy + qz * qz)
-    r12 = 2 * (qx * qy - qz * qw)
-    r13 = 2 * (qx * qz + qy * qw)
-    r21 = 2 * (qx * qy + qz * qw)
-    r22 = 1 - 2 * (qx * qx + qz * qz)
-    r23 = 2 * (qy * qz - qx * qw)
-    r31 = 2 * (qx * qz - qy * qw)
-    r32 = 2 * (qy * qz + qx * qw)
-    r33 = 1 - 2 * (qx * qx + qy * qy)
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
     pv[0], pv[1], pv[2] = x[0], x[1], x[2]
     pv[3] = r11 * u + r12 * v + r13 * w
     pv[4] = r21 * u + r22 * v + r23 * w
