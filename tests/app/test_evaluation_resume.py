@@ -356,8 +356,11 @@ def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
-    sweep = ["--policies", "paper-consensus", "predictor", "zero", "random", "--delays", "0",
-             "0.5", "--topologies", "paper", "--seeds", "2", "--duration", "3", "--no-progress"]
+    # 6-DoF units of about a second each, so the interrupt lands while units are still running
+    # (kinematic 3 s units took milliseconds: on an idle machine the sweep could end first).
+    sweep = ["--scenarios", "paper-remus", "--policies", "paper-consensus", "predictor", "zero",
+             "random", "--delays", "0", "0.5", "--topologies", "paper", "--seeds", "2",
+             "--duration", "20", "--no-progress"]
     reference = tmp_path / "reference"
     assert main(["evaluate", *sweep, "--workers", "1", "--out", str(reference)]) == 0
     target = tmp_path / "interrupted"
