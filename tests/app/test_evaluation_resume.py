@@ -356,11 +356,12 @@ def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
-    # 6-DoF units of about a second each, so the interrupt lands while units are still running
-    # (kinematic 3 s units took milliseconds: on an idle machine the sweep could end first).
+    # Six 6-DoF units of 300 steps (about a second each), polled every 5 ms, so the interrupt
+    # lands while units still run: 3 s kinematic units took milliseconds, and on an idle
+    # machine the whole sweep could end between two polls.
     sweep = ["--scenarios", "paper-remus", "--policies", "paper-consensus", "predictor", "zero",
-             "random", "--delays", "0", "0.5", "--topologies", "paper", "--seeds", "2",
-             "--duration", "20", "--no-progress"]
+             "random", "leader-follower", "paper-consensus:symmetric", "--delays", "0", "0.5",
+             "--topologies", "paper", "--seeds", "2", "--duration", "30", "--no-progress"]
     reference = tmp_path / "reference"
     assert main(["evaluate", *sweep, "--workers", "1", "--out", str(reference)]) == 0
     target = tmp_path / "interrupted"
@@ -373,7 +374,7 @@ def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
     while time.time() < deadline and proc.poll() is None:
         if working.exists() and len(working.read_text().splitlines()) >= 3:
             break
-        time.sleep(0.05)
+        time.sleep(0.005)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal sends to the whole process group
     _, err = proc.communicate(timeout=60)
     err = err.decode()
