@@ -215,8 +215,16 @@ def _run_units_in_processes(todo: list[list[dict]], sweep: Sweep,
 
 
 def _unit_in_worker(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
+    """A Ray task. Ray may run it in the calling process, so the Ctrl-C handler it replaces is
+    put back afterwards: an in-process sweep must not leave the user's Ctrl-C ignored (nor the
+    processes it starts later, which would inherit the ignored signal)."""
+    previous = signal.getsignal(signal.SIGINT)
     _init_worker()
-    return run_unit(jobs, duration, overrides)
+    try:
+        return run_unit(jobs, duration, overrides)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _run_units_on_ray(todo: list[list[dict]], sweep: Sweep,
