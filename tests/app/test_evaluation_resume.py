@@ -367,8 +367,11 @@ def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
     target = tmp_path / "interrupted"
     args = [sys.executable, "-m", "auv_formation_env.app.cli", "evaluate", *sweep, "--workers", "2",
             "--out", str(target)]
+    # SIGINT's default action in the child whatever the test process's (an ignored signal is
+    # inherited across exec, and another test or library may have left it ignored here).
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     working = target / WORKING
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
