@@ -29,6 +29,9 @@ from ..task.scenario import Scenario
 from ..validation import InputError
 
 _VELOCITY = POSITION_VELOCITY.slice("velocity")
+_DI_VELOCITY = double_integrator.STATE.slice("velocity")
+_COS, _SIN, _SURGE, _YAW_RATE = (ATTITUDE.index(f) for f in (
+    "cos_heading", "sin_heading", "surge", "yaw_rate"))
 #: A 6-DoF fleet's state: the vehicle's, then its autopilot's integrators.
 FOSSEN_FLEET_STATE = Layout(
     fields=(*fossen6dof.STATE.fields, *(f"integral_{f}" for f in INTEGRATORS.fields)),
@@ -44,9 +47,9 @@ def point_attitude(velocity: np.ndarray) -> np.ndarray:
     moving = speed > 1e-9
     safe = np.where(moving, speed, 1.0)
     out = ATTITUDE.zeros(velocity.shape[:-1])
-    out[..., ATTITUDE.index("cos_heading")] = np.where(moving, north / safe, 1.0)
-    out[..., ATTITUDE.index("sin_heading")] = np.where(moving, east / safe, 0.0)
-    out[..., ATTITUDE.index("surge")] = speed
+    out[..., _COS] = np.where(moving, north / safe, 1.0)
+    out[..., _SIN] = np.where(moving, east / safe, 0.0)
+    out[..., _SURGE] = speed
     return out
 
 
@@ -125,7 +128,7 @@ class DoubleIntegratorFleet(Fleet):
 
     def step(self, state, actions, pv):
         s = self.scenario
-        accel = point_command(actions, state[..., double_integrator.STATE.slice("velocity")], s)
+        accel = point_command(actions, state[..., _DI_VELOCITY], s)
         return rk4_step(double_integrator.derivative, state, accel, None, s.dt, s.substeps,
                         bound=double_integrator.BOUNDS)
 
@@ -175,10 +178,10 @@ class KinematicFleet(Fleet):
         s = kinematic.STATE
         psi = state[..., s.index("psi")]
         out = ATTITUDE.zeros(psi.shape)
-        out[..., ATTITUDE.index("cos_heading")] = np.cos(psi)
-        out[..., ATTITUDE.index("sin_heading")] = np.sin(psi)
-        out[..., ATTITUDE.index("surge")] = state[..., s.index("v")]
-        out[..., ATTITUDE.index("yaw_rate")] = state[..., s.index("r")]
+        out[..., _COS] = np.cos(psi)
+        out[..., _SIN] = np.sin(psi)
+        out[..., _SURGE] = state[..., s.index("v")]
+        out[..., _YAW_RATE] = state[..., s.index("r")]
         return out
 
 

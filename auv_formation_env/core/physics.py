@@ -58,6 +58,11 @@ REFERENCE_ROW = Layout(
     units={"x": "m", "vx": "m/s", "ax": "m/s^2", "heading": "rad"},
 )
 
+# Resolved once: the per-step path indexes with them.
+_DISPLACEMENT, _REFERENCE_VELOCITY, _REFERENCE_ACCELERATION = (
+    REFERENCE_ROW.slice(g) for g in ("displacement", "velocity", "acceleration"))
+_HEADING = REFERENCE_ROW.index("heading")
+
 
 class ReferenceTable:
     """The reference path on the tick grid, cached in blocks: worlds on different clocks read
@@ -157,11 +162,10 @@ class Physics:
         (all worlds if None)."""
         s = self.scenario
         reference = self.reference.at(self.ticks)
-        row = REFERENCE_ROW
-        reference_position = self.leader_start + reference[:, row.slice("displacement")]
-        reference_velocity = reference[:, row.slice("velocity")]
-        reference_acceleration = reference[:, row.slice("acceleration")]
-        followers = offsets_in_ned(self.offsets_leader_frame, reference[:, row.index("heading")])
+        reference_position = self.leader_start + reference[:, _DISPLACEMENT]
+        reference_velocity = reference[:, _REFERENCE_VELOCITY]
+        reference_acceleration = reference[:, _REFERENCE_ACCELERATION]
+        followers = offsets_in_ned(self.offsets_leader_frame, reference[:, _HEADING])
         node_offset = np.concatenate((np.zeros((self.worlds, 1, 3)), followers), axis=1)
         agent_pv = self.agent_pv
         node_pv = agent_pv if self.lead_agent else np.concatenate(

@@ -30,6 +30,9 @@ from ..dynamics.fossen6dof import COMMAND as ACTUATORS
 LEAD_TIME = 1.0
 #: Point models at the velocity level: time constant of the velocity tracking (s).
 VELOCITY_TIME_CONSTANT = 1.0
+# Command entries, resolved once (the fleets call these every step).
+_SURGE, _YAW, _HEAVE = (SETPOINT.index(f) for f in SETPOINT.fields)
+_RUDDER, _STERN, _RPM = (ACTUATORS.index(f) for f in ("rudder", "stern", "rpm"))
 
 
 def point_command(actions: np.ndarray, velocity: np.ndarray, level: str, max_acceleration: float,
@@ -53,35 +56,35 @@ def velocity_setpoint(actions: np.ndarray, max_speed: float, max_yaw_rate: float
     """The velocity level's set-points (``autopilot.SETPOINT``: surge speed m/s, yaw rate rad/s,
     heave rate m/s down), from actions in [-1, 1]."""
     out = SETPOINT.zeros(actions.shape[:-1])
-    out[..., SETPOINT.index("surge_speed")] = (actions[..., 0] + 1) / 2 * max_speed
-    out[..., SETPOINT.index("yaw_rate")] = actions[..., 1] * max_yaw_rate
-    out[..., SETPOINT.index("heave_rate")] = actions[..., 2] * max_heave_rate
+    out[..., _SURGE] = (actions[..., 0] + 1) / 2 * max_speed
+    out[..., _YAW] = actions[..., 1] * max_yaw_rate
+    out[..., _HEAVE] = actions[..., 2] * max_heave_rate
     return out
 
 
 def velocity_action(setpoint: np.ndarray, max_speed: float, max_yaw_rate: float,
                     max_heave_rate: float) -> np.ndarray:
     """Inverse of :func:`velocity_setpoint`."""
-    return np.stack((2 * setpoint[..., SETPOINT.index("surge_speed")] / max_speed - 1,
-                     setpoint[..., SETPOINT.index("yaw_rate")] / max_yaw_rate,
-                     setpoint[..., SETPOINT.index("heave_rate")] / max_heave_rate), axis=-1)
+    return np.stack((2 * setpoint[..., _SURGE] / max_speed - 1,
+                     setpoint[..., _YAW] / max_yaw_rate,
+                     setpoint[..., _HEAVE] / max_heave_rate), axis=-1)
 
 
 def actuator_command(actions: np.ndarray, rudder_max, stern_max, rpm_max) -> np.ndarray:
     """The actuator level's commands (``fossen6dof.COMMAND``: rudder and stern plane rad, shaft
     rpm)."""
     out = ACTUATORS.zeros(actions.shape[:-1])
-    out[..., ACTUATORS.index("rudder")] = actions[..., 0] * rudder_max
-    out[..., ACTUATORS.index("stern")] = actions[..., 1] * stern_max
-    out[..., ACTUATORS.index("rpm")] = (actions[..., 2] + 1) / 2 * rpm_max
+    out[..., _RUDDER] = actions[..., 0] * rudder_max
+    out[..., _STERN] = actions[..., 1] * stern_max
+    out[..., _RPM] = (actions[..., 2] + 1) / 2 * rpm_max
     return out
 
 
 def actuator_action(command: np.ndarray, rudder_max, stern_max, rpm_max) -> np.ndarray:
     """Inverse of :func:`actuator_command`."""
-    return np.stack((command[..., ACTUATORS.index("rudder")] / rudder_max,
-                     command[..., ACTUATORS.index("stern")] / stern_max,
-                     2 * command[..., ACTUATORS.index("rpm")] / rpm_max - 1), axis=-1)
+    return np.stack((command[..., _RUDDER] / rudder_max,
+                     command[..., _STERN] / stern_max,
+                     2 * command[..., _RPM] / rpm_max - 1), axis=-1)
 
 
 def acceleration_setpoint(velocity: np.ndarray, heading: np.ndarray, acceleration: np.ndarray,
