@@ -99,121 +99,221 @@ def rotation(qw, qx, qy, qz):
             2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _row(matrix, i, vector):
-    """Row i of ``matrix @ vector`` in column order. The reference's ``_matvec`` skips the zero
-    entries; adding their exact zeros changes no finite result (at most the sign of a zero) and
-    is 8 % faster measured A/B, as it needs no branch."""
-    return (((((matrix[i, 0] * vector[0] + matrix[i, 1] * vector[1]) + matrix[i, 2] * vector[2])
-              + matrix[i, 3] * vector[3]) + matrix[i, 4] * vector[4]) + matrix[i, 5] * vector[5])
+#: Vehicles are computed in lanes: up to ``CHUNK`` vehicles of one agent index (so one
+#: coefficient row) in consecutive worlds, each state entry a row of a scratch vector, so that
+#: the derivative's arithmetic is one loop over lanes that LLVM compiles to SIMD instructions
+#: (measured: the per-vehicle form, one vehicle at a time, ran scalar). The scratch is one flat
+#: array with rows at constant offsets: with separate arrays LLVM cannot rule out that they
+#: overlap and gives up on vectorising ("too many memory checks").
+CHUNK = 32
+#: Rows of the lane scratch (each ``CHUNK`` entries): the state being integrated (16 rows), the
+#: stage input, three RK4 stages, the derivative's output, the actuator command, then the
+#: derivative's intermediate rows (current in body axes, relative velocity, angle of attack,
+#: damping fade, cross-flow forces).
+X, Y, K1, K2, K3, OUT = 0, 16, 32, 48, 64, 80
+CMD = 96
+UC, VC, WC, UR, VR, WR, ALPHA, FADE, YCF, NCF, ZCF, MCF = range(99, 111)
+ROWS = 111
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def derivative_one(x, cmd, c, mrb, minv, cur, out):
-    """The reference's ``derivative`` for one vehicle: state ``x`` (16,), command (3,), its
-    coefficient row ``c``, matrices (6, 6) and NED current (3,); writes ``out`` (16,)."""
-    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
-    u, v, w, p, q, r = x[7], x[8], x[9], x[10], x[11], x[12]
-    rudder = _clip(x[13], -c[RMAX], c[RMAX])
-    stern = _clip(x[14], -c[SMAX], c[SMAX])
-    rpm = _clip(x[15], -c[NMAX], c[NMAX])
-    rudder_cmd = _clip(cmd[0], -c[RMAX], c[RMAX])
-    stern_cmd = _clip(cmd[1], -c[SMAX], c[SMAX])
-    rpm_cmd = _clip(cmd[2], -c[NMAX], c[NMAX])
-    # Rotation body -> NED, R(q) (Fossen 2021, Eq. 2.72).
-    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
-    if cur[0] != 0 or cur[1] != 0 or cur[2] != 0:
-        uc = r11 * cur[0] + r21 * cur[1] + r31 * cur[2]
-        vvc = r12 * cur[0] + r22 * cur[1] + r32 * cur[2]
-        wc = r13 * cur[0] + r23 * cur[1] + r33 * cur[2]
-        ncd0, ncd1, ncd2 = r * vvc - q * wc, p * wc - r * uc, q * uc - p * vvc
-        ur, vr, wr = u - uc, v - vvc, w - wc
+def at(row, k):
+    """Index of lane k of scratch row ``row``."""
+    return row * CHUNK + k
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _matrix(m):
+    """The 36 entries of a (6, 6) matrix, by rows, as scalars (read once, outside the lanes)."""
+    return (m[0, 0], m[0, 1], m[0, 2], m[0, 3], m[0, 4], m[0, 5],
+            m[1, 0], m[1, 1], m[1, 2], m[1, 3], m[1, 4], m[1, 5],
+            m[2, 0], m[2, 1], m[2, 2], m[2, 3], m[2, 4], m[2, 5],
+            m[3, 0], m[3, 1], m[3, 2], m[3, 3], m[3, 4], m[3, 5],
+            m[4, 0], m[4, 1], m[4, 2], m[4, 3], m[4, 4], m[4, 5],
+            m[5, 0], m[5, 1], m[5, 2], m[5, 3], m[5, 4], m[5, 5])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _row(m, i, v):
+    """Row i of ``matrix @ v`` in column order, from :func:`_matrix`'s entries. The reference's
+    ``_matvec`` skips the zero entries; adding their exact zeros changes no finite result (at
+    most the sign of a zero) and needs no branch."""
+    b = 6 * i
+    return (((((m[b] * v[0] + m[b + 1] * v[1]) + m[b + 2] * v[2]) + m[b + 3] * v[3])
+             + m[b + 4] * v[4]) + m[b + 5] * v[5])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cross_flow_exact(v, r, length):
+    """:func:`_cross_flow` without strips and without a branch: both closed forms are computed
+    and one is selected, so the lanes vectorise (the one not taken may be inf or NaN)."""
+    rh = r * (0.5 * length)
+    sa, sb = v + rh, v - rh
+    abs_a_a2, abs_b_b2 = abs(sa) * sa * sa, abs(sb) * sb * sb
+    dg = (abs_a_a2 - abs_b_b2) / 3.0
+    dh = (abs_a_a2 * sa - abs_b_b2 * sb) / 4.0
+    wide_f, wide_n = dg / r, (dh - v * dg) / (r * r)
+    sgn_l = _sign(v) * length
+    thin_f, thin_n = sgn_l * (v * v + rh * rh / 3.0), sgn_l * v * rh * length / 3.0
+    wide = abs(rh) > abs(v)
+    return (wide_f if wide else thin_f), (wide_n if wide else thin_n)
+
+
+@njit(cache=True, error_model="numpy")
+def derivative_lanes(s, m, c, mrb, minv, cur):
+    """The reference's ``derivative`` for the ``m`` lanes of scratch ``s``: reads the rows from
+    ``Y`` (state) and ``CMD``, writes the rows from ``OUT``; one coefficient row ``c``,
+    matrices (6, 6) and NED current (3,) for every lane. The transcendental calls run lane by
+    lane; everything else is in loops over lanes that compile to SIMD."""
+    cur0, cur1, cur2 = cur[0], cur[1], cur[2]
+    has_current = cur0 != 0 or cur1 != 0 or cur2 != 0
+    # 1. Current in body axes and the relative velocity.
+    for k in range(m):
+        u, v, w = s[at(Y + 7, k)], s[at(Y + 8, k)], s[at(Y + 9, k)]
+        if has_current:
+            r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(
+                s[at(Y + 3, k)], s[at(Y + 4, k)], s[at(Y + 5, k)], s[at(Y + 6, k)])
+            uc = r11 * cur0 + r21 * cur1 + r31 * cur2
+            vvc = r12 * cur0 + r22 * cur1 + r32 * cur2
+            wc = r13 * cur0 + r23 * cur1 + r33 * cur2
+        else:
+            uc = vvc = wc = 0.0
+        s[at(UC, k)], s[at(VC, k)], s[at(WC, k)] = uc, vvc, wc
+        if has_current:
+            u, v, w = u - uc, v - vvc, w - wc
+        s[at(UR, k)], s[at(VR, k)], s[at(WR, k)] = u, v, w
+    # 2. Angle of attack and the linear damping's fade, one lane at a time (libm calls).
+    decay = c[DECAY]
+    for k in range(m):
+        ur, vr, wr = s[at(UR, k)], s[at(VR, k)], s[at(WR, k)]
+        s[at(ALPHA, k)] = math.atan2(wr, ur)
+        s[at(FADE, k)] = math.exp(-decay * math.sqrt(ur * ur + vr * vr + wr * wr))
+    # 3. Cross-flow drag (Fossen's strip sums lane by lane, or the closed form in SIMD).
+    length = c[LEN]
+    if c[STRIPS] != 0:
+        for k in range(m):
+            y_cf, n_cf = _cross_flow(s[at(VR, k)], s[at(Y + 12, k)], length, True)
+            z_cf, m_cf = _cross_flow(s[at(WR, k)], -s[at(Y + 11, k)], length, True)
+            s[at(YCF, k)], s[at(NCF, k)], s[at(ZCF, k)], s[at(MCF, k)] = y_cf, n_cf, z_cf, m_cf
     else:
-        ncd0 = ncd1 = ncd2 = 0.0
-        ur, vr, wr = u, v, w
-    speed = math.sqrt(u * u + v * v + w * w)
-    rel_speed_sq = ur * ur + vr * vr + wr * wr
-    alpha = math.atan2(wr, ur)
-    q_v = ur * ur + wr * wr
-    q_h = ur * ur + vr * vr
-    inv_vertical = 1.0 / math.sqrt(q_v if q_v > 0 else 1.0)
-    ca = ur * inv_vertical if q_v > 0 else 1.0
-    sa = wr * inv_vertical
-    # Propeller.
-    n = rpm / 60.0
-    abs_n_n = abs(n) * n
-    va_term = c[WAKE] * speed / c[DIA] * abs(n) * (1.0 if n > 0 else 0.0)
-    thrust = c[KTF] * (c[KT0] * abs_n_n + c[KTS] * va_term)
-    torque = c[KQF] * (c[KQ0] * abs_n_n + c[KQS] * va_term)
-    # Hull lift and drag.
-    cl = c[CLA] * alpha
-    cd = c[CD0] + c[KIND] * cl * cl
-    dyn = c[HRLA] * rel_speed_sq
-    drag, lift = dyn * cd, dyn * cl
-    x_hull = -ca * drag + sa * lift
-    z_hull = -sa * drag - ca * lift
-    # Cross-flow drag.
-    strips = c[STRIPS] != 0
-    y_cf, n_cf = _cross_flow(vr, r, c[LEN], strips)
-    z_cf, m_cf = _cross_flow(wr, -q, c[LEN], strips)
-    y_cf, n_cf = -c[CCF] * y_cf, -c[CCF] * n_cf
-    z_cf, m_cf = -c[CCF] * z_cf, c[CCF] * m_cf
-    # Fins.
-    y_rudder = -c[RF] * q_h * rudder
-    z_stern = -c[SF] * q_v * stern
-    x_fins = -c[RF] * q_h * rudder * rudder - c[SF] * q_v * stern * stern
-    # Restoring: net weight along R^T e_z and the moment of (W r_g - B r_b).
+        for k in range(m):
+            y_cf, n_cf = _cross_flow_exact(s[at(VR, k)], s[at(Y + 12, k)], length)
+            z_cf, m_cf = _cross_flow_exact(s[at(WR, k)], -s[at(Y + 11, k)], length)
+            s[at(YCF, k)], s[at(NCF, k)], s[at(ZCF, k)], s[at(MCF, k)] = y_cf, n_cf, z_cf, m_cf
+    # 4. Forces, moments and M^-1: every coefficient read once, before the loop.
+    rmax, smax, nmax = c[RMAX], c[SMAX], c[NMAX]
+    wake, dia, ktf, kt0, kts = c[WAKE], c[DIA], c[KTF], c[KT0], c[KTS]
+    kqf, kq0, kqs = c[KQF], c[KQ0], c[KQS]
+    cla, cd0, kind, hrla, ccf = c[CLA], c[CD0], c[KIND], c[HRLA], c[CCF]
+    rf, sf, rx, sx = c[RF], c[SF], c[RX], c[SX]
     wb = c[W_] - c[B_]
-    f0, f1, f2 = wb * r31, wb * r32, wb * r33
-    m0 = c[AY] * r33 - c[AZ] * r32
-    m1 = c[AZ] * r31 - c[AX] * r33
-    m2 = c[AX] * r32 - c[AY] * r31
-    # Coriolis and centripetal (Kirchhoff form) with momentum p = MRB nu_r.
-    nu = (ur, vr, wr, p, q, r)
-    mom = (_row(mrb, 0, nu), _row(mrb, 1, nu), _row(mrb, 2, nu), _row(mrb, 3, nu),
-           _row(mrb, 4, nu), _row(mrb, 5, nu))
-    c0 = q * mom[2] - r * mom[1]
-    c1 = r * mom[0] - p * mom[2]
-    c2 = p * mom[1] - q * mom[0]
-    c3 = (vr * mom[2] - wr * mom[1]) + (q * mom[5] - r * mom[4])
-    c4 = (wr * mom[0] - ur * mom[2]) + (r * mom[3] - p * mom[5])
-    c5 = (ur * mom[1] - vr * mom[0]) + (p * mom[4] - q * mom[3])
+    ax, ay, az = c[AX], c[AY], c[AZ]
     a22, a33, a44, a55, a66 = c[A22], c[A33], c[A44], c[A55], c[A66]
-    fade = math.exp(-c[DECAY] * math.sqrt(rel_speed_sq))
-    net = (
-        ((1 - c[TDED]) * thrust + x_fins + x_hull) - c0 - 0.0 - c[D1] * fade * ur + f0,
-        (y_rudder + y_cf) - c1 - (-a33 * wr * p) - c[D2] * fade * vr + f1,
-        (z_stern + z_hull + z_cf) - c2 - a22 * vr * p - c[D3] * wr + f2,
-        c[ROLL] * torque - c3 - ((a33 - a22) * vr * wr + (a66 - a55) * q * r) - c[D4] * p + m0,
-        (-c[SX] * z_stern + m_cf) - c4 - (a44 - a66) * p * r - c[D5] * q + m1,
-        (c[RX] * y_rudder + n_cf) - c5 - (a55 - a44) * p * q - c[D6] * r + m2,
-    )
-    mom = (_row(minv, 0, net), _row(minv, 1, net), _row(minv, 2, net), _row(minv, 3, net),
-           _row(minv, 4, net), _row(minv, 5, net))
-    out[0] = r11 * u + r12 * v + r13 * w
-    out[1] = r21 * u + r22 * v + r23 * w
-    out[2] = r31 * u + r32 * v + r33 * w
-    out[3] = 0.5 * (-qx * p - qy * q - qz * r)
-    out[4] = 0.5 * (qw * p - qz * q + qy * r)
-    out[5] = 0.5 * (qz * p + qw * q - qx * r)
-    out[6] = 0.5 * (-qy * p + qx * q + qw * r)
-    out[7] = mom[0] + ncd0
-    out[8] = mom[1] + ncd1
-    out[9] = mom[2] + ncd2
-    out[10] = mom[3]
-    out[11] = mom[4]
-    out[12] = mom[5]
-    out[13] = (rudder_cmd - rudder) / c[RTC]
-    out[14] = (stern_cmd - stern) / c[STC]
-    out[15] = (rpm_cmd - rpm) / c[NTC]
+    d1, d2, d3, d4, d5, d6 = c[D1], c[D2], c[D3], c[D4], c[D5], c[D6]
+    thrust_share, roll = 1 - c[TDED], c[ROLL]
+    rtc, stc, ntc = c[RTC], c[STC], c[NTC]
+    mr, mi = _matrix(mrb), _matrix(minv)
+    for k in range(m):
+        qw, qx, qy, qz = s[at(Y + 3, k)], s[at(Y + 4, k)], s[at(Y + 5, k)], s[at(Y + 6, k)]
+        u, v, w = s[at(Y + 7, k)], s[at(Y + 8, k)], s[at(Y + 9, k)]
+        p, q, r = s[at(Y + 10, k)], s[at(Y + 11, k)], s[at(Y + 12, k)]
+        ur, vr, wr = s[at(UR, k)], s[at(VR, k)], s[at(WR, k)]
+        rudder = _clip(s[at(Y + 13, k)], -rmax, rmax)
+        stern = _clip(s[at(Y + 14, k)], -smax, smax)
+        rpm = _clip(s[at(Y + 15, k)], -nmax, nmax)
+        rudder_cmd = _clip(s[at(CMD, k)], -rmax, rmax)
+        stern_cmd = _clip(s[at(CMD + 1, k)], -smax, smax)
+        rpm_cmd = _clip(s[at(CMD + 2, k)], -nmax, nmax)
+        # Rotation body -> NED, R(q) (Fossen 2021, Eq. 2.72).
+        r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
+        uc, vvc, wc = s[at(UC, k)], s[at(VC, k)], s[at(WC, k)]
+        ncd0, ncd1, ncd2 = r * vvc - q * wc, p * wc - r * uc, q * uc - p * vvc
+        speed = math.sqrt(u * u + v * v + w * w)
+        rel_speed_sq = ur * ur + vr * vr + wr * wr
+        q_v = ur * ur + wr * wr
+        q_h = ur * ur + vr * vr
+        inv_vertical = 1.0 / math.sqrt(q_v if q_v > 0 else 1.0)
+        ca = ur * inv_vertical if q_v > 0 else 1.0
+        sa = wr * inv_vertical
+        # Propeller.
+        n = rpm / 60.0
+        abs_n_n = abs(n) * n
+        va_term = wake * speed / dia * abs(n) * (1.0 if n > 0 else 0.0)
+        thrust = ktf * (kt0 * abs_n_n + kts * va_term)
+        torque = kqf * (kq0 * abs_n_n + kqs * va_term)
+        # Hull lift and drag.
+        cl = cla * s[at(ALPHA, k)]
+        cd = cd0 + kind * cl * cl
+        dyn = hrla * rel_speed_sq
+        drag, lift = dyn * cd, dyn * cl
+        x_hull = -ca * drag + sa * lift
+        z_hull = -sa * drag - ca * lift
+        # Cross-flow drag.
+        y_cf, n_cf = -ccf * s[at(YCF, k)], -ccf * s[at(NCF, k)]
+        z_cf, m_cf = -ccf * s[at(ZCF, k)], ccf * s[at(MCF, k)]
+        # Fins.
+        y_rudder = -rf * q_h * rudder
+        z_stern = -sf * q_v * stern
+        x_fins = -rf * q_h * rudder * rudder - sf * q_v * stern * stern
+        # Restoring: net weight along R^T e_z and the moment of (W r_g - B r_b).
+        f0, f1, f2 = wb * r31, wb * r32, wb * r33
+        m0 = ay * r33 - az * r32
+        m1 = az * r31 - ax * r33
+        m2 = ax * r32 - ay * r31
+        # Coriolis and centripetal (Kirchhoff form) with momentum p = MRB nu_r.
+        nu = (ur, vr, wr, p, q, r)
+        mom = (_row(mr, 0, nu), _row(mr, 1, nu), _row(mr, 2, nu), _row(mr, 3, nu),
+               _row(mr, 4, nu), _row(mr, 5, nu))
+        c0 = q * mom[2] - r * mom[1]
+        c1 = r * mom[0] - p * mom[2]
+        c2 = p * mom[1] - q * mom[0]
+        c3 = (vr * mom[2] - wr * mom[1]) + (q * mom[5] - r * mom[4])
+        c4 = (wr * mom[0] - ur * mom[2]) + (r * mom[3] - p * mom[5])
+        c5 = (ur * mom[1] - vr * mom[0]) + (p * mom[4] - q * mom[3])
+        fade = s[at(FADE, k)]
+        net = (
+            (thrust_share * thrust + x_fins + x_hull) - c0 - 0.0 - d1 * fade * ur + f0,
+            (y_rudder + y_cf) - c1 - (-a33 * wr * p) - d2 * fade * vr + f1,
+            (z_stern + z_hull + z_cf) - c2 - a22 * vr * p - d3 * wr + f2,
+            roll * torque - c3 - ((a33 - a22) * vr * wr + (a66 - a55) * q * r) - d4 * p + m0,
+            (-sx * z_stern + m_cf) - c4 - (a44 - a66) * p * r - d5 * q + m1,
+            (rx * y_rudder + n_cf) - c5 - (a55 - a44) * p * q - d6 * r + m2,
+        )
+        s[at(OUT, k)] = r11 * u + r12 * v + r13 * w
+        s[at(OUT + 1, k)] = r21 * u + r22 * v + r23 * w
+        s[at(OUT + 2, k)] = r31 * u + r32 * v + r33 * w
+        s[at(OUT + 3, k)] = 0.5 * (-qx * p - qy * q - qz * r)
+        s[at(OUT + 4, k)] = 0.5 * (qw * p - qz * q + qy * r)
+        s[at(OUT + 5, k)] = 0.5 * (qz * p + qw * q - qx * r)
+        s[at(OUT + 6, k)] = 0.5 * (-qy * p + qx * q + qw * r)
+        s[at(OUT + 7, k)] = _row(mi, 0, net) + ncd0
+        s[at(OUT + 8, k)] = _row(mi, 1, net) + ncd1
+        s[at(OUT + 9, k)] = _row(mi, 2, net) + ncd2
+        s[at(OUT + 10, k)] = _row(mi, 3, net)
+        s[at(OUT + 11, k)] = _row(mi, 4, net)
+        s[at(OUT + 12, k)] = _row(mi, 5, net)
+        s[at(OUT + 13, k)] = (rudder_cmd - rudder) / rtc
+        s[at(OUT + 14, k)] = (stern_cmd - stern) / stc
+        s[at(OUT + 15, k)] = (rpm_cmd - rpm) / ntc
 
 
 @njit(cache=True, error_model="numpy")
 def derivative(state, command, c, mrb, minv, cur):
-    """``(worlds, agents, 16)`` derivatives; the reference's ``derivative`` (tests compare)."""
+    """``(worlds, agents, 16)`` derivatives through :func:`derivative_lanes` (the tests compare
+    it with the reference's ``derivative``)."""
     worlds, agents = state.shape[0], state.shape[1]
     out = np.empty((worlds, agents, 16))
-    for b in range(worlds):
-        for a in range(agents):
-            derivative_one(state[b, a], command[b, a], c[a], mrb[a], minv[a], cur[a], out[b, a])
+    s = np.empty(ROWS * CHUNK)
+    for a in range(agents):
+        for b0 in range(0, worlds, CHUNK):
+            m = min(CHUNK, worlds - b0)
+            for k in range(m):
+                for i in range(16):
+                    s[at(Y + i, k)] = state[b0 + k, a, i]
+                for i in range(3):
+                    s[at(CMD + i, k)] = command[b0 + k, a, i]
+            derivative_lanes(s, m, c[a], mrb[a], minv[a], cur[a])
+            for k in range(m):
+                for i in range(16):
+                    out[b0 + k, a, i] = s[at(OUT + i, k)]
     return out

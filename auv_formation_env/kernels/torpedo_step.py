@@ -2,7 +2,9 @@
 (:mod:`auv_formation_env.core.fleet`, :mod:`auv_formation_env.dynamics.autopilot`), RK4 over the
 sub-steps with the quaternion renormalised after each, the bound guard, and the outputs the
 physics reads (broadcast position and NED velocity, attitude block), in one call over
-``(worlds, vehicles)``.
+``(worlds, vehicles)``. The integration runs in lanes (:data:`~.torpedo.CHUNK` vehicles of one
+agent index in consecutive worlds, see :mod:`.torpedo`); the autopilot and the outputs, a few
+libm calls each, run one vehicle at a time.
 """
 
 from __future__ import annotations
@@ -14,20 +16,30 @@ from numba import njit, prange
 
 from .torpedo import (
     CD0,
+    CHUNK,
+    CMD,
     D1,
     DECAY,
     DIA,
     HRLA,
+    K1,
+    K2,
+    K3,
     KT0,
     KTF,
     KTS,
     LEN,
     NMAX,
+    OUT,
     RMAX,
+    ROWS,
     SMAX,
     TDED,
     WAKE,
-    derivative_one,
+    X,
+    Y,
+    at,
+    derivative_lanes,
     rotation,
 )
 
@@ -76,14 +88,13 @@ def _wrap(angle):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _command(x, integ, action, level, c, g, s, cmd, integ_out):
-    """Actuator command and new integrators of one vehicle (the fleet's ``step`` up to RK4)."""
-    integ_out[0], integ_out[1], integ_out[2] = integ[0], integ[1], integ[2]
+def _command(x, action, level, c, g, s):
+    """Actuator command (rudder, stern, rpm) and new integrators of one vehicle state ``x``
+    (19,): the fleet's ``step`` up to RK4."""
     if level == ACTUATOR:
-        cmd[0] = action[0] * c[RMAX]
-        cmd[1] = action[1] * c[SMAX]
-        cmd[2] = (action[2] + 1) / 2 * c[NMAX]
-        return
+        return (action[0] * c[RMAX], action[1] * c[SMAX], (action[2] + 1) / 2 * c[NMAX],
+                x[16], x[17], x[18])
+    integ = x[16:19]
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
     u, v, w = x[7], x[8], x[9]
     r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
@@ -111,14 +122,14 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     e_speed = u_d - u
     rpm_raw = _steady_rpm(c, u_d) + g[0] * e_speed + g[1] * integ[0]
     rpm = _clip(rpm_raw, 0.0, c[NMAX])
-    integ_out[0] = integ[0] + (e_speed if rpm_raw == rpm else 0.0) * dt
+    speed_integ = integ[0] + (e_speed if rpm_raw == rpm else 0.0) * dt
     # Yaw rate -> rudder, gain-scheduled on speed.
     speed = max(abs(u), g[6])
     schedule = g[5] / speed
     e_yaw = r_d - r
     rudder_raw = r_d * c[LEN] / (g[4] * speed) + schedule * (g[2] * e_yaw + g[3] * integ[1])
     rudder = _clip(rudder_raw, -c[RMAX], c[RMAX])
-    integ_out[1] = integ[1] + (e_yaw if rudder_raw == rudder else 0.0) * dt
+    yaw_integ = integ[1] + (e_yaw if rudder_raw == rudder else 0.0) * dt
     # Heave rate -> pitch set-point -> stern plane.
     ratio = _clip(zdot_d / speed, -g[10], g[10])
     e_heave = zdot_d - heave
@@ -127,57 +138,79 @@ def _command(x, integ, action, level, c, g, s, cmd, integ_out):
     stern_raw = -g[11] * (theta_d - pitch) + g[12] * q
     stern = _clip(stern_raw, -c[SMAX], c[SMAX])
     unsaturated = theta_raw == theta_d and stern_raw == stern
-    integ_out[2] = integ[2] + (e_heave if unsaturated else 0.0) * dt
-    cmd[0], cmd[1], cmd[2] = rudder, stern, rpm
+    heave_integ = integ[2] + (e_heave if unsaturated else 0.0) * dt
+    return rudder, stern, rpm, speed_integ, yaw_integ, heave_integ
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _advance(x0, cmd, c, mrb, minv, cur, h, substeps, out, work):
-    """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``);
-    ``work`` is scratch ``(5, 16)``, so nothing is allocated per vehicle. The four stages share
-    one call of the derivative, so it is compiled (inlined) once."""
-    y = work[4]
-    x = out
+def _copy(s, m, dst, src):
     for i in range(16):
-        x[i] = x0[i]
-    for _ in range(substeps):
-        for stage in range(4):
-            if stage == 0:
-                for i in range(16):
-                    y[i] = x[i]
-            else:
-                scale = h if stage == 3 else 0.5 * h
-                prev = work[stage - 1]
-                for i in range(16):
-                    y[i] = x[i] + scale * prev[i]
-            derivative_one(y, cmd, c, mrb, minv, cur, work[stage])
-        k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
-        for i in range(16):
-            x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-        norm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
-        for i in range(3, 7):
-            x[i] = x[i] / norm
+        for k in range(m):
+            s[at(dst + i, k)] = s[at(src + i, k)]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage_input(s, m, scale, stage):
+    """Y = X + scale * OUT, keeping OUT as RK4 stage ``stage``."""
+    for i in range(16):
+        for k in range(m):
+            s[at(stage + i, k)] = s[at(OUT + i, k)]
+            s[at(Y + i, k)] = s[at(X + i, k)] + scale * s[at(OUT + i, k)]
 
 
 @njit(cache=True, error_model="numpy")
-def _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
-           new_state, pv, attitude, cmd, work):
-    """One world's vehicles; returns how many are beyond their bounds or not finite."""
-    h = settings[5] / substeps
+def _advance_lanes(s, m, c, mrb, minv, cur, h, substeps):
+    """RK4 with the quaternion renormalised after each sub-step (``rk4_step`` + ``normalise``)
+    on the lanes' ``X`` rows, with the command in the ``CMD`` rows; the same operations in the
+    same order as the reference, so the same rounding."""
+    for _ in range(substeps):
+        _copy(s, m, Y, X)
+        derivative_lanes(s, m, c, mrb, minv, cur)
+        _stage_input(s, m, 0.5 * h, K1)
+        derivative_lanes(s, m, c, mrb, minv, cur)
+        _stage_input(s, m, 0.5 * h, K2)
+        derivative_lanes(s, m, c, mrb, minv, cur)
+        _stage_input(s, m, h, K3)
+        derivative_lanes(s, m, c, mrb, minv, cur)
+        sixth = h / 6.0
+        for i in range(16):
+            for k in range(m):
+                s[at(X + i, k)] = s[at(X + i, k)] + sixth * (
+                    s[at(K1 + i, k)] + 2.0 * (s[at(K2 + i, k)] + s[at(K3 + i, k)])
+                    + s[at(OUT + i, k)])
+        for k in range(m):
+            norm = math.sqrt(s[at(X + 3, k)] * s[at(X + 3, k)] + s[at(X + 4, k)] * s[at(X + 4, k)]
+                             + s[at(X + 5, k)] * s[at(X + 5, k)]
+                             + s[at(X + 6, k)] * s[at(X + 6, k)])
+            for i in range(3, 7):
+                s[at(X + i, k)] = s[at(X + i, k)] / norm
+
+
+@njit(cache=True, error_model="numpy")
+def _lanes(a, b0, m, state, actions, level, c, mrb, minv, cur, gains, settings, substeps,
+           bounds, new_state, pv, attitude, s):
+    """Agent ``a`` of worlds ``b0 .. b0 + m - 1``; returns how many are beyond their bounds or
+    not finite."""
+    ca = c[a]
+    for k in range(m):
+        x = state[b0 + k, a]
+        cmd0, cmd1, cmd2, i0, i1, i2 = _command(x, actions[b0 + k, a], level, ca, gains, settings)
+        new_state[b0 + k, a, 16], new_state[b0 + k, a, 17], new_state[b0 + k, a, 18] = i0, i1, i2
+        s[at(CMD, k)], s[at(CMD + 1, k)], s[at(CMD + 2, k)] = cmd0, cmd1, cmd2
+        for i in range(16):
+            s[at(X + i, k)] = x[i]
+    _advance_lanes(s, m, ca, mrb[a], minv[a], cur[a], settings[5] / substeps, substeps)
     bad = 0
-    for a in range(state.shape[1]):
-        x = state[b, a]
-        _command(x, x[16:19], actions[b, a], level, c[a], gains, settings, cmd,
-                 new_state[b, a, 16:19])
-        out = new_state[b, a]
-        _advance(x[0:16], cmd, c[a], mrb[a], minv[a], cur[a], h, substeps, out[0:16], work)
+    for k in range(m):
+        out = new_state[b0 + k, a]
         ok = True
         for i in range(16):
+            out[i] = s[at(X + i, k)]
             if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too
                 ok = False
         if not ok:
             bad += 1
-        outputs(out, pv[b, a], attitude[b, a])
+        outputs(out, pv[b0 + k, a], attitude[b0 + k, a])
     return bad
 
 
@@ -187,23 +220,30 @@ def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bo
     """Advance ``state`` ``(worlds, vehicles, 19)`` (16 vehicle entries, 3 integrators) by one
     control step into ``new_state``; fill ``pv`` and ``attitude`` ``(worlds, vehicles, 6)``.
     Returns how many vehicles hold a non-finite or out-of-bound entry (0: all well)."""
-    cmd, work = np.empty(3), np.empty((5, 16))
+    s = np.empty(ROWS * CHUNK)
+    worlds, agents = state.shape[0], state.shape[1]
     bad = 0
-    for b in range(state.shape[0]):
-        bad += _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps,
-                      bounds, new_state, pv, attitude, cmd, work)
+    for a in range(agents):
+        for b0 in range(0, worlds, CHUNK):
+            bad += _lanes(a, b0, min(CHUNK, worlds - b0), state, actions, level, c, mrb, minv,
+                          cur, gains, settings, substeps, bounds, new_state, pv, attitude, s)
     return bad
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def step_parallel(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bounds,
                   new_state, pv, attitude):
-    """:func:`step` with the worlds spread over numba's threads (``AUV_FORMATION_THREADS``);
-    each world is computed alone, so the results do not depend on the thread count."""
+    """:func:`step` with the lane groups spread over numba's threads
+    (``AUV_FORMATION_THREADS``); each vehicle is computed alone, so the results do not depend
+    on the thread count."""
+    worlds, agents = state.shape[0], state.shape[1]
+    groups = -(-worlds // CHUNK)
     bad = 0
-    for b in prange(state.shape[0]):
-        bad += _world(b, state, actions, level, c, mrb, minv, cur, gains, settings, substeps,
-                      bounds, new_state, pv, attitude, np.empty(3), np.empty((5, 16)))
+    for g in prange(agents * groups):
+        a, b0 = g // groups, (g % groups) * CHUNK
+        bad += _lanes(a, b0, min(CHUNK, worlds - b0), state, actions, level, c, mrb, minv,
+                      cur, gains, settings, substeps, bounds, new_state, pv, attitude,
+                      np.empty(ROWS * CHUNK))
     return bad
 
 
