@@ -13,6 +13,12 @@ Sub-environment ``w * N + i`` is agent ``i`` of world ``w``. Semantics, followin
   ``ended_by``, ``end_time``, ``steps``; the other worlds go on untouched.
 - ``reset()`` returns observations only and fills ``reset_infos``; ``seed(s)`` applies at the next
   ``reset()``.
+- Observations are written in float32 by the world (clipped to float32's range, see
+  :func:`~auv_formation_env.task.observation.as_float32`), with no float64 copy on the way.
+- Between episode ends a sub-environment's info is an empty dict, and these empty dicts are
+  the same objects from step to step (building 4,096 new ones cost 8 % of a 6-DoF step); the
+  list is new each step, every dict at an episode end is new, and if a caller writes into one
+  of the empty ones, all of them are replaced by new ones at the next step.
 - :meth:`AUVFormationVecEnv.episode_conditions` gives each world's current seed and conditions.
 """
 
@@ -28,9 +34,6 @@ from .core.seeding import SeedStream, check_seed
 from .core.world import BatchedWorld
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
-
-#: Observations beyond float32's range are clipped here, so the cast never gives inf.
-FLOAT32_LIMIT = float(np.finfo(np.float32).max) / 2
 
 
 class OneObjectVecEnv(VecEnv):
@@ -66,7 +69,8 @@ class AUVFormationVecEnv(OneObjectVecEnv):
                  render_mode: str | None = None, backend: str | None = None, **overrides: Any):
         self.render_mode = render_mode  # before the base __init__, which reads it
         self.scenario = get_scenario(scenario, **overrides)
-        self.world = BatchedWorld(self.scenario, batch=n_envs, backend=backend)
+        self.world = BatchedWorld(self.scenario, batch=n_envs, backend=backend,
+                                  observation_dtype=np.float32)
         self.n_worlds = n_envs
         self.n_agents = self.world.n_agents
         size = self.world.layout.size
@@ -78,6 +82,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         self._actions: np.ndarray | None = None
         self._episode_returns = np.zeros(self.num_envs)
         self._episode_lengths = np.zeros(self.num_envs, dtype=np.int64)
+        self._no_infos = [{} for _ in range(self.num_envs)]
 
     # -- seeding and reset ---------------------------------------------------------------------
 
@@ -101,12 +106,14 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         return self._flat(observation)
 
     def _flat(self, observation: np.ndarray) -> np.ndarray:
-        with np.errstate(over="ignore"):  # an overflow is caught on the next line
-            flat = observation.reshape(self.num_envs, -1).astype(np.float32)
-        if not np.isfinite(flat).all():  # only a state beyond float32's range gets here
-            flat = np.clip(observation.reshape(self.num_envs, -1), -FLOAT32_LIMIT,
-                           FLOAT32_LIMIT).astype(np.float32)
-        return flat
+        """``(n_envs * N, size)`` float32, a view of the world's (new every step) array."""
+        return observation.reshape(self.num_envs, -1)
+
+    def _empty_infos(self) -> list[dict]:
+        """One empty dict per sub-environment, reused while nobody has written into them."""
+        if any(self._no_infos):
+            self._no_infos = [{} for _ in range(self.num_envs)]
+        return list(self._no_infos)
 
     # -- stepping ------------------------------------------------------------------------------
 
@@ -125,7 +132,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         # SB3 wants one dict per sub-environment; they stay empty between episode ends, so the
         # per-step path does no per-agent Python work. The true formation error of every step is
         # in ``last_formation_error`` (an array), and in each info at an episode's end.
-        infos = [{} for _ in range(self.num_envs)]
+        infos = self._empty_infos()
         self.last_formation_error = result.formation_error.reshape(-1)
         ended = result.terminated | result.truncated
         dones = np.repeat(ended, self.n_agents)
@@ -136,7 +143,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
                 end = {"ended_by": str(result.ended_by[w]), "end_time": float(snapshot.time[w]),
                        "steps": int(snapshot.ticks[w])}
                 for k in range(w * self.n_agents, (w + 1) * self.n_agents):
-                    info = infos[k]
+                    info = infos[k] = {}
                     info["terminal_observation"] = observation[k].copy()
                     info["TimeLimit.truncated"] = bool(result.truncated[w])
                     info["formation_error"] = float(self.last_formation_error[k])

@@ -66,10 +66,23 @@ def velocity_setpoint(actions: np.ndarray, scenario: Scenario) -> np.ndarray:
                                       scenario.max_heave_rate)
 
 
-def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
-    """Raise ``ValueError`` naming the agent with a NaN or infinite action; clip to [-1, 1]."""
+def check_actions(actions: np.ndarray, agent_names: list[str] | None = None,
+                  backend: str = "numpy") -> np.ndarray:
+    """Raise ``ValueError`` naming the agent with a NaN or infinite action; clip to [-1, 1].
+    ``backend="numba"`` does it in one compiled pass over ``(worlds, agents, 3)`` actions."""
     actions = np.asarray(actions, dtype=float)
-    finite = np.isfinite(actions).all(axis=-1)
+    if backend == "numba" and actions.ndim == 3:
+        from ..kernels.actions import clip_finite
+
+        actions = np.ascontiguousarray(actions)
+        clipped = np.empty_like(actions)
+        bad = clip_finite(actions, clipped)
+        if bad < 0:
+            return clipped
+        finite = np.ones(actions.shape[:2], dtype=bool)
+        finite.flat[bad] = False
+    else:
+        finite = np.isfinite(actions).all(axis=-1)
     if not finite.all():
         world, agent = (int(v) for v in np.argwhere(~finite)[0][-2:])
         name = agent_names[agent] if agent_names else f"agent {agent}"

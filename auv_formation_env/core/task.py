@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..task.observation import ObservationLayout, SlotMap, build_observation
+from ..task.observation import ObservationLayout, SlotMap, as_float32, build_observation
 from ..task.reward import StepMetrics, reward_terms, step_metrics
 from ..task.scenario import Scenario
 from .episode import EpisodeSetup
@@ -38,9 +38,13 @@ class Task:
     """Slots, observation, reward and termination of ``worlds`` worlds."""
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
-                 backend: str = "numpy"):
+                 backend: str = "numpy", observation_dtype=np.float64):
         self.scenario, self.worlds, self.agent_nodes = scenario, worlds, agent_nodes
         self.backend = backend
+        self.observation_dtype = np.dtype(observation_dtype)
+        if self.observation_dtype not in (np.float64, np.float32):
+            raise ValueError(f"observation_dtype: got {self.observation_dtype}; allowed: "
+                             "float64 or float32")
         if backend == "numba":
             from ..task import compiled
 
@@ -54,9 +58,13 @@ class Task:
                             self.agent_nodes)
 
     def observe(self, snapshot) -> np.ndarray:
+        """Observations ``(worlds, agents, size)`` in ``observation_dtype`` (float32 ones are
+        clipped to float32's range: :func:`~auv_formation_env.task.observation.as_float32`)."""
         if self.backend == "numba":
-            return self._compiled.build_observation(self.layout, snapshot, self.slots)
-        return build_observation(self.layout, snapshot, self.slots)
+            return self._compiled.build_observation(self.layout, snapshot, self.slots,
+                                                    self.observation_dtype)
+        observation = build_observation(self.layout, snapshot, self.slots)
+        return as_float32(observation) if self.observation_dtype == np.float32 else observation
 
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
         s = self.scenario

@@ -59,10 +59,13 @@ class BatchedWorld:
             one batch can run several delays and graphs at once (the evaluation does).
         backend: "numpy" (the reference) or "numba" (compiled per-step kernels); None reads
             ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
+        observation_dtype: float64, or float32 for a policy network (the SB3 VecEnv's): the
+            observations are then written in float32 directly, clipped to its range.
     """
 
     def __init__(self, scenario: Scenario, batch: int = 1,
-                 conditions: Sequence[Scenario] | None = None, backend: str | None = None):
+                 conditions: Sequence[Scenario] | None = None, backend: str | None = None,
+                 observation_dtype=np.float64):
         if not (isinstance(batch, int) and not isinstance(batch, bool) and batch >= 1):
             raise InputError(f"batch: got {batch!r}; allowed: an integer >= 1")
         self.scenario = scenario
@@ -84,7 +87,7 @@ class BatchedWorld:
         else:
             self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
                                    max_delay=max_delay)
-        self.task = Task(scenario, batch, self.agent_nodes, self.backend)
+        self.task = Task(scenario, batch, self.agent_nodes, self.backend, observation_dtype)
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
         self._observation: np.ndarray | None = None
@@ -164,7 +167,7 @@ class BatchedWorld:
             raise InputError(f"actions: got shape {actions.shape}; allowed: {expected}")
         if actions.dtype.kind not in "biuf":
             raise InputError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
-        actions = check_actions(actions, agent_names)
+        actions = check_actions(actions, agent_names, self.backend)
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)
         self._observation = self.task.observe(snapshot)

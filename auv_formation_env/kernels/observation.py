@@ -1,10 +1,22 @@
 """The observation builder (:func:`auv_formation_env.task.observation.build_observation`),
 compiled: one pass over ``(world, agent, slot)`` writing each vector once. Bit for bit the
-reference (copies and one subtraction per relative entry)."""
+reference (copies and one subtraction per relative entry); into a float32 ``out`` (the VecEnv's),
+each value is clipped to ``limit`` and rounded once, as the reference's
+:func:`~auv_formation_env.task.observation.as_float32` does."""
 
 from __future__ import annotations
 
 from numba import njit
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _clip(value, limit):
+    """``value`` within ``[-limit, limit]``; NaN stays NaN (as ``np.clip``)."""
+    if value > limit:
+        return limit
+    if value < -limit:
+        return -limit
+    return value
 
 #: Own block: velocity 3, depth 1, attitude 6, offset 3, reference velocity 3 and acceleration 3.
 OWN_SIZE = 19
@@ -14,21 +26,22 @@ SLOT_SIZE = 22
 @njit(cache=True, error_model="numpy")
 def build(position, velocity, attitude, offset, reference_velocity, reference_acceleration,
           valid, age, weight, content, own_at_send, node_offset, slot_links, slot_present,
-          slot_senders, slot_leader, out):
-    """Fill ``out`` ``(worlds, agents, 19 + 22 K)`` (see the reference for every field)."""
+          slot_senders, slot_leader, limit, out):
+    """Fill ``out`` ``(worlds, agents, 19 + 22 K)`` (see the reference for every field), every
+    value clipped to ``[-limit, limit]`` (inf for a float64 ``out``)."""
     worlds, agents, k_slots = slot_links.shape
     for b in range(worlds):
         for a in range(agents):
             o = out[b, a]
             for i in range(3):
-                o[i] = velocity[b, a, i]
-            o[3] = position[b, a, 2]
+                o[i] = _clip(velocity[b, a, i], limit)
+            o[3] = _clip(position[b, a, 2], limit)
             for i in range(6):
-                o[4 + i] = attitude[b, a, i]
+                o[4 + i] = _clip(attitude[b, a, i], limit)
             for i in range(3):
-                o[10 + i] = offset[b, a, i]
-                o[13 + i] = reference_velocity[b, i]
-                o[16 + i] = reference_acceleration[b, i]
+                o[10 + i] = _clip(offset[b, a, i], limit)
+                o[13 + i] = _clip(reference_velocity[b, i], limit)
+                o[16 + i] = _clip(reference_acceleration[b, i], limit)
             for k in range(k_slots):
                 base = OWN_SIZE + k * SLOT_SIZE
                 link = slot_links[b, a, k]
@@ -38,13 +51,13 @@ def build(position, velocity, attitude, offset, reference_velocity, reference_ac
                     continue
                 sender = slot_senders[b, a, k]
                 o[base] = 1.0
-                o[base + 1] = age[b, link]
+                o[base + 1] = _clip(age[b, link], limit)
                 o[base + 2] = 1.0 if slot_leader[b, a, k] else 0.0
-                o[base + 3] = weight[b, link]
+                o[base + 3] = _clip(weight[b, link], limit)
                 for i in range(3):
-                    o[base + 4 + i] = content[b, link, i] - position[b, a, i]
-                    o[base + 7 + i] = content[b, link, 3 + i]
-                    o[base + 10 + i] = node_offset[b, sender, i]
-                    o[base + 13 + i] = own_at_send[b, link, i] - position[b, a, i]
-                    o[base + 16 + i] = own_at_send[b, link, 3 + i]
-                    o[base + 19 + i] = content[b, link, 6 + i]
+                    o[base + 4 + i] = _clip(content[b, link, i] - position[b, a, i], limit)
+                    o[base + 7 + i] = _clip(content[b, link, 3 + i], limit)
+                    o[base + 10 + i] = _clip(node_offset[b, sender, i], limit)
+                    o[base + 13 + i] = _clip(own_at_send[b, link, i] - position[b, a, i], limit)
+                    o[base + 16 + i] = _clip(own_at_send[b, link, 3 + i], limit)
+                    o[base + 19 + i] = _clip(content[b, link, 6 + i], limit)

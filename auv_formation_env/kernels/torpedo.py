@@ -4,8 +4,9 @@ world by one control step (set-point map, autopilot, RK4 sub-steps with the quat
 renormalised after each, bound guard, broadcast position and velocity, attitude block).
 
 Every formula is the reference's, term by term and in its order of operations, so the two agree
-to rounding (the transcendental functions come from different libraries: numpy's SIMD loops here
-against LLVM's libm calls). Coefficients are packed per vehicle into one row of :data:`FIELDS`.
+to rounding (the transcendental functions come from different libraries: numpy's SIMD loops
+there, :mod:`.vmath`'s, within 3 ulp of libm, here). Coefficients are packed per vehicle into one
+row of :data:`FIELDS`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from . import vmath
 
 #: Per-vehicle coefficient row: names as in ``Fossen6DofParams`` (arm_* is ``restoring_arm``).
 FIELDS = (
@@ -163,8 +166,8 @@ def _cross_flow_exact(v, r, length):
 def derivative_lanes(s, m, c, mrb, minv, cur):
     """The reference's ``derivative`` for the ``m`` lanes of scratch ``s``: reads the rows from
     ``Y`` (state) and ``CMD``, writes the rows from ``OUT``; one coefficient row ``c``,
-    matrices (6, 6) and NED current (3,) for every lane. The transcendental calls run lane by
-    lane; everything else is in loops over lanes that compile to SIMD."""
+    matrices (6, 6) and NED current (3,) for every lane. Every loop over lanes compiles to SIMD
+    but the strip sums (an inner loop)."""
     cur0, cur1, cur2 = cur[0], cur[1], cur[2]
     has_current = cur0 != 0 or cur1 != 0 or cur2 != 0
     # 1. Current in body axes and the relative velocity.
@@ -182,12 +185,12 @@ def derivative_lanes(s, m, c, mrb, minv, cur):
         if has_current:
             u, v, w = u - uc, v - vvc, w - wc
         s[at(UR, k)], s[at(VR, k)], s[at(WR, k)] = u, v, w
-    # 2. Angle of attack and the linear damping's fade, one lane at a time (libm calls).
+    # 2. Angle of attack and the linear damping's fade (:mod:`.vmath`: in SIMD too).
     decay = c[DECAY]
     for k in range(m):
         ur, vr, wr = s[at(UR, k)], s[at(VR, k)], s[at(WR, k)]
-        s[at(ALPHA, k)] = math.atan2(wr, ur)
-        s[at(FADE, k)] = math.exp(-decay * math.sqrt(ur * ur + vr * vr + wr * wr))
+        s[at(ALPHA, k)] = vmath.atan2(wr, ur)
+        s[at(FADE, k)] = vmath.exp(-decay * math.sqrt(ur * ur + vr * vr + wr * wr))
     # 3. Cross-flow drag (Fossen's strip sums lane by lane, or the closed form in SIMD).
     length = c[LEN]
     if c[STRIPS] != 0:

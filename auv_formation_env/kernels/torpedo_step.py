@@ -14,6 +14,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import vmath
 from .torpedo import (
     CD0,
     CHUNK,
@@ -43,6 +44,13 @@ from .torpedo import (
     rotation,
 )
 
+#: Rows of the lane scratch beyond the derivative's (:data:`~.torpedo.ROWS`): the action, the
+#: integrators before and after, the set-points, and the outputs (position-velocity, attitude).
+ACT = ROWS
+INT, NEW_INT, SET, PV, ATT = ACT + 3, ACT + 6, ACT + 9, ACT + 12, ACT + 18
+STEP_ROWS = ACT + 24
+TWO_PI = 2 * np.pi
+
 #: Action levels, as integers for the kernel.
 ACTUATOR, VELOCITY, ACCELERATION = 0, 1, 2
 #: Gain vector, in this order (``AutopilotGains`` field names; angles already in radians).
@@ -69,77 +77,103 @@ def _clip(x, low, high):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _steady_rpm(c, speed):
-    """``steady_rpm`` of one vehicle (rpm)."""
-    u = abs(speed)
-    drag = c[HRLA] * c[CD0] * u * u + c[D1] * math.exp(-c[DECAY] * u) * u
-    scale = (1 - c[TDED]) * c[KTF]
-    a = scale * c[KT0]
-    b = scale * c[KTS] * c[WAKE] * u / c[DIA]
-    n = (-b + math.sqrt(b * b + 4 * a * drag)) / (2 * a)
-    sign = 1.0 if speed > 0 else (-1.0 if speed < 0 else 0.0)
-    return sign * min(60.0 * n, c[NMAX])
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _wrap(angle):
-    two_pi = 2 * np.pi
-    return np.pi - (np.pi - angle) % two_pi
+    """``angle`` into [-pi, pi): pi - ((pi - angle) mod 2 pi), the mod by floor (as Python's,
+    up to its rounding)."""
+    y = np.pi - angle
+    return np.pi - (y - math.floor(y / TWO_PI) * TWO_PI)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _command(x, action, level, c, g, s):
-    """Actuator command (rudder, stern, rpm) and new integrators of one vehicle state ``x``
-    (19,): the fleet's ``step`` up to RK4."""
+@njit(cache=True, error_model="numpy")
+def _setpoints(s, m, level, c, st, g):
+    """The action adapter of every lane: the ``ACT`` rows to the set-points (surge speed, yaw
+    rate, heave rate) in ``SET``, or, at the actuator level, straight to ``CMD`` with the
+    integrators kept."""
+    rmax, smax, nmax = c[RMAX], c[SMAX], c[NMAX]
+    max_speed, max_yaw_rate, max_heave_rate = st[0], st[1], st[2]
+    reach = st[3]  # max_acceleration ...
+    lead = st[4]  # ... times the lead time: the velocity change an action asks for
+    heading_kp, max_yaw = g[13], g[14]
     if level == ACTUATOR:
-        return (action[0] * c[RMAX], action[1] * c[SMAX], (action[2] + 1) / 2 * c[NMAX],
-                x[16], x[17], x[18])
-    integ = x[16:19]
-    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
-    u, v, w = x[7], x[8], x[9]
-    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
-    if level == VELOCITY:
-        u_d = (action[0] + 1) / 2 * s[0]
-        r_d = action[1] * s[1]
-        zdot_d = action[2] * s[2]
+        for k in range(m):
+            s[at(CMD, k)] = s[at(ACT, k)] * rmax
+            s[at(CMD + 1, k)] = s[at(ACT + 1, k)] * smax
+            s[at(CMD + 2, k)] = (s[at(ACT + 2, k)] + 1) / 2 * nmax
+            for i in range(3):
+                s[at(NEW_INT + i, k)] = s[at(INT + i, k)]
+    elif level == VELOCITY:
+        for k in range(m):
+            s[at(SET, k)] = (s[at(ACT, k)] + 1) / 2 * max_speed
+            s[at(SET + 1, k)] = s[at(ACT + 1, k)] * max_yaw_rate
+            s[at(SET + 2, k)] = s[at(ACT + 2, k)] * max_heave_rate
     else:
-        vn = r11 * u + r12 * v + r13 * w
-        ve = r21 * u + r22 * v + r23 * w
-        vd = r31 * u + r32 * v + r33 * w
-        heading = math.atan2(2 * (qx * qy + qz * qw), 1 - 2 * (qy * qy + qz * qz))
-        t0 = vn + action[0] * s[3] * s[4]
-        t1 = ve + action[1] * s[3] * s[4]
-        t2 = vd + action[2] * s[3] * s[4]
-        desired = math.atan2(t1, t0)
-        u_d = min(math.hypot(t0, t1), s[0])
-        r_d = _clip(g[13] * _wrap(desired - heading), -g[14], g[14])
-        zdot_d = _clip(t2, -s[2], s[2])
-    q, r = x[11], x[12]
-    pitch = -math.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0))
-    heave = r31 * u + r32 * v + r33 * w
-    dt = s[5]
-    # Surge speed -> rpm.
-    e_speed = u_d - u
-    rpm_raw = _steady_rpm(c, u_d) + g[0] * e_speed + g[1] * integ[0]
-    rpm = _clip(rpm_raw, 0.0, c[NMAX])
-    speed_integ = integ[0] + (e_speed if rpm_raw == rpm else 0.0) * dt
-    # Yaw rate -> rudder, gain-scheduled on speed.
-    speed = max(abs(u), g[6])
-    schedule = g[5] / speed
-    e_yaw = r_d - r
-    rudder_raw = r_d * c[LEN] / (g[4] * speed) + schedule * (g[2] * e_yaw + g[3] * integ[1])
-    rudder = _clip(rudder_raw, -c[RMAX], c[RMAX])
-    yaw_integ = integ[1] + (e_yaw if rudder_raw == rudder else 0.0) * dt
-    # Heave rate -> pitch set-point -> stern plane.
-    ratio = _clip(zdot_d / speed, -g[10], g[10])
-    e_heave = zdot_d - heave
-    theta_raw = -math.asin(ratio) - g[7] * e_heave - g[8] * integ[2]
-    theta_d = _clip(theta_raw, -g[9], g[9])
-    stern_raw = -g[11] * (theta_d - pitch) + g[12] * q
-    stern = _clip(stern_raw, -c[SMAX], c[SMAX])
-    unsaturated = theta_raw == theta_d and stern_raw == stern
-    heave_integ = integ[2] + (e_heave if unsaturated else 0.0) * dt
-    return rudder, stern, rpm, speed_integ, yaw_integ, heave_integ
+        for k in range(m):
+            qw, qx, qy, qz = s[at(X + 3, k)], s[at(X + 4, k)], s[at(X + 5, k)], s[at(X + 6, k)]
+            u, v, w = s[at(X + 7, k)], s[at(X + 8, k)], s[at(X + 9, k)]
+            r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
+            vn = r11 * u + r12 * v + r13 * w
+            ve = r21 * u + r22 * v + r23 * w
+            vd = r31 * u + r32 * v + r33 * w
+            heading = vmath.atan2(2 * (qx * qy + qz * qw), 1 - 2 * (qy * qy + qz * qz))
+            t0 = vn + s[at(ACT, k)] * reach * lead
+            t1 = ve + s[at(ACT + 1, k)] * reach * lead
+            t2 = vd + s[at(ACT + 2, k)] * reach * lead
+            desired = vmath.atan2(t1, t0)
+            s[at(SET, k)] = min(math.sqrt(t0 * t0 + t1 * t1), max_speed)
+            s[at(SET + 1, k)] = _clip(heading_kp * _wrap(desired - heading), -max_yaw, max_yaw)
+            s[at(SET + 2, k)] = _clip(t2, -max_heave_rate, max_heave_rate)
+
+
+@njit(cache=True, error_model="numpy")
+def _autopilot(s, m, c, st, g):
+    """The autopilots of every lane (the fleet's ``step`` up to RK4): the ``SET`` rows, state and
+    ``INT`` integrators to the actuator command ``CMD`` and the new integrators ``NEW_INT``."""
+    rmax, smax, nmax, length = c[RMAX], c[SMAX], c[NMAX], c[LEN]
+    # steady_rpm's coefficients, grouped as its products are
+    drag_quadratic, d1, decay = c[HRLA] * c[CD0], c[D1], c[DECAY]
+    scale = (1 - c[TDED]) * c[KTF]
+    kt_term, wake_term, dia = scale * c[KT0], scale * c[KTS] * c[WAKE], c[DIA]
+    dt = st[5]
+    (speed_kp, speed_ki, yaw_kp, yaw_ki, turning, nominal, min_speed, heave_kp, heave_ki,
+     max_pitch, sin_max_pitch, pitch_kp, pitch_kd) = (g[0], g[1], g[2], g[3], g[4], g[5], g[6],
+                                                      g[7], g[8], g[9], g[10], g[11], g[12])
+    for k in range(m):
+        qw, qx, qy, qz = s[at(X + 3, k)], s[at(X + 4, k)], s[at(X + 5, k)], s[at(X + 6, k)]
+        u, v, w = s[at(X + 7, k)], s[at(X + 8, k)], s[at(X + 9, k)]
+        q, r = s[at(X + 11, k)], s[at(X + 12, k)]
+        u_d, r_d, zdot_d = s[at(SET, k)], s[at(SET + 1, k)], s[at(SET + 2, k)]
+        integ0, integ1, integ2 = s[at(INT, k)], s[at(INT + 1, k)], s[at(INT + 2, k)]
+        _, _, _, _, _, _, r31, r32, r33 = rotation(qw, qx, qy, qz)
+        pitch = -vmath.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0))
+        heave = r31 * u + r32 * v + r33 * w
+        # Surge speed -> rpm, from steady_rpm (the propeller's rpm holding u_d) plus PI.
+        ua = abs(u_d)
+        drag = drag_quadratic * ua * ua + d1 * vmath.exp(-decay * ua) * ua
+        b = wake_term * ua / dia
+        n = (-b + math.sqrt(b * b + 4 * kt_term * drag)) / (2 * kt_term)
+        sign = 1.0 if u_d > 0 else (-1.0 if u_d < 0 else 0.0)
+        e_speed = u_d - u
+        rpm_raw = sign * min(60.0 * n, nmax) + speed_kp * e_speed + speed_ki * integ0
+        rpm = _clip(rpm_raw, 0.0, nmax)
+        s[at(NEW_INT, k)] = integ0 + (e_speed if rpm_raw == rpm else 0.0) * dt
+        # Yaw rate -> rudder, gain-scheduled on speed.
+        speed = max(abs(u), min_speed)
+        schedule = nominal / speed
+        e_yaw = r_d - r
+        rudder_raw = r_d * length / (turning * speed) + schedule * (yaw_kp * e_yaw
+                                                                    + yaw_ki * integ1)
+        rudder = _clip(rudder_raw, -rmax, rmax)
+        s[at(NEW_INT + 1, k)] = integ1 + (e_yaw if rudder_raw == rudder else 0.0) * dt
+        # Heave rate -> pitch set-point -> stern plane.
+        ratio = _clip(zdot_d / speed, -sin_max_pitch, sin_max_pitch)
+        e_heave = zdot_d - heave
+        theta_raw = -vmath.asin(ratio) - heave_kp * e_heave - heave_ki * integ2
+        theta_d = _clip(theta_raw, -max_pitch, max_pitch)
+        stern_raw = -pitch_kp * (theta_d - pitch) + pitch_kd * q
+        stern = _clip(stern_raw, -smax, smax)
+        unsaturated = theta_raw == theta_d and stern_raw == stern
+        s[at(NEW_INT + 2, k)] = integ2 + (e_heave if unsaturated else 0.0) * dt
+        s[at(CMD, k)], s[at(CMD + 1, k)], s[at(CMD + 2, k)] = rudder, stern, rpm
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -194,12 +228,16 @@ def _lanes(a, b0, m, state, actions, level, c, mrb, minv, cur, gains, settings, 
     ca = c[a]
     for k in range(m):
         x = state[b0 + k, a]
-        cmd0, cmd1, cmd2, i0, i1, i2 = _command(x, actions[b0 + k, a], level, ca, gains, settings)
-        new_state[b0 + k, a, 16], new_state[b0 + k, a, 17], new_state[b0 + k, a, 18] = i0, i1, i2
-        s[at(CMD, k)], s[at(CMD + 1, k)], s[at(CMD + 2, k)] = cmd0, cmd1, cmd2
         for i in range(16):
             s[at(X + i, k)] = x[i]
+        for i in range(3):
+            s[at(INT + i, k)] = x[16 + i]
+            s[at(ACT + i, k)] = actions[b0 + k, a, i]
+    _setpoints(s, m, level, ca, settings, gains)
+    if level != ACTUATOR:
+        _autopilot(s, m, ca, settings, gains)
     _advance_lanes(s, m, ca, mrb[a], minv[a], cur[a], settings[5] / substeps, substeps)
+    _outputs_lanes(s, m)
     bad = 0
     for k in range(m):
         out = new_state[b0 + k, a]
@@ -210,7 +248,11 @@ def _lanes(a, b0, m, state, actions, level, c, mrb, minv, cur, gains, settings, 
                 ok = False
         if not ok:
             bad += 1
-        outputs(out, pv[b0 + k, a], attitude[b0 + k, a])
+        for i in range(3):
+            out[16 + i] = s[at(NEW_INT + i, k)]
+        for i in range(6):
+            pv[b0 + k, a, i] = s[at(PV + i, k)]
+            attitude[b0 + k, a, i] = s[at(ATT + i, k)]
     return bad
 
 
@@ -220,7 +262,7 @@ def step(state, actions, level, c, mrb, minv, cur, gains, settings, substeps, bo
     """Advance ``state`` ``(worlds, vehicles, 19)`` (16 vehicle entries, 3 integrators) by one
     control step into ``new_state``; fill ``pv`` and ``attitude`` ``(worlds, vehicles, 6)``.
     Returns how many vehicles hold a non-finite or out-of-bound entry (0: all well)."""
-    s = np.empty(ROWS * CHUNK)
+    s = np.empty(STEP_ROWS * CHUNK)
     worlds, agents = state.shape[0], state.shape[1]
     bad = 0
     for a in range(agents):
@@ -243,32 +285,43 @@ def step_parallel(state, actions, level, c, mrb, minv, cur, gains, settings, sub
         a, b0 = g // groups, (g % groups) * CHUNK
         bad += _lanes(a, b0, min(CHUNK, worlds - b0), state, actions, level, c, mrb, minv,
                       cur, gains, settings, substeps, bounds, new_state, pv, attitude,
-                      np.empty(ROWS * CHUNK))
+                      np.empty(STEP_ROWS * CHUNK))
     return bad
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def outputs(x, pv, attitude):
-    """``position_velocity`` and ``attitude`` of one vehicle state (16,)."""
-    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
-    u, v, w = x[7], x[8], x[9]
+def _output_values(x0, x1, x2, qw, qx, qy, qz, u, v, w, q, r):
+    """Position-velocity and attitude of one vehicle: twelve values (``position_velocity``,
+    ``attitude``); one formula for the lanes and for :func:`outputs_all`."""
     r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
-    pv[0], pv[1], pv[2] = x[0], x[1], x[2]
-    pv[3] = r11 * u + r12 * v + r13 * w
-    pv[4] = r21 * u + r22 * v + r23 * w
-    pv[5] = r31 * u + r32 * v + r33 * w
-    norm = max(math.hypot(r11, r21), 1e-12)
-    attitude[0] = r11 / norm
-    attitude[1] = r21 / norm
-    attitude[2] = -math.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0))
-    attitude[3] = u
-    attitude[4] = x[12]
-    attitude[5] = x[11]
+    norm = max(math.sqrt(r11 * r11 + r21 * r21), 1e-12)
+    return (x0, x1, x2, r11 * u + r12 * v + r13 * w, r21 * u + r22 * v + r23 * w,
+            r31 * u + r32 * v + r33 * w, r11 / norm, r21 / norm,
+            -vmath.asin(_clip(2 * (qx * qz - qy * qw), -1.0, 1.0)), u, r, q)
+
+
+@njit(cache=True, error_model="numpy")
+def _outputs_lanes(s, m):
+    """The outputs of the lanes' ``X`` rows into the ``PV`` and ``ATT`` rows."""
+    for k in range(m):
+        values = _output_values(
+            s[at(X, k)], s[at(X + 1, k)], s[at(X + 2, k)], s[at(X + 3, k)], s[at(X + 4, k)],
+            s[at(X + 5, k)], s[at(X + 6, k)], s[at(X + 7, k)], s[at(X + 8, k)],
+            s[at(X + 9, k)], s[at(X + 11, k)], s[at(X + 12, k)])
+        s[at(PV, k)], s[at(PV + 1, k)], s[at(PV + 2, k)] = values[0], values[1], values[2]
+        s[at(PV + 3, k)], s[at(PV + 4, k)], s[at(PV + 5, k)] = values[3], values[4], values[5]
+        s[at(ATT, k)], s[at(ATT + 1, k)], s[at(ATT + 2, k)] = values[6], values[7], values[8]
+        s[at(ATT + 3, k)], s[at(ATT + 4, k)], s[at(ATT + 5, k)] = values[9], values[10], values[11]
 
 
 @njit(cache=True, error_model="numpy")
 def outputs_all(state, pv, attitude):
-    """:func:`outputs` over ``(worlds, vehicles, >= 16)`` (after a reset)."""
+    """The outputs of ``(worlds, vehicles, >= 16)`` states (after a reset), as the lanes'."""
     for b in range(state.shape[0]):
         for a in range(state.shape[1]):
-            outputs(state[b, a], pv[b, a], attitude[b, a])
+            x = state[b, a]
+            values = _output_values(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9],
+                                    x[11], x[12])
+            for i in range(6):
+                pv[b, a, i] = values[i]
+                attitude[b, a, i] = values[6 + i]

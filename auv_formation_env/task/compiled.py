@@ -11,7 +11,7 @@ import numpy as np
 
 from ..kernels import metrics as metrics_kernel
 from ..kernels import observation as observation_kernel
-from .observation import ObservationLayout, SlotMap
+from .observation import FLOAT32_MAX, ObservationLayout, SlotMap
 from .reward import PAIRWISE_LIMIT, StepMetrics, nearest_distance
 from .scenario import RewardWeights
 
@@ -25,11 +25,15 @@ def _weights(weights: RewardWeights) -> np.ndarray:
     return np.array([getattr(weights, name) for name in TERMS], dtype=float)
 
 
-def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np.ndarray:
-    """:func:`~.observation.build_observation`, compiled."""
+def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap,
+                      dtype=np.float64) -> np.ndarray:
+    """:func:`~.observation.build_observation`, compiled; with ``dtype=np.float32`` it is
+    :func:`~.observation.as_float32` of it, written in one pass."""
     kernel = observation_kernel
     worlds, agents = snapshot.agent_position.shape[:2]
-    out = np.empty((worlds, agents, kernel.OWN_SIZE + kernel.SLOT_SIZE * layout.slots))
+    out = np.empty((worlds, agents, kernel.OWN_SIZE + kernel.SLOT_SIZE * layout.slots),
+                   dtype=dtype)
+    limit = FLOAT32_MAX if out.dtype == np.float32 else np.inf
     view = snapshot.channel
     c = np.ascontiguousarray  # one layout whatever the batch size: one compiled signature
     kernel.build(c(snapshot.agent_position), c(snapshot.agent_velocity),
@@ -37,7 +41,7 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np
                  c(snapshot.reference_velocity), c(snapshot.reference_acceleration),
                  c(view.valid), c(view.age), c(view.weight), c(view.content),
                  c(view.own_at_send), c(snapshot.node_offset), slots.links, slots.present,
-                 slots.senders, slots.from_leader, out)
+                 slots.senders, slots.from_leader, limit, out)
     return out
 
 

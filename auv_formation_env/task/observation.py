@@ -160,6 +160,20 @@ class ObservationLayout:
         return fields
 
 
+#: float32's largest finite value: observations cast to float32 are clipped to it, so a state
+#: beyond float32's range gives the largest float32, never inf.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def as_float32(observation: np.ndarray) -> np.ndarray:
+    """``observation`` clipped to float32's range and cast (one rounding per value; NaN stays)."""
+    with np.errstate(over="ignore"):  # an overflow is found on the next line
+        cast = observation.astype(np.float32)
+    if not np.isfinite(cast).all():  # only a state beyond float32's range gets here
+        cast = np.clip(observation, -FLOAT32_MAX, FLOAT32_MAX).astype(np.float32)
+    return cast
+
+
 def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np.ndarray:
     """Observations ``(worlds, agents, size)`` from a physics snapshot; vectorised, no loops.
 

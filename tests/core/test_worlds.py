@@ -7,6 +7,7 @@ import pytest
 import auv_formation_env as afe
 from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.environment import ENDINGS
+from auv_formation_env.task.observation import as_float32
 from auv_formation_env.task.scenario import PRESETS, get_scenario
 
 sb3 = pytest.importorskip("stable_baselines3")
@@ -28,10 +29,17 @@ def test_vec_world_w_is_the_parallel_env_seeded_s_plus_w_over_two_episodes(prese
     rng = np.random.default_rng(0)
     ends = 0
     while ends < 2 * worlds:
-        live = venv.world.observation  # float64, before the float32 cast
+        live = venv.world.observation  # float32, as the VecEnv writes it
         for w, env in enumerate(envs):
             expected = np.stack([observations[w][a] for a in env.possible_agents])
-            np.testing.assert_array_equal(live[w], expected)
+            np.testing.assert_array_equal(live[w], as_float32(expected))
+            # and the float64 state and messages behind them, bit for bit
+            mine, alone = venv.world.snapshot, env.world.snapshot
+            for field in ("agent_position", "agent_velocity", "agent_attitude"):
+                np.testing.assert_array_equal(getattr(mine, field)[w], getattr(alone, field)[0])
+            links = alone.channel.content.shape[1]  # the batch pads to its widest world
+            np.testing.assert_array_equal(mine.channel.content[w, :links],
+                                          alone.channel.content[0])
         actions = rng.uniform(-1, 1, (worlds, n, 3)).astype(np.float32)
         _, rewards, dones, infos = venv.step(actions.reshape(-1, 3))
         for w, env in enumerate(envs):

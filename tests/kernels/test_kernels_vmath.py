@@ -1,0 +1,101 @@
+"""The vectorisable exp, atan2 and asin of the compiled kernels against libm: their ulp error
+over 10^6 arguments each, their special values, and that a loop calling them is vectorised."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba")
+from auv_formation_env.kernels import vmath  # noqa: E402
+
+njit = numba.njit
+
+
+@njit(error_model="numpy")
+def _ours(kind, y, x, out):
+    for k in range(x.shape[0]):
+        if kind == 0:
+            out[k] = vmath.exp(x[k])
+        elif kind == 1:
+            out[k] = vmath.atan2(y[k], x[k])
+        else:
+            out[k] = vmath.asin(x[k])
+
+
+@njit(error_model="numpy")
+def _libm(kind, y, x, out):
+    for k in range(x.shape[0]):
+        if kind == 0:
+            out[k] = math.exp(x[k])
+        elif kind == 1:
+            out[k] = math.atan2(y[k], x[k])
+        else:
+            out[k] = math.asin(x[k])
+
+
+def ulp_error(kind, y, x):
+    ours, libm = np.empty_like(x), np.empty_like(x)
+    _ours(kind, y, x, ours)
+    _libm(kind, y, x, libm)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(libm))
+    normal = np.abs(libm) >= np.finfo(float).tiny  # subnormal results: judged absolutely below
+    assert np.all(np.abs(ours - libm)[~normal] <= 2 * np.finfo(float).smallest_subnormal)
+    return (np.abs(ours - libm)[normal] / np.spacing(np.abs(libm[normal]))).max()
+
+
+def test_exp_within_1_ulp_over_its_whole_range():
+    rng = np.random.default_rng(0)
+    x = np.concatenate((rng.uniform(-745, 709.7, 500_000), rng.uniform(-10, 1, 500_000),
+                        [0.0, -0.0, 1e-300, -1e-300, 709.78, -744.4, -708.4]))
+    assert ulp_error(0, x, x) <= 1
+
+
+def test_atan2_within_3_ulp_in_every_quadrant_and_scale():
+    rng = np.random.default_rng(1)
+    n = 1_000_000
+    y = rng.normal(size=n) * 10.0 ** rng.uniform(-12, 4, n)
+    x = rng.normal(size=n) * 10.0 ** rng.uniform(-12, 4, n)
+    x[:1000] = y[:1000] * rng.choice([-1.0, 1.0], 1000)  # |x| = |y|, the reduction's edge
+    x[1000:2000] = y[1000:2000] / np.tan(np.pi / 8)  # t = tan(pi / 8), its other edge
+    assert ulp_error(1, y, x) <= 3
+
+
+def test_asin_within_3_ulp_up_to_the_ends():
+    rng = np.random.default_rng(2)
+    x = np.concatenate((rng.uniform(-1, 1, 900_000),
+                        1 - 10.0 ** rng.uniform(-16, -1, 50_000),
+                        rng.uniform(-1e-8, 1e-8, 50_000), [1.0, -1.0, 0.0, -0.0]))
+    assert ulp_error(2, x, x) <= 3
+
+
+def test_special_values_follow_c99():
+    values = (0.0, -0.0, 1.0, -1.0, 1e-310, -1e-310)
+    for y in values:
+        for x in values:
+            ours, libm = np.empty(1), np.empty(1)
+            _ours(1, np.array([y]), np.array([x]), ours)
+            _libm(1, np.array([y]), np.array([x]), libm)
+            assert ours[0] == libm[0] and math.copysign(1, ours[0]) == math.copysign(1, libm[0])
+    out = np.empty(3)
+    _ours(0, out, np.array([np.nan, np.inf, -np.inf]), out)
+    assert np.isnan(out[0]) and out[1] == np.inf and out[2] == 0.0
+    for y, x in ((np.nan, 1.0), (1.0, np.nan)):
+        _ours(1, np.array([y]), np.array([x]), out[:1])
+        assert np.isnan(out[0])
+    _ours(2, out, np.array([np.nan]), out[:1])
+    assert np.isnan(out[0])
+
+
+@njit(error_model="numpy")
+def _lanes(x, out):
+    for k in range(x.shape[0]):
+        out[k] = vmath.atan2(x[k], 1.5) + vmath.exp(x[k]) + vmath.asin(0.5 * x[k])
+
+
+def test_a_loop_over_lanes_calling_them_is_vectorised():
+    x = np.linspace(-1, 1, 64)
+    _lanes(x, np.empty_like(x))
+    assembly = next(iter(_lanes.inspect_asm().values()))
+    assert re.search(r"v(mul|add|div)pd\s+%[yz]mm", assembly)  # packed double arithmetic
