@@ -32,32 +32,36 @@ def build(position, velocity, attitude, offset, reference_velocity, reference_ac
     worlds, agents, k_slots = slot_links.shape
     for b in range(worlds):
         for a in range(agents):
-            o = out[b, a]
+            px, py, pz = position[b, a, 0], position[b, a, 1], position[b, a, 2]
             for i in range(3):
-                o[i] = _clip(velocity[b, a, i], limit)
-            o[3] = _clip(position[b, a, 2], limit)
+                out[b, a, i] = _clip(velocity[b, a, i], limit)
+            out[b, a, 3] = _clip(pz, limit)
             for i in range(6):
-                o[4 + i] = _clip(attitude[b, a, i], limit)
+                out[b, a, 4 + i] = _clip(attitude[b, a, i], limit)
             for i in range(3):
-                o[10 + i] = _clip(offset[b, a, i], limit)
-                o[13 + i] = _clip(reference_velocity[b, i], limit)
-                o[16 + i] = _clip(reference_acceleration[b, i], limit)
+                out[b, a, 10 + i] = _clip(offset[b, a, i], limit)
+                out[b, a, 13 + i] = _clip(reference_velocity[b, i], limit)
+                out[b, a, 16 + i] = _clip(reference_acceleration[b, i], limit)
             for k in range(k_slots):
                 base = OWN_SIZE + k * SLOT_SIZE
                 link = slot_links[b, a, k]
                 if not (valid[b, link] and slot_present[b, a, k]):
                     for i in range(SLOT_SIZE):
-                        o[base + i] = 0.0
+                        out[b, a, base + i] = 0.0
                     continue
                 sender = slot_senders[b, a, k]
-                o[base] = 1.0
-                o[base + 1] = _clip(age[b, link], limit)
-                o[base + 2] = 1.0 if slot_leader[b, a, k] else 0.0
-                o[base + 3] = _clip(weight[b, link], limit)
+                out[b, a, base] = 1.0
+                out[b, a, base + 1] = _clip(age[b, link], limit)
+                out[b, a, base + 2] = 1.0 if slot_leader[b, a, k] else 0.0
+                out[b, a, base + 3] = _clip(weight[b, link], limit)
+                out[b, a, base + 4] = _clip(content[b, link, 0] - px, limit)
+                out[b, a, base + 5] = _clip(content[b, link, 1] - py, limit)
+                out[b, a, base + 6] = _clip(content[b, link, 2] - pz, limit)
+                out[b, a, base + 13] = _clip(own_at_send[b, link, 0] - px, limit)
+                out[b, a, base + 14] = _clip(own_at_send[b, link, 1] - py, limit)
+                out[b, a, base + 15] = _clip(own_at_send[b, link, 2] - pz, limit)
                 for i in range(3):
-                    o[base + 4 + i] = _clip(content[b, link, i] - position[b, a, i], limit)
-                    o[base + 7 + i] = _clip(content[b, link, 3 + i], limit)
-                    o[base + 10 + i] = _clip(node_offset[b, sender, i], limit)
-                    o[base + 13 + i] = _clip(own_at_send[b, link, i] - position[b, a, i], limit)
-                    o[base + 16 + i] = _clip(own_at_send[b, link, 3 + i], limit)
-                    o[base + 19 + i] = _clip(content[b, link, 6 + i], limit)
+                    out[b, a, base + 7 + i] = _clip(content[b, link, 3 + i], limit)
+                    out[b, a, base + 10 + i] = _clip(node_offset[b, sender, i], limit)
+                    out[b, a, base + 16 + i] = _clip(own_at_send[b, link, 3 + i], limit)
+                    out[b, a, base + 19 + i] = _clip(content[b, link, 6 + i], limit)

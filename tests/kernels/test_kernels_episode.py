@@ -3,10 +3,11 @@ guard tests on the numba backend.
 
 Bit for bit for the double integrator and the kinematic model (every compiled step is the
 reference's arithmetic in its order, and cos and sin agree to the bit here); within 1e-9 for
-the 6-DoF and Eq. 29 models, whose steps call atan2, exp, asin and tanh from the C library
-where numpy uses its own SIMD loops, so the last bit of a few values differs and the difference
-grows, slowly, along the episode (the 6-DoF derivative agrees to 1e-12,
-tests/test_kernels_torpedo.py). The channel, observation, metrics and rewards are exact.
+the 6-DoF and Eq. 29 models, whose steps call atan2, exp, asin (the kernels' own vectorisable
+ones, kernels/vmath.py, for the 6-DoF) and tanh where numpy uses its own SIMD loops, so the last
+bit of a few values differs and the difference grows, slowly, along the episode (the 6-DoF
+derivative agrees to 1e-12, tests/test_kernels_torpedo.py). The channel, observation, metrics
+and rewards are exact, and so are the float32 observations the VecEnv asks for.
 """
 
 import numpy as np
@@ -72,6 +73,44 @@ def test_episodes_match_the_reference(name):
     else:
         np.testing.assert_array_equal(got, expected)
     np.testing.assert_array_equal(compiled.physics.channel.sent, ref.physics.channel.sent)
+
+
+def observations(scenario, backend, dtype, steps=30):
+    world = BatchedWorld(scenario, batch=3, backend=backend, observation_dtype=dtype)
+    out = [world.reset(11)]
+    rng = np.random.default_rng(5)
+    out += [world.step(rng.uniform(-1, 1, (3, world.n_agents, 3))).observation
+            for _ in range(steps)]
+    return np.stack(out)
+
+
+def test_float32_observations_are_the_reference_cast_once():
+    scenario = get_scenario("paper-homogeneous",
+                            **{**BASE, **CASES["kinematic-per-link-bernoulli"]})
+    wide = observations(scenario, "numpy", np.float64)
+    for backend in ("numpy", "numba"):
+        narrow = observations(scenario, backend, np.float32)
+        assert narrow.dtype == np.float32
+        np.testing.assert_array_equal(narrow, wide.astype(np.float32))
+
+
+def test_float32_observations_beyond_its_range_are_clipped_not_inf():
+    from auv_formation_env.kernels.observation import build
+    from auv_formation_env.task.observation import FLOAT32_MAX, as_float32
+
+    rng = np.random.default_rng(0)
+    shapes = [(1, 2, 3), (1, 2, 3), (1, 2, 6), (1, 2, 3), (1, 3), (1, 3)]
+    own = [rng.normal(size=s) * 1e300 for s in shapes]
+    links = [np.ones((1, 2), bool), rng.normal(size=(1, 2)) * 1e300, np.ones((1, 2)),
+             rng.normal(size=(1, 2, 9)) * 1e300, rng.normal(size=(1, 2, 6)),
+             rng.normal(size=(1, 3, 3))]
+    slots = [np.array([[[0], [1]]]), np.ones((1, 2, 1), bool), np.array([[[1], [2]]]),
+             np.zeros((1, 2, 1), bool)]
+    wide, narrow = np.empty((1, 2, 41)), np.empty((1, 2, 41), np.float32)
+    build(*own, *links, *slots, np.inf, wide)
+    build(*own, *links, *slots, FLOAT32_MAX, narrow)
+    assert np.isfinite(narrow).all() and np.abs(narrow).max() == np.float32(FLOAT32_MAX)
+    np.testing.assert_array_equal(narrow, as_float32(wide))
 
 
 def test_world_in_a_batch_is_the_world_alone():
