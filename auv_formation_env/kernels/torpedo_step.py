@@ -2,9 +2,10 @@
 (:mod:`auv_formation_env.core.fleet`, :mod:`auv_formation_env.dynamics.autopilot`), RK4 over the
 sub-steps with the quaternion renormalised after each, the bound guard, and the outputs the
 physics reads (broadcast position and NED velocity, attitude block), in one call over
-``(worlds, vehicles)``. The integration runs in lanes (:data:`~.torpedo.CHUNK` vehicles of one
-agent index in consecutive worlds, see :mod:`.torpedo`); the autopilot and the outputs, a few
-libm calls each, run one vehicle at a time.
+``(worlds, vehicles)``. Everything runs in lanes (:data:`~.torpedo.CHUNK` vehicles of one
+agent index in consecutive worlds, see :mod:`.torpedo`), each stage one loop over the lanes that
+compiles to SIMD, with :mod:`.vmath`'s exp, atan2 and asin; only the gather of the states at the
+start and the scatter and bound check at the end go one vehicle at a time.
 """
 
 from __future__ import annotations
