@@ -1,13 +1,16 @@
-"""Side by side: MPE2's ``simple_spread`` (the usual PettingZoo reference, N = 10) and our
-cases, timed interleaved in one process so that a loaded or throttled machine slows every case
-alike, and reported as agent-steps/s with the ratio to MPE2.
+"""Side by side: MPE2's ``simple_spread`` (the usual PettingZoo reference, N = 10), VMAS's
+``simple_spread`` (N = 10, 1,024 worlds on the CPU, one torch thread; the vectorised reference)
+and our cases, timed interleaved in one process so that a loaded or throttled machine slows
+every case alike, and reported as agent-steps/s with the ratios to MPE2 and to VMAS.
 
 Run: ``auv-formation bench --peers [--quick] [--json]``. MPE2 is the ``bench`` extra
 (``pip install auv-formation-env[bench]``); without it our cases are still timed and MPE2 is
-reported as missing. Each case takes ``rounds`` timed blocks, one per round, in rotation; the
-figure is its best block (the least disturbed). One thread: set ``OMP_NUM_THREADS=1``. Actions
-are random, drawn once per case. The numba kernels are compiled (or loaded from the cache)
-before the timing starts, and that first-call time is reported separately.
+reported as missing. VMAS is optional and not an extra (it needs the old ``gym``:
+``pip install vmas gym``); without it its row says so. Each case takes ``rounds`` timed blocks,
+one per round, in rotation; the figure is its best block (the least disturbed). One thread:
+set ``OMP_NUM_THREADS=1``. Actions are random, drawn once per case. The numba kernels are
+compiled (or loaded from the cache) before the timing starts, and that first-call time is
+reported separately.
 """
 
 from __future__ import annotations
@@ -30,6 +33,26 @@ def _mpe2_case(n: int) -> Callable[[int], None] | None:
     rng = np.random.default_rng(0)
     actions = {a: rng.uniform(0, 1, env.action_space(a).shape).astype(np.float32)
                for a in env.agents}
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            env.step(actions)
+
+    return run
+
+
+def _vmas_case(n: int, worlds: int) -> Callable[[int], None] | None:
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    torch.set_num_threads(1)
+    env = vmas.make_env("simple_spread", num_envs=worlds, device="cpu", continuous_actions=True,
+                        n_agents=n, seed=0)
+    env.reset()
+    generator = torch.Generator().manual_seed(0)
+    actions = [torch.rand(worlds, 2, generator=generator) * 2 - 1 for _ in range(n)]
 
     def run(k: int) -> None:
         for _ in range(k):
@@ -73,6 +96,8 @@ def cases(quick: bool = False) -> list[dict]:
     slots = 256 if quick else 4096
     rows = [
         ("mpe2 simple_spread N=10", 10, 60, lambda: _mpe2_case(10)),
+        ("vmas simple_spread N=10, 1024 worlds", 10 * (64 if quick else 1024), 5 if quick else 20,
+         lambda: _vmas_case(10, 64 if quick else 1024)),
         ("ParallelEnv 6-DoF REMUS 100 N=10 (numba)", 10, 300,
          lambda: _parallel_case("fossen6dof", 10, "numba")),
         ("ParallelEnv 6-DoF REMUS 100 N=10 (numpy)", 10, 30,
@@ -111,18 +136,24 @@ def run_peers(quick: bool = False, rounds: int = 5) -> dict:
             start = time.perf_counter()
             row["fn"](row["steps"])
             row["best"] = min(row["best"], time.perf_counter() - start)
-    mpe = table[0]
-    reference = (mpe["steps"] * mpe["agents"] / mpe["best"]) if mpe["fn"] is not None else None
+    def rate(row):
+        return row["steps"] * row["agents"] / row["best"] if row["fn"] is not None else None
+
+    mpe, vmas = rate(table[0]), rate(table[1])
+    missing = ["mpe2 not installed (pip install auv-formation-env[bench])",
+               "vmas not installed (pip install vmas gym)"]
     result = []
-    for row in table:
+    for k, row in enumerate(table):
         entry = {"case": row["case"], "setup_and_first_step_s": row["setup_s"]}
         if row["fn"] is None:
-            entry["missing"] = "mpe2 not installed (pip install auv-formation-env[bench])"
+            entry["missing"] = missing[k] if k < 2 else "unavailable"
         else:
             entry["env_steps_per_s"] = row["steps"] / row["best"]
-            entry["agent_steps_per_s"] = row["steps"] * row["agents"] / row["best"]
-            if reference:
-                entry["ratio_to_mpe2"] = entry["agent_steps_per_s"] / reference
+            entry["agent_steps_per_s"] = rate(row)
+            if mpe:
+                entry["ratio_to_mpe2"] = entry["agent_steps_per_s"] / mpe
+            if vmas:
+                entry["ratio_to_vmas"] = entry["agent_steps_per_s"] / vmas
         result.append(entry)
     return {"peers": result}
 
@@ -134,6 +165,8 @@ def print_peers(result: dict) -> None:
             print(f"  {row['case']:<44} {row['missing']}")
             continue
         ratio = f"{row['ratio_to_mpe2']:7.2f}x mpe2" if "ratio_to_mpe2" in row else ""
+        if "ratio_to_vmas" in row:
+            ratio += f" {row['ratio_to_vmas']:6.2f}x vmas"
         print(f"  {row['case']:<44} {row['env_steps_per_s']:>10,.0f} env-steps/s "
               f"{row['agent_steps_per_s']:>12,.0f} agent-steps/s {ratio}"
               f"  (set-up + first step {row['setup_and_first_step_s']:.2f} s)")
