@@ -43,6 +43,20 @@ class StepResult:
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
 
 
+#: Most memory the worlds of one batch may hold together (bytes, estimated by
+#: :func:`world_bytes`): the upper bound on ``batch``.
+BATCH_MEMORY_LIMIT = 16 * 2**30
+
+
+def world_bytes(scenario: Scenario) -> int:
+    """Estimated memory of one world: its channel's history (:attr:`Scenario.channel_bytes`)
+    and its per-step arrays (state, observations and the buffers around them, about four float64
+    copies of an observation-sized row per agent)."""
+    agents = scenario.n_followers + int(scenario.leader == "agent")
+    row = 19 + 22 * scenario.neighbour_slots + 64
+    return scenario.channel_bytes + agents * row * 8 * 4
+
+
 #: Scenario fields a world may set for itself (its conditions); every other field is shared by
 #: the worlds of a batch, because the arrays and the task are.
 CONDITIONS = ("name", "description", "delay", "loss", "topology", "randomisation")
@@ -72,6 +86,13 @@ class BatchedWorld:
         self.batch = batch
         self.backend = resolve_backend(backend)
         self.conditions = self._check_conditions(scenario, batch, conditions)
+        per_world = max(world_bytes(v) for v in {id(v): v for v in self.conditions}.values())
+        if batch * per_world > BATCH_MEMORY_LIMIT:
+            raise InputError(
+                f"batch (n_envs): got {batch}: a world of this scenario holds about "
+                f"{per_world / 2**20:.3g} MiB (its channel history and step arrays), "
+                f"{batch * per_world / 2**30:.3g} GiB in all; allowed: at most "
+                f"{BATCH_MEMORY_LIMIT // per_world} worlds ({BATCH_MEMORY_LIMIT / 2**30:g} GiB)")
         self.lead_agent = scenario.leader == "agent"
         self.n_agents = scenario.n_followers + int(self.lead_agent)
         # Agent a is graph node a + 1 (followers) or a (when the leader is agent 0).

@@ -201,3 +201,19 @@ def test_worlds_of_one_batch_can_hold_different_delays_and_graphs():
     with pytest.raises(ValueError, match=r"conditions\[1\]: differs from the batch's scenario "
                                          "in dt"):
         BatchedWorld(base, batch=2, conditions=[base, base.with_overrides(dt=0.1)])
+
+
+def test_batch_is_bounded_by_the_memory_its_worlds_hold():
+    from auv_formation_env.core.world import BATCH_MEMORY_LIMIT, world_bytes
+    from auv_formation_env.validation import InputError
+
+    scenario = get_scenario("paper-homogeneous")
+    most = BATCH_MEMORY_LIMIT // world_bytes(scenario)
+    with pytest.raises(InputError, match=rf"batch \(n_envs\): got {most + 1}: .* allowed: at "
+                                         rf"most {most} worlds"):
+        BatchedWorld(scenario, batch=most + 1)
+    # a longer delay bound keeps more channel history per world, so fewer worlds fit
+    slow = get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": 20.0})
+    assert world_bytes(slow) > world_bytes(scenario)
+    with pytest.raises(InputError, match="batch"):
+        BatchedWorld(slow, batch=BATCH_MEMORY_LIMIT // world_bytes(slow) + 1)
