@@ -19,9 +19,9 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
 from .core.seeding import SeedStream
-from .core.task import collision_pair
+from .core.task import INFO_ROWS, collision_pair
 from .core.world import BatchedWorld
-from .task.reward import reward_terms, step_metrics
+from .task.reward import TERMS, reward_terms, step_metrics
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
 
@@ -111,17 +111,17 @@ class AUVFormationEnv(ParallelEnv):
         self._started = True
         self.agents = list(self.possible_agents)
         self._history = [self._frame()] if self.record else []
-        observations = {a: observation[0, i].copy() for i, a in enumerate(self.agents)}
+        observations = dict(zip(self.agents, list(observation[0].copy()), strict=True))
         snapshot = self.world.snapshot
         metrics = step_metrics(snapshot, self.world.agent_nodes)
         s = self.scenario
         _, terms = reward_terms(metrics, np.zeros((1, len(self.agents), 3)), s.rewards,
                                 s.collision_distance, s.near_miss_distance, s.success_threshold)
         self._steps = int(self.world.snapshot.ticks[0])
-        infos = {a: self._info(terms, metrics.formation_error, metrics.min_separation,
-                               metrics.min_separation < s.collision_distance, i)
-                 for i, a in enumerate(self.agents)}
-        return observations, infos
+        columns = [terms[k][0].tolist() for k in TERMS] + [metrics.formation_error[0].tolist(),
+                                                            metrics.min_separation[0].tolist()]
+        collision = (metrics.min_separation[0] < s.collision_distance).tolist()
+        return observations, _infos(self.agents, columns, collision, self._steps)
 
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
@@ -131,16 +131,16 @@ class AUVFormationEnv(ParallelEnv):
         if self.record:
             self._history.append(self._frame())
         names = self.agents
-        rows = result.observation[0].copy()  # one copy; each agent gets its own row of it
-        observations = {a: rows[i] for i, a in enumerate(names)}
+        # The world's observation array is new each step and never written again: each agent
+        # gets its own row of it, with no copy.
+        observations = dict(zip(names, list(result.observation[0]), strict=True))
         rewards = dict(zip(names, result.reward[0].tolist(), strict=True))
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
-        self._steps = int(self.world.snapshot.ticks[0])
-        lists = self._info_lists(result.terms, result.formation_error, result.min_separation,
-                                 result.collision)
-        infos = {a: self._info(*lists, i) for i, a in enumerate(names)}
+        self._steps = steps = int(self.world.physics.ticks[0])
+        columns = result.block[INFO_ROWS, 0].tolist()
+        infos = _infos(names, columns, result.collision[0].tolist(), steps)
         if terminated or truncated:
             end = self.end_info(result.ended_by[0])
             for info in infos.values():
@@ -161,47 +161,36 @@ class AUVFormationEnv(ParallelEnv):
     def _index(self, name: str) -> int:
         return self.possible_agents.index(name) if name in self.possible_agents else -1
 
-    def _info(self, terms, error, separation, collision, i) -> dict:
-        """One agent's info: the same keys at reset and at every step, all numbers, so that
-        clients that build their info specs from reset (TorchRL) carry every one of them.
-        Arrays are turned into Python numbers once per step (:meth:`_info_lists`)."""
-        if not isinstance(error, list):
-            terms, error, separation, collision = self._info_lists(terms, error, separation,
-                                                                   collision)
-        info = {key: values[i] for key, values in terms}
-        info["formation_error"] = error[i]
-        info["min_separation"] = separation[i]
-        info["collision"] = collision[i]
-        info["steps"] = self._steps
-        info["ended_by"] = 0  # an index into ENDINGS: still running
-        info["end_time"] = -1.0  # s; -1 while the episode runs
-        info["collision_pair"] = [-1, -1]
-        return info
-
-    @staticmethod
-    def _info_lists(terms, error, separation, collision):
-        """World 0's per-agent values as Python lists, for :meth:`_info`."""
-        return ([(f"reward_{k}", v[0].tolist()) for k, v in terms.items()], error[0].tolist(),
-                separation[0].tolist(), [bool(c) for c in collision[0].tolist()])
-
     def _action_array(self, actions) -> np.ndarray:
-        """The actions dict as ``(agents, 3)`` floats; anything else is a ``ValueError``."""
+        """The actions dict as ``(agents, 3)`` floats; anything else is a ``ValueError``.
+
+        One dict lookup per agent and one conversion; the checks that name what is wrong run
+        only when something is (so they may take longer)."""
         if not isinstance(actions, dict):
             raise InputError(f"actions: got {type(actions).__name__}; allowed: a dict from "
                              f"agent name to an array of 3 numbers ({', '.join(self.agents)})")
-        unknown = [a for a in actions if a not in self.agents]
-        if unknown:
-            raise InputError(f"actions: unknown agent{'s' if len(unknown) > 1 else ''} "
-                             f"{', '.join(map(repr, unknown))}; allowed: {', '.join(self.agents)}")
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise InputError(f"actions: missing for {', '.join(missing)}")
-        values = [actions[a] for a in self.agents]
-        if all(isinstance(v, np.ndarray) and v.shape == (3,) and v.dtype.kind in "biuf"
-               for v in values):
-            return np.array(values, dtype=float)  # real triples: one conversion, no checks left
+        agents = self.agents
+        try:
+            values = [actions[a] for a in agents]
+        except KeyError:
+            values = None
+        if values is None or len(actions) != len(agents):
+            known = set(agents)
+            unknown = [a for a in actions if a not in known]
+            if unknown:
+                raise InputError(f"actions: unknown agent{'s' if len(unknown) > 1 else ''} "
+                                 f"{', '.join(map(repr, unknown))}; allowed: "
+                                 f"{', '.join(agents)}")
+            raise InputError(f"actions: missing for "
+                             f"{', '.join(a for a in agents if a not in actions)}")
+        try:
+            array = np.array(values)
+        except (ValueError, TypeError):  # ragged: named below
+            array = None
+        if array is not None and array.shape == (len(agents), 3) and array.dtype.kind in "biuf":
+            return array.astype(float, copy=False)  # real triples: one conversion
         rows = []
-        for a in self.agents:
+        for a in agents:
             value = np.asarray(actions[a])
             if value.dtype.kind not in "biuf" or value.size != 3:
                 raise InputError(f"action of {a}: got {actions[a]!r}; allowed: 3 real numbers")
@@ -279,3 +268,21 @@ def parallel_env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any) 
 def env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any):
     """The AEC form, converted from the ParallelEnv by PettingZoo's own wrapper."""
     return parallel_to_aec(AUVFormationEnv(scenario, **kwargs))
+
+
+def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int) -> dict:
+    """One info per agent from per-field lists (the reward terms in :data:`TERMS` order, the
+    formation error and the nearest distance): the same keys at reset and at every step, all
+    numbers, so that clients that build their info specs from reset (TorchRL) carry every one
+    of them. A dict display with constant keys is the cheapest dict CPython builds, so the keys
+    are spelled out (tests/test_env.py checks them against the terms)."""
+    return dict(zip(names, [
+        {"reward_formation_leader": t0, "reward_formation_neighbours": t1,
+         "reward_velocity_consensus": t2, "reward_control_effort": t3, "reward_near_miss": t4,
+         "reward_collision": t5, "reward_success": t6, "formation_error": error,
+         "min_separation": separation, "collision": hit, "steps": steps,
+         "ended_by": 0,  # an index into ENDINGS: still running
+         "end_time": -1.0,  # s; -1 while the episode runs
+         "collision_pair": [-1, -1]}
+        for t0, t1, t2, t3, t4, t5, t6, error, separation, hit
+        in zip(*columns, collision, strict=True)], strict=True))

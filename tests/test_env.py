@@ -174,6 +174,27 @@ def test_infos_carry_reward_terms_that_sum_to_the_reward():
         assert info["formation_error"] >= 0 and info["min_separation"] > 0
 
 
+def test_info_keys_are_every_term_then_the_metrics_at_reset_and_at_every_step():
+    from auv_formation_env.task.reward import TERMS
+
+    expected = [f"reward_{t}" for t in TERMS] + [
+        "formation_error", "min_separation", "collision", "steps", "ended_by", "end_time",
+        "collision_pair"]
+    env = afe.parallel_env("paper-homogeneous", duration=0.2)
+    _, infos = env.reset(seed=0)
+    seen = [infos]
+    while env.agents:
+        seen.append(env.step({a: np.full(3, 0.5) for a in env.agents})[-1])
+    for infos in seen:
+        for info in infos.values():
+            assert list(info) == expected
+            assert all(isinstance(v, (int, float, bool)) for k, v in info.items()
+                       if k != "collision_pair")
+            assert isinstance(info["collision_pair"], list)
+        pairs = [info["collision_pair"] for info in infos.values()]
+        assert len({id(p) for p in pairs}) == len(pairs)  # each agent's own list
+
+
 def test_truncation_at_the_horizon_and_not_termination():
     env = afe.parallel_env("paper-homogeneous", duration=1.0)
     env.reset(seed=0)

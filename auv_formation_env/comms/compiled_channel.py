@@ -1,6 +1,11 @@
 """The channel on the ``numba`` backend: :class:`~.channel.Channel` with its tick and view done
 by one compiled call each (:mod:`auv_formation_env.kernels.channel`); same state, same results,
-bit for bit (tests/test_kernels_channel.py)."""
+bit for bit (tests/test_kernels_channel.py).
+
+The view's arrays are buffers made once per link capacity and the :class:`ChannelView` over them
+is one object (a view is valid until the next step, so nothing keeps an old one), which spares
+the per-step path every allocation but the tick's delays.
+"""
 
 from __future__ import annotations
 
@@ -14,32 +19,46 @@ class CompiledChannel(Channel):
     """See the module docstring."""
 
     _flags: tuple | None = None
+    _view: ChannelView | None = None
+
+    def _links_allocated(self, capacity):
+        super()._links_allocated(capacity)
+        self._view = None  # the per-link arrays were replaced
+        self._all = np.ones(self.worlds, dtype=bool)
+        self._no_distance = np.zeros((self.worlds, capacity))
 
     def configure(self, world, delay, loss, delay_key, loss_key):
         self._flags = None  # recomputed at the next step
         super().configure(world, delay, loss, delay_key, loss_key)
 
     def step(self, payload, receivers, senders, weights, distance=None, rows=None):
+        w = self.worlds
+        if payload.shape != (w, self.n_nodes, self.payload_dim):
+            raise ValueError(f"payload: got shape {payload.shape}; allowed: "
+                             f"{(w, self.n_nodes, self.payload_dim)}")
+        f = np.ascontiguousarray
+        return self.advance(f(payload, dtype=float), f(receivers), f(senders),
+                            f(weights, dtype=float),
+                            None if distance is None else f(distance, dtype=float),
+                            None if rows is None else f(rows, dtype=bool))
+
+    def advance(self, payload, receivers, senders, weights, distance=None, rows=None):
+        """:meth:`step` for callers whose arrays are already contiguous floats (and ints) of
+        the right shapes: the physics' own buffers."""
         if self._flags is None:
             self._flags = (bool(self._span.any()), bool(self._p_gb.any() or
                                                         self._loss_good.any()),
                            self.needs_distance)
+            self._loss_state = np.ascontiguousarray(self._loss_state)
         any_span, any_loss, needs_distance = self._flags
-        w, cap = self.worlds, self.capacity
-        if payload.shape != (w, self.n_nodes, self.payload_dim):
-            raise ValueError(f"payload: got shape {payload.shape}; allowed: "
-                             f"{(w, self.n_nodes, self.payload_dim)}")
-        rows = np.ones(w, dtype=bool) if rows is None else np.ascontiguousarray(rows, dtype=bool)
         if distance is None:
             if needs_distance:
                 raise ValueError("distance: this channel's delay models need link lengths; "
                                  "allowed: an array (worlds, links)")
-            distance = np.zeros((w, cap))
-        self.last_delays = np.empty((w, cap))  # a new array each tick, as the reference's
-        self._loss_state = np.ascontiguousarray(self._loss_state)
-        f = np.ascontiguousarray
-        kernel.step(rows, f(payload, dtype=float), f(receivers), f(senders),
-                    f(weights, dtype=float), f(distance, dtype=float), self.ticks, self.phase,
+            distance = self._no_distance
+        self.last_delays = np.empty((self.worlds, self.capacity))  # new each tick, as the
+        kernel.step(self._all if rows is None else rows, payload, receivers,  # reference's
+                    senders, weights, distance, self.ticks, self.phase,
                     self.config.period_ticks, self.config.dt, self.max_tick, self._history,
                     self._weight_history, self._pending, self._held_tick, self._held_weight,
                     self._content, self._own, self._link_uniform, self._loss_state, self._fixed,
@@ -50,10 +69,13 @@ class CompiledChannel(Channel):
         return self.view()
 
     def view(self) -> ChannelView:
-        shape = self._held_tick.shape
-        weight, send_time, age = np.empty(shape), np.empty(shape), np.empty(shape)
-        valid, now = np.empty(shape, dtype=bool), np.empty(self.worlds)
-        kernel.view(self.ticks, self._held_tick, self._held_weight, self.config.dt, weight,
-                    send_time, age, valid, now)
-        return ChannelView(content=_read_only(self._content), own_at_send=_read_only(self._own),
-                           weight=weight, send_time=send_time, age=age, valid=valid, now=now)
+        v = self._view
+        if v is None:
+            shape = self._held_tick.shape
+            v = self._view = ChannelView(
+                content=_read_only(self._content), own_at_send=_read_only(self._own),
+                weight=np.empty(shape), send_time=np.empty(shape), age=np.empty(shape),
+                valid=np.empty(shape, dtype=bool), now=np.empty(self.worlds))
+        kernel.view(self.ticks, self._held_tick, self._held_weight, self.config.dt, v.weight,
+                    v.send_time, v.age, v.valid, v.now)
+        return v

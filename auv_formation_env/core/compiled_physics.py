@@ -1,12 +1,18 @@
 """The physics on the ``numba`` backend: :class:`~.physics.Physics` with the per-tick assembly
 compiled (:mod:`auv_formation_env.kernels.physics`) around the compiled fleet and channel; the
-same :class:`~.physics.Snapshot`, bit for bit for every model whose fleet is the reference's."""
+same :class:`~.physics.Snapshot` values, bit for bit for every model whose fleet is the
+reference's.
+
+The per-step path allocates nothing: the assembly writes into buffers made once per shape, and
+the snapshot over them is one object, made again only when an episode start may have changed
+the link arrays. The snapshot's contract allows it: its arrays are valid until the next step.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.physics import assemble
+from ..kernels.physics import advance
 from .physics import Physics, Snapshot
 
 
@@ -16,39 +22,63 @@ class CompiledPhysics(Physics):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs, backend="numba")
         self._flags: tuple | None = None
+        self._out: tuple | None = None  # the assembly's output buffers
+        self._view = None  # the snapshot over them, with the channel view it was made with
 
     def start(self, rows, setups):
         self._flags = None  # links and channel models change with the episodes
+        self._view = None  # and the link arrays may grow
         return super().start(rows, setups)
 
+    def _buffers(self) -> tuple:
+        w, links = self.worlds, self.links
+        nodes, agents = self.scenario.n_nodes, len(self.agent_nodes)
+        if self._out is None or self._out[-1].shape[1] != links.capacity:
+            self._out = (np.empty(w), np.empty(w, dtype=np.int64), np.empty((w, 3)),
+                         np.empty((w, 3)), np.empty((w, 3)), np.empty((w, nodes, 3)),
+                         np.empty((w, nodes, 6)), np.empty((w, agents, 6)),
+                         np.empty((w, nodes, 9)), np.empty((w, links.capacity)),
+                         np.empty((w, links.capacity)))
+            self._view = None
+        return self._out
+
     def _advance(self, rows):
-        s, links, worlds = self.scenario, self.links, self.worlds
+        links = self.links
         if self._flags is None:
             self._flags = (links.needs_distance, links.needs_distance or
-                           self.channel.needs_distance)
-        range_limited, need_distance = self._flags
-        reference = self.reference.at(self.ticks)
+                           self.channel.needs_distance, links.graphs > 1)
+        range_limited, need_distance, scheduled = self._flags
+        out = self._buffers()
         agent_pv = self.agent_pv
-        nodes = s.n_nodes
-        reference_position = np.empty((worlds, 3))
-        node_offset = np.empty((worlds, nodes, 3))
-        node_pv = agent_pv if self.lead_agent else np.empty((worlds, nodes, 6))
-        payload = np.empty((worlds, nodes, 9))
-        distance, weights = np.empty((worlds, links.capacity)), np.empty((worlds, links.capacity))
-        assemble(reference, self.leader_start, np.cos(reference[:, 9]), np.sin(reference[:, 9]),
-                 self.offsets_leader_frame, agent_pv, self.lead_agent, self.ticks,
-                 links.receivers, links.senders, links.table, links.starts, links.seg_graph,
-                 links.comm_range, links.graphs > 1, need_distance, range_limited,
-                 reference_position, node_offset, node_pv, payload, distance, weights)
-        view = self.channel.step(payload, links.receivers, links.senders, weights, distance,
-                                 rows)
-        self.snapshot = Snapshot(
-            time=self.ticks * s.dt, ticks=self.ticks.copy(),
-            agent_position=agent_pv[..., 0:3], agent_velocity=agent_pv[..., 3:6],
-            agent_attitude=self.fleet.attitude(self.state, agent_pv),
-            agent_offset=node_offset[:, self.agent_nodes], node_position=node_pv[..., 0:3],
-            node_velocity=node_pv[..., 3:6], node_offset=node_offset,
-            reference_position=reference_position, reference_velocity=reference[:, 3:6],
-            reference_acceleration=reference[:, 6:9], link_receivers=links.receivers,
-            link_senders=links.senders, link_weights=weights, channel=view)
+        attitude = self.fleet.attitude(self.state, agent_pv)
+        reference = self.reference
+        args = (self.leader_start, self.offsets_leader_frame, agent_pv, attitude,
+                self.lead_agent, self.ticks, self.scenario.dt, links.receivers, links.senders,
+                links.table, links.starts, links.seg_graph, links.comm_range, scheduled,
+                need_distance, range_limited, *out)
+        if not advance(reference.values, reference.trig, *args):
+            reference.extend(self.ticks)
+            advance(reference.values, reference.trig, *args)
+        payload, distance, weights = out[8], out[9], out[10]
+        view = self.channel.advance(payload, links.receivers, links.senders, weights,
+                                    distance, rows)
+        if self._view is None or self._view.channel is not view:
+            self._view = self._snapshot(out, view)
+        self.snapshot = self._view
         return self.snapshot
+
+    def _snapshot(self, out, view) -> Snapshot:
+        """The snapshot over the buffers (views of them; agents are the nodes from the first
+        agent node on, so no gather is needed)."""
+        (time, ticks, reference_position, reference_velocity, reference_acceleration,
+         node_offset, node_pv, attitude, _, _, weights) = out
+        first = int(self.agent_nodes[0])
+        links = self.links
+        return Snapshot(
+            time=time, ticks=ticks, agent_position=node_pv[:, first:, 0:3],
+            agent_velocity=node_pv[:, first:, 3:6], agent_attitude=attitude,
+            agent_offset=node_offset[:, first:], node_position=node_pv[..., 0:3],
+            node_velocity=node_pv[..., 3:6], node_offset=node_offset,
+            reference_position=reference_position, reference_velocity=reference_velocity,
+            reference_acceleration=reference_acceleration, link_receivers=links.receivers,
+            link_senders=links.senders, link_weights=weights, channel=view)

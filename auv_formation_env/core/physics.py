@@ -73,8 +73,16 @@ class ReferenceTable:
     def __init__(self, path: ReferencePath, dt: float):
         self.path, self.dt = path, dt
         self._values = REFERENCE_ROW.zeros((0,))
+        #: ``(ticks, 2)`` cos and sin of each row's heading, for the compiled assembly.
+        self.trig = np.zeros((0, 2))
 
-    def at(self, ticks: np.ndarray) -> np.ndarray:
+    @property
+    def values(self) -> np.ndarray:
+        """``(ticks, 10)`` the rows computed so far (:data:`REFERENCE_ROW`)."""
+        return self._values
+
+    def extend(self, ticks: np.ndarray) -> None:
+        """Compute the rows up to the largest of ``ticks``, a block at a time."""
         need = int(ticks.max(initial=0)) + 1
         if need > len(self._values):
             size = -(-need // self.block) * self.block
@@ -83,6 +91,11 @@ class ReferenceTable:
                 p, v, a = self.path._single(float(k * self.dt))
                 rows.append(np.concatenate((p, v, a, [np.arctan2(v[1], v[0])])))
             self._values = np.concatenate((self._values, np.array(rows)), axis=0)
+            heading = self._values[:, _HEADING]
+            self.trig = np.stack((np.cos(heading), np.sin(heading)), axis=1)
+
+    def at(self, ticks: np.ndarray) -> np.ndarray:
+        self.extend(ticks)
         return self._values[ticks]
 
 

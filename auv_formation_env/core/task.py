@@ -12,12 +12,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..task.observation import ObservationLayout, SlotMap, build_observation
-from ..task.reward import StepMetrics, reward_terms, step_metrics
+from ..task.reward import PAIRWISE_LIMIT, TERMS, StepMetrics, reward_terms, step_metrics
 from ..task.scenario import Scenario
 from .episode import EpisodeSetup
 
 #: How an episode ended ('' while it runs).
 ENDINGS = ("horizon", "collision", "left_region")
+#: Rows of :attr:`Outcome.block`: the reward terms (:data:`~..task.reward.TERMS`), the metrics
+#: (:class:`~..task.reward.StepMetrics`' fields) and the total reward.
+BLOCK_ROWS = (*TERMS, "formation_error", "neighbour_error", "velocity_error", "min_separation",
+              "distance_to_leader", "reward")
+#: The rows an agent's info carries, in the info's order: every term, the formation error and
+#: the nearest distance (one gather and one ``tolist`` give the API layer all of them).
+INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
+                      BLOCK_ROWS.index("min_separation")])
 
 
 @dataclass(frozen=True)
@@ -32,6 +40,7 @@ class Outcome:
     terminated: np.ndarray  # (worlds,)
     truncated: np.ndarray  # (worlds,)
     ended_by: np.ndarray  # (worlds,) str: '' (running), horizon, collision or left_region
+    block: np.ndarray  # (13, worlds, agents), rows BLOCK_ROWS; the arrays above view it or copy
 
 
 class Task:
@@ -41,12 +50,23 @@ class Task:
                  backend: str = "numpy"):
         self.scenario, self.worlds, self.agent_nodes = scenario, worlds, agent_nodes
         self.backend = backend
+        s = scenario
         if backend == "numba":
+            from ..kernels import metrics
             from ..task import compiled
 
-            self._compiled = compiled
+            self._compiled, self._kernel = compiled, metrics.outcome
+            self._weights = np.array([getattr(s.rewards, t) for t in TERMS], dtype=float)
+            self._settings = np.array([s.collision_distance, s.near_miss_distance,
+                                       s.success_threshold, s.region_radius,
+                                       float(s.terminate_on_collision), s.max_steps,
+                                       PAIRWISE_LIMIT], dtype=float)
+            self._agent_nodes = np.ascontiguousarray(agent_nodes, dtype=np.int64)
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
+        # While no world has ended, every step's ended_by is this one read-only array.
+        self._running = np.full(worlds, "", dtype=object)
+        self._running.flags.writeable = False
 
     def start(self, rows: np.ndarray, setups: list[EpisodeSetup]) -> None:
         for world, setup in zip(rows, setups, strict=True):
@@ -59,25 +79,54 @@ class Task:
         return build_observation(self.layout, snapshot, self.slots)
 
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
-        s = self.scenario
         if self.backend == "numba":
-            metrics, reward, terms = self._compiled.metrics_and_rewards(
-                snapshot, self.agent_nodes, actions, s.rewards, s.collision_distance,
-                s.near_miss_distance, s.success_threshold)
-        else:
-            metrics = step_metrics(snapshot, self.agent_nodes)
-            reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
-                                         s.near_miss_distance, s.success_threshold)
+            return self._compiled_outcome(snapshot, actions)
+        s = self.scenario
+        metrics = step_metrics(snapshot, self.agent_nodes)
+        reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
+                                     s.near_miss_distance, s.success_threshold)
         collision = metrics.min_separation < s.collision_distance
         lost = (metrics.distance_to_leader > s.region_radius).any(axis=1)
         collided = collision.any(axis=1) & s.terminate_on_collision
         terminated = lost | collided
         truncated = (snapshot.ticks >= s.max_steps) & ~terminated
+        ended_by = self._ended_by(terminated, truncated, lost, collided)
+        block = np.stack((*terms.values(), metrics.formation_error, metrics.neighbour_error,
+                          metrics.velocity_error, metrics.min_separation,
+                          metrics.distance_to_leader, reward))
+        return Outcome(reward, terms, metrics, collision, terminated, truncated, ended_by, block)
+
+    def _compiled_outcome(self, snapshot, actions: np.ndarray) -> Outcome:
+        """:meth:`outcome` in one compiled call (:func:`~..kernels.metrics.outcome`); the
+        arrays are new each step (a step's result may be kept), the constants are not."""
+        worlds, agents = self.worlds, len(self.agent_nodes)
+        block = np.empty((len(BLOCK_ROWS), worlds, agents))
+        collision = np.empty((worlds, agents), dtype=bool)
+        terminated, truncated = np.empty(worlds, dtype=bool), np.empty(worlds, dtype=bool)
+        self._kernel(snapshot.node_position, snapshot.node_offset, snapshot.agent_position,
+                     snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
+                     snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
+                     snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions,
+                     self._weights, self._settings, block, collision, terminated, truncated)
+        ended_by = self._running
+        if terminated.any() or truncated.any():
+            metrics = block[len(TERMS):-1]
+            lost = (metrics[4] > self.scenario.region_radius).any(axis=1)
+            collided = collision.any(axis=1) & self.scenario.terminate_on_collision
+            ended_by = self._ended_by(terminated, truncated, lost, collided)
+        return Outcome(block[-1], dict(zip(TERMS, block[:len(TERMS)], strict=True)),
+                       StepMetrics(*block[len(TERMS):-1]), collision, terminated, truncated,
+                       ended_by, block)
+
+    def _ended_by(self, terminated, truncated, lost, collided) -> np.ndarray:
+        """How each world's episode ended; only made when one did (object arrays are slow)."""
+        if not (terminated.any() or truncated.any()):
+            return self._running
         ended_by = np.full(self.worlds, "", dtype=object)
         ended_by[truncated] = "horizon"
         ended_by[lost] = "left_region"
         ended_by[collided] = "collision"
-        return Outcome(reward, terms, metrics, collision, terminated, truncated, ended_by)
+        return ended_by
 
     def global_state(self, snapshot) -> np.ndarray:
         """True state for centralised critics ``(worlds, 10 + 9 agents)``: time, the reference

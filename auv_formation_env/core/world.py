@@ -41,6 +41,9 @@ class StepResult:
     min_separation: np.ndarray
     collision: np.ndarray
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
+    #: ``(13, batch, agents)``: the reward terms, metrics and total reward as rows
+    #: (:data:`~.task.BLOCK_ROWS`), so that per-agent numbers leave in one conversion.
+    block: np.ndarray
 
 
 #: Scenario fields a world may set for itself (its conditions); every other field is shared by
@@ -77,8 +80,10 @@ class BatchedWorld:
             check_slots_for_every_draw(variant, self.agent_nodes)
         max_delay = max(map(scenario_max_delay, self.conditions))
         if self.backend == "numba":
+            from ..kernels.physics import clip_actions
             from .compiled_physics import CompiledPhysics
 
+            self._clip = clip_actions
             self.physics = CompiledPhysics(scenario, batch, self.agent_nodes, self.lead_agent,
                                            max_delay=max_delay)
         else:
@@ -164,13 +169,22 @@ class BatchedWorld:
             raise InputError(f"actions: got shape {actions.shape}; allowed: {expected}")
         if actions.dtype.kind not in "biuf":
             raise InputError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
-        actions = check_actions(actions, agent_names)
+        if self.backend == "numba":
+            actions = np.ascontiguousarray(actions, dtype=float)
+            clipped = np.empty(actions.shape)
+            if not self._clip(actions, clipped):
+                check_actions(actions, agent_names)  # raises, naming the world and agent
+            actions = clipped
+        else:
+            actions = check_actions(actions, agent_names)
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)
         self._observation = self.task.observe(snapshot)
+        metrics = outcome.metrics
         return StepResult(self._observation, outcome.reward, outcome.terminated,
-                          outcome.truncated, outcome.terms, outcome.metrics.formation_error,
-                          outcome.metrics.min_separation, outcome.collision, outcome.ended_by)
+                          outcome.truncated, outcome.terms, metrics.formation_error,
+                          metrics.min_separation, outcome.collision, outcome.ended_by,
+                          outcome.block)
 
     # -- what users read -----------------------------------------------------------------------
 

@@ -93,3 +93,85 @@ def reward_terms(metrics, actions, weights, collision_distance, near_miss_distan
             for t in range(7):
                 acc = acc + terms[t, b, a]
             total[b, a] = acc
+
+
+@njit(cache=True, error_model="numpy")
+def nearest_sweep(node_position, agent_nodes, out):
+    """``out`` ``(worlds, agents)``: each agent's distance to the nearest other vehicle of its
+    world, for worlds too large for all pairs. The nodes are sorted along the axis of widest
+    spread and each one scans outwards until the gap along that axis exceeds its best distance
+    (no other node can then be nearer), so a formation spread over a plane costs about
+    n sqrt(n), not n^2. Every distance is the pairwise formula's, so the minimum is the
+    pairwise result bit for bit."""
+    worlds, nodes = node_position.shape[0], node_position.shape[1]
+    coord, best = np.empty(nodes), np.empty(nodes)
+    for b in range(worlds):
+        axis, widest = 0, -1.0
+        for d in range(3):
+            lo, hi = np.inf, -np.inf
+            for i in range(nodes):
+                v = node_position[b, i, d]
+                lo, hi = min(lo, v), max(hi, v)
+            if hi - lo > widest:
+                axis, widest = d, hi - lo
+        for i in range(nodes):
+            coord[i] = node_position[b, i, axis]
+        order = np.argsort(coord)
+        for r in range(nodes):
+            i = order[r]
+            here = coord[i]
+            found = np.inf
+            # A distance is at least its gap along the axis, up to rounding: stop a little
+            # beyond the best distance, never before it.
+            for step in (1, -1):
+                s = r + step
+                while 0 <= s < nodes:
+                    j = order[s]
+                    if abs(coord[j] - here) > found * (1.0 + 1e-9):
+                        break
+                    d = _norm3(node_position[b, i, 0] - node_position[b, j, 0],
+                               node_position[b, i, 1] - node_position[b, j, 1],
+                               node_position[b, i, 2] - node_position[b, j, 2])
+                    found = min(found, d)
+                    s += step
+            best[i] = found
+        for a in range(agent_nodes.shape[0]):
+            out[b, a] = best[agent_nodes[a]]
+
+
+@njit(cache=True, error_model="numpy")
+def outcome(node_position, node_offset, agent_position, agent_velocity, agent_offset,
+            reference_position, reference_velocity, receivers, senders, link_weights,
+            agent_nodes, ticks, actions, weights, settings, block, collision, terminated,
+            truncated):
+    """The task's whole reading of a step in one call: ``block`` ``(13, worlds, agents)`` gets
+    the seven reward terms (:func:`reward_terms`' order), the five metrics
+    (:func:`step_metrics`' order) and the total reward; then each agent's collision flag and
+    each world's termination and truncation. ``settings``: collision distance, near-miss
+    distance, success threshold, region radius, terminate on collision (0 or 1), max steps,
+    the pairwise limit."""
+    worlds, agents = agent_position.shape[0], agent_position.shape[1]
+    nodes = node_position.shape[1]
+    collision_distance, near_miss, success = settings[0], settings[1], settings[2]
+    radius, stop_on_collision, max_steps = settings[3], settings[4] > 0, settings[5]
+    pairwise = nodes <= settings[6]
+    metrics = block[7:12]
+    step_metrics(node_position, node_offset, agent_position, agent_velocity, agent_offset,
+                 reference_position, reference_velocity, receivers, senders, link_weights,
+                 agent_nodes, pairwise, metrics)
+    if nodes < 2:
+        metrics[3] = np.inf
+    elif not pairwise:
+        nearest_sweep(node_position, agent_nodes, metrics[3])
+    reward_terms(metrics, actions, weights, collision_distance, near_miss, success, block[0:7],
+                 block[12])
+    for b in range(worlds):
+        lost, collided = False, False
+        for a in range(agents):
+            hit = metrics[3, b, a] < collision_distance
+            collision[b, a] = hit
+            collided = collided or hit
+            lost = lost or metrics[4, b, a] > radius
+        collided = collided and stop_on_collision
+        terminated[b] = lost or collided
+        truncated[b] = ticks[b] >= max_steps and not terminated[b]

@@ -1,8 +1,12 @@
 """The physics' per-tick assembly (:meth:`auv_formation_env.core.physics.Physics._advance` up
-to the channel), compiled: leader and node arrays, formation offsets rotated by the reference
-heading, payloads, link lengths and the links' weights now, in one pass over the worlds.
-Bit for bit the reference: the same products and sums; the heading's cosine and sine come in
-from numpy."""
+to the channel), compiled: the reference rows at each world's tick, leader and node arrays,
+formation offsets rotated by the reference heading, payloads, link lengths and the links'
+weights now, in one pass over the worlds, written into buffers the caller keeps.
+
+Bit for bit the reference: the same products and sums; the heading's cosine and sine are
+numpy's, tabulated with the reference rows (numpy's cos and sin give each element the same value
+whatever the array around it).
+"""
 
 from __future__ import annotations
 
@@ -12,21 +16,32 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(reference, leader_start, cos_h, sin_h, offsets, agent_pv, lead_agent, ticks,
-             receivers, senders, table, starts, seg_graph, comm_range, scheduled,
-             need_distance, range_limited, reference_position, node_offset, node_pv, payload,
-             distance, weights):
-    """Fill the outputs ``(worlds, ...)`` from the reference rows (displacement, velocity,
-    acceleration, heading) at each world's tick and the agents' position-velocity."""
+def advance(table, trig, leader_start, offsets, agent_pv, agent_attitude, lead_agent, ticks, dt,
+            receivers, senders, weight_table, starts, seg_graph, comm_range, scheduled,
+            need_distance, range_limited, time, ticks_out, reference_position,
+            reference_velocity, reference_acceleration, node_offset, node_pv, attitude,
+            payload, distance, weights):
+    """Fill the outputs ``(worlds, ...)`` from the reference ``table`` rows (displacement,
+    velocity, acceleration, heading; ``trig``: cos and sin of the heading) at each world's tick
+    and the agents' position-velocity and attitude. Returns False, writing nothing, when a
+    world's tick is beyond the table (the caller extends it and calls again)."""
     worlds, agents = agent_pv.shape[0], agent_pv.shape[1]
     nodes, followers = node_pv.shape[1], offsets.shape[0]
     cap = receivers.shape[1]
     first = 0 if lead_agent else 1
     for b in range(worlds):
+        if ticks[b] >= table.shape[0]:
+            return False
+    for b in range(worlds):
+        t = ticks[b]
+        ticks_out[b] = t
+        time[b] = t * dt
         for i in range(3):
-            reference_position[b, i] = leader_start[b, i] + reference[b, i]
+            reference_position[b, i] = leader_start[b, i] + table[t, i]
+            reference_velocity[b, i] = table[t, 3 + i]
+            reference_acceleration[b, i] = table[t, 6 + i]
             node_offset[b, 0, i] = 0.0
-        c, s = cos_h[b], sin_h[b]
+        c, s = trig[t, 0], trig[t, 1]
         for n in range(followers):
             x, y = offsets[n, 0], offsets[n, 1]
             node_offset[b, n + 1, 0] = c * x - s * y
@@ -35,20 +50,21 @@ def assemble(reference, leader_start, cos_h, sin_h, offsets, agent_pv, lead_agen
         if not lead_agent:
             for i in range(3):
                 node_pv[b, 0, i] = reference_position[b, i]
-                node_pv[b, 0, 3 + i] = reference[b, 3 + i]
+                node_pv[b, 0, 3 + i] = table[t, 3 + i]
         for a in range(agents):
             for i in range(6):
                 node_pv[b, first + a, i] = agent_pv[b, a, i]
+                attitude[b, a, i] = agent_attitude[b, a, i]
         for n in range(nodes):
             for i in range(6):
                 payload[b, n, i] = node_pv[b, n, i]
             for i in range(3):
-                payload[b, n, 6 + i] = reference[b, 3 + i]
+                payload[b, n, 6 + i] = table[t, 3 + i]
         graph = 0
         if scheduled:
             segment = -1
             for k in range(starts.shape[1]):
-                if starts[b, k] <= ticks[b]:
+                if starts[b, k] <= t:
                     segment += 1
             graph = seg_graph[b, max(segment, 0)]
         for k in range(cap):
@@ -60,7 +76,26 @@ def assemble(reference, leader_start, cos_h, sin_h, offsets, agent_pv, lead_agen
                 d2 = node_pv[b, j, 2] - node_pv[b, i, 2]
                 d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             distance[b, k] = d
-            weight = table[b, graph, k]
+            weight = weight_table[b, graph, k]
             if range_limited and not d <= comm_range[b]:
                 weight = 0.0
             weights[b, k] = weight
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def clip_actions(actions, out):
+    """``out = clip(actions, -1, 1)``; False if some entry is NaN or infinite (the caller then
+    raises the error naming the agent)."""
+    flat, dest = actions.reshape(-1), out.reshape(-1)
+    ok = True
+    for i in range(flat.shape[0]):
+        v = flat[i]
+        if not math.isfinite(v):
+            ok = False
+        elif v < -1.0:
+            v = -1.0
+        elif v > 1.0:
+            v = 1.0
+        dest[i] = v
+    return ok

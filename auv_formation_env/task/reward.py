@@ -117,6 +117,11 @@ def nearest_distance(positions: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(diff * diff, axis=-1)).reshape(batch, n)
 
 
+#: The reward's terms, in :func:`reward_terms`' order (and the infos' ``reward_<name>`` keys').
+TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus", "control_effort",
+         "near_miss", "collision", "success")
+
+
 def reward_terms(
     metrics: StepMetrics,
     actions: np.ndarray,
