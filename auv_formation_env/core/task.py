@@ -31,16 +31,23 @@ INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
 @dataclass(frozen=True)
 class Outcome:
     """The task's reading of one step, per world ``(worlds,)`` or per agent
-    ``(worlds, agents)``."""
+    ``(worlds, agents)``; the terms and metrics are rows of :attr:`block`, named on demand
+    (the per-step path reads the block)."""
 
     reward: np.ndarray
-    terms: dict[str, np.ndarray]
-    metrics: StepMetrics
     collision: np.ndarray  # (worlds, agents)
     terminated: np.ndarray  # (worlds,)
     truncated: np.ndarray  # (worlds,)
     ended_by: np.ndarray  # (worlds,) str: '' (running), horizon, collision or left_region
-    block: np.ndarray  # (13, worlds, agents), rows BLOCK_ROWS; the arrays above view it or copy
+    block: np.ndarray  # (13, worlds, agents), rows BLOCK_ROWS
+
+    @property
+    def terms(self) -> dict[str, np.ndarray]:
+        return dict(zip(TERMS, self.block[:len(TERMS)], strict=True))
+
+    @property
+    def metrics(self) -> StepMetrics:
+        return StepMetrics(*self.block[len(TERMS):-1])
 
 
 class Task:
@@ -94,7 +101,7 @@ class Task:
         block = np.stack((*terms.values(), metrics.formation_error, metrics.neighbour_error,
                           metrics.velocity_error, metrics.min_separation,
                           metrics.distance_to_leader, reward))
-        return Outcome(reward, terms, metrics, collision, terminated, truncated, ended_by, block)
+        return Outcome(reward, collision, terminated, truncated, ended_by, block)
 
     def _compiled_outcome(self, snapshot, actions: np.ndarray) -> Outcome:
         """:meth:`outcome` in one compiled call (:func:`~..kernels.metrics.outcome`); the
@@ -103,20 +110,19 @@ class Task:
         block = np.empty((len(BLOCK_ROWS), worlds, agents))
         collision = np.empty((worlds, agents), dtype=bool)
         terminated, truncated = np.empty(worlds, dtype=bool), np.empty(worlds, dtype=bool)
-        self._kernel(snapshot.node_position, snapshot.node_offset, snapshot.agent_position,
-                     snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
-                     snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
-                     snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions,
-                     self._weights, self._settings, block, collision, terminated, truncated)
+        ended = self._kernel(
+            snapshot.node_position, snapshot.node_offset, snapshot.agent_position,
+            snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
+            snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
+            snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions, self._weights,
+            self._settings, block, collision, terminated, truncated)
         ended_by = self._running
-        if terminated.any() or truncated.any():
-            metrics = block[len(TERMS):-1]
-            lost = (metrics[4] > self.scenario.region_radius).any(axis=1)
+        if ended:
+            lost = (block[BLOCK_ROWS.index("distance_to_leader")]
+                    > self.scenario.region_radius).any(axis=1)
             collided = collision.any(axis=1) & self.scenario.terminate_on_collision
             ended_by = self._ended_by(terminated, truncated, lost, collided)
-        return Outcome(block[-1], dict(zip(TERMS, block[:len(TERMS)], strict=True)),
-                       StepMetrics(*block[len(TERMS):-1]), collision, terminated, truncated,
-                       ended_by, block)
+        return Outcome(block[-1], collision, terminated, truncated, ended_by, block)
 
     def _ended_by(self, terminated, truncated, lost, collided) -> np.ndarray:
         """How each world's episode ended; only made when one did (object arrays are slow)."""

@@ -25,7 +25,10 @@ from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
 from .fleet import check_actions
 from .physics import Physics, Snapshot, scenario_max_delay
 from .seeding import SEED_LIMIT, check_seed
-from .task import Task
+from .task import BLOCK_ROWS, TERMS, Task
+
+_FORMATION_ERROR, _MIN_SEPARATION = (BLOCK_ROWS.index(r) for r in ("formation_error",
+                                                                  "min_separation"))
 
 
 @dataclass(frozen=True)
@@ -36,7 +39,6 @@ class StepResult:
     reward: np.ndarray
     terminated: np.ndarray  # (batch,) a world's team ends together
     truncated: np.ndarray  # (batch,)
-    terms: dict[str, np.ndarray]
     formation_error: np.ndarray
     min_separation: np.ndarray
     collision: np.ndarray
@@ -44,6 +46,11 @@ class StepResult:
     #: ``(13, batch, agents)``: the reward terms, metrics and total reward as rows
     #: (:data:`~.task.BLOCK_ROWS`), so that per-agent numbers leave in one conversion.
     block: np.ndarray
+
+    @property
+    def terms(self) -> dict[str, np.ndarray]:
+        """Each weighted reward term ``(batch, agents)`` by name (they sum to the reward)."""
+        return dict(zip(TERMS, self.block[:len(TERMS)], strict=True))
 
 
 #: Scenario fields a world may set for itself (its conditions); every other field is shared by
@@ -180,11 +187,10 @@ class BatchedWorld:
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)
         self._observation = self.task.observe(snapshot)
-        metrics = outcome.metrics
+        block = outcome.block
         return StepResult(self._observation, outcome.reward, outcome.terminated,
-                          outcome.truncated, outcome.terms, metrics.formation_error,
-                          metrics.min_separation, outcome.collision, outcome.ended_by,
-                          outcome.block)
+                          outcome.truncated, block[_FORMATION_ERROR], block[_MIN_SEPARATION],
+                          outcome.collision, outcome.ended_by, block)
 
     # -- what users read -----------------------------------------------------------------------
 

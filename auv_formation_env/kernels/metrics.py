@@ -96,44 +96,82 @@ def reward_terms(metrics, actions, weights, collision_distance, near_miss_distan
 
 
 @njit(cache=True, error_model="numpy")
-def nearest_sweep(node_position, agent_nodes, out):
+def nearest_grid(node_position, agent_nodes, out):
     """``out`` ``(worlds, agents)``: each agent's distance to the nearest other vehicle of its
-    world, for worlds too large for all pairs. The nodes are sorted along the axis of widest
-    spread and each one scans outwards until the gap along that axis exceeds its best distance
-    (no other node can then be nearer), so a formation spread over a plane costs about
-    n sqrt(n), not n^2. Every distance is the pairwise formula's, so the minimum is the
-    pairwise result bit for bit."""
+    world, for worlds too large for all pairs, in time linear in the vehicles.
+
+    The vehicles are binned in a grid over the two axes of widest spread (about one vehicle a
+    cell); each searches rings of cells around its own until the nearest found is no farther
+    than the ring's edge (no vehicle beyond it can be nearer). Every distance is the pairwise
+    formula's, so the minimum is the pairwise result bit for bit.
+    """
     worlds, nodes = node_position.shape[0], node_position.shape[1]
-    coord, best = np.empty(nodes), np.empty(nodes)
+    cell = np.empty(nodes, dtype=np.int64)
+    members = np.empty(nodes, dtype=np.int64)
+    best = np.empty(nodes)
+    lo, span = np.empty(3), np.empty(3)
     for b in range(worlds):
-        axis, widest = 0, -1.0
         for d in range(3):
-            lo, hi = np.inf, -np.inf
+            low, high = np.inf, -np.inf
             for i in range(nodes):
                 v = node_position[b, i, d]
-                lo, hi = min(lo, v), max(hi, v)
-            if hi - lo > widest:
-                axis, widest = d, hi - lo
+                low, high = min(low, v), max(high, v)
+            lo[d], span[d] = low, high - low
+        # The two widest axes carry the grid; the third only enters the distances.
+        u, w = 0, 1
+        if span[2] > span[0] and span[0] <= span[1]:
+            u = 2
+        elif span[2] > span[1]:
+            w = 2
+        size = max(math.sqrt(span[u] * span[w] / nodes), max(span[u], span[w]) / nodes, 1e-6)
+        nu = min(int(span[u] / size) + 1, nodes)
+        nw = min(int(span[w] / size) + 1, nodes)
+        size_u, size_w = max(span[u] / nu, 1e-6), max(span[w] / nw, 1e-6)
+        # Binning and the reach are rounded at the coordinates' scale: stop only clear of it.
+        tol = 1e-9 * (max(abs(lo[u]), abs(lo[w])) + span[u] + span[w] + 1.0)
+        starts = np.zeros(nu * nw + 1, dtype=np.int64)
         for i in range(nodes):
-            coord[i] = node_position[b, i, axis]
-        order = np.argsort(coord)
-        for r in range(nodes):
-            i = order[r]
-            here = coord[i]
+            cu = min(int((node_position[b, i, u] - lo[u]) / size_u), nu - 1)
+            cw = min(int((node_position[b, i, w] - lo[w]) / size_w), nw - 1)
+            cell[i] = cu * nw + cw
+            starts[cell[i] + 1] += 1
+        for c in range(nu * nw):
+            starts[c + 1] += starts[c]
+        fill = starts[:-1].copy()
+        for i in range(nodes):
+            members[fill[cell[i]]] = i
+            fill[cell[i]] += 1
+        for i in range(nodes):
+            pu, pw = node_position[b, i, u], node_position[b, i, w]
+            cu, cw = cell[i] // nw, cell[i] % nw
             found = np.inf
-            # A distance is at least its gap along the axis, up to rounding: stop a little
-            # beyond the best distance, never before it.
-            for step in (1, -1):
-                s = r + step
-                while 0 <= s < nodes:
-                    j = order[s]
-                    if abs(coord[j] - here) > found * (1.0 + 1e-9):
-                        break
-                    d = _norm3(node_position[b, i, 0] - node_position[b, j, 0],
-                               node_position[b, i, 1] - node_position[b, j, 1],
-                               node_position[b, i, 2] - node_position[b, j, 2])
-                    found = min(found, d)
-                    s += step
+            ring = 0
+            while True:
+                for gu in range(max(cu - ring, 0), min(cu + ring, nu - 1) + 1):
+                    edge = abs(gu - cu) == ring
+                    step = 1 if edge else 2 * ring  # inside the ring: only its two ends
+                    gw = cw - ring
+                    while gw <= cw + ring:
+                        if 0 <= gw < nw:
+                            c = gu * nw + gw
+                            for m in range(starts[c], starts[c + 1]):
+                                j = members[m]
+                                if j != i:
+                                    found = min(found, _norm3(
+                                        node_position[b, i, 0] - node_position[b, j, 0],
+                                        node_position[b, i, 1] - node_position[b, j, 1],
+                                        node_position[b, i, 2] - node_position[b, j, 2]))
+                        gw += max(step, 1)
+                # Every vehicle not yet seen lies beyond this block of cells along u or w.
+                reach = min(pu - (lo[u] + (cu - ring) * size_u),
+                            lo[u] + (cu + ring + 1) * size_u - pu,
+                            pw - (lo[w] + (cw - ring) * size_w),
+                            lo[w] + (cw + ring + 1) * size_w - pw)
+                covered = cu - ring <= 0 and cu + ring >= nu - 1 and cw - ring <= 0 and (
+                    cw + ring >= nw - 1)
+                if covered or found * (1.0 + 1e-9) + tol < reach:
+                    break
+                ring += 1
             best[i] = found
         for a in range(agent_nodes.shape[0]):
             out[b, a] = best[agent_nodes[a]]
@@ -149,7 +187,7 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
     (:func:`step_metrics`' order) and the total reward; then each agent's collision flag and
     each world's termination and truncation. ``settings``: collision distance, near-miss
     distance, success threshold, region radius, terminate on collision (0 or 1), max steps,
-    the pairwise limit."""
+    the pairwise limit. Returns True if some world's episode ended."""
     worlds, agents = agent_position.shape[0], agent_position.shape[1]
     nodes = node_position.shape[1]
     collision_distance, near_miss, success = settings[0], settings[1], settings[2]
@@ -162,9 +200,10 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
     if nodes < 2:
         metrics[3] = np.inf
     elif not pairwise:
-        nearest_sweep(node_position, agent_nodes, metrics[3])
+        nearest_grid(node_position, agent_nodes, metrics[3])
     reward_terms(metrics, actions, weights, collision_distance, near_miss, success, block[0:7],
                  block[12])
+    ended = False
     for b in range(worlds):
         lost, collided = False, False
         for a in range(agents):
@@ -175,3 +214,5 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
         collided = collided and stop_on_collision
         terminated[b] = lost or collided
         truncated[b] = ticks[b] >= max_steps and not terminated[b]
+        ended = ended or terminated[b] or truncated[b]
+    return ended

@@ -1,6 +1,6 @@
 """The compiled outcome (metrics, rewards, termination in one call) against the numpy reference,
-in worlds too large for all pairs: the nearest-distance sweep gives the k-d tree's distances bit
-for bit, and a hybrid-graph world's steps are the reference's."""
+in worlds too large for all pairs: the nearest-distance grid search gives the k-d tree's
+distances bit for bit, and a hybrid-graph world's steps are the reference's."""
 
 import numpy as np
 import pytest
@@ -10,22 +10,27 @@ from auv_formation_env.task.reward import nearest_distance
 from auv_formation_env.task.scenario import get_scenario
 
 pytest.importorskip("numba")
-from auv_formation_env.kernels.metrics import nearest_sweep
+from auv_formation_env.kernels.metrics import nearest_grid
 
 
-@pytest.mark.parametrize("layout", ["cloud", "line", "plane", "twins"])
-def test_sweep_is_the_reference_bit_for_bit(layout):
+@pytest.mark.parametrize("layout", ["cloud", "line", "plane", "vertical", "twins", "clusters"])
+def test_grid_search_is_the_reference_bit_for_bit(layout):
     rng = np.random.default_rng(3)
     positions = rng.normal(0, 50, (3, 150, 3))
     if layout == "line":  # every node on one north line: the sweep's axis is the only spread
         positions[..., 1:] = 0.0
     elif layout == "plane":
         positions[..., 2] = 7.0
+    elif layout == "vertical":  # a column: the grid's axes are one horizontal and depth
+        positions[..., 0] = 3.0
     elif layout == "twins":  # coincident vehicles: distance 0
         positions[:, 75:] = positions[:, :75]
+    elif layout == "clusters":  # dense groups far apart: many empty cells between them
+        positions[:, ::2] *= 0.01
+        positions[:, 1::2] = positions[:, 1::2] * 0.01 + 5000.0
     agent_nodes = np.arange(1, 150)
     out = np.empty((3, len(agent_nodes)))
-    nearest_sweep(positions, agent_nodes, out)
+    nearest_grid(positions, agent_nodes, out)
     np.testing.assert_array_equal(out, nearest_distance(positions)[:, agent_nodes])
 
 
