@@ -13,7 +13,7 @@ pytest.importorskip("numba")
 def test_bench_peers_quick_prints_measured_figures(capsys):
     assert main(["bench", "--peers", "--quick", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["peers"]
-    assert rows[0]["case"].startswith("mpe2") and len(rows) == 7
+    assert rows[0]["case"].startswith("mpe2") and len(rows) == 8
     for row in rows[1:]:
         assert row["agent_steps_per_s"] > 0 and row["setup_and_first_step_s"] > 0
     try:

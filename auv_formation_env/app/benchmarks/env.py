@@ -62,21 +62,32 @@ def vec_env_rate(model: str, slots: int = 4096, n: int = 4, steps: int = 30) -> 
     return steps * venv.num_envs / _best(run, steps)
 
 
+def hybrid_scenario(n: int) -> dict:
+    """The hybrid-graph case at about ``n`` followers: clusters of 50 (4 clusters below 100
+    followers), every cluster's size as the neighbour slots, a grid formation, kinematic
+    vehicles."""
+    clusters = max(n // 50, 1) if n >= 100 else 4
+    size = n // clusters
+    return {**_scenario("kinematic", clusters * size), "n_followers": clusters * size,
+            "topology": {"kind": "hybrid", "clusters": clusters, "cluster_size": size},
+            "neighbour_slots": size, "formation": {"shape": "grid", "spacing": 15.0},
+            "initial_layout": "around_slots", "follower_spread": 3.0}
+
+
 def hybrid_rates(sizes=(48, 200, 1000), steps: int = 20) -> list[dict]:
+    """ParallelEnv rates under the hybrid graph: env-steps/s, agent-steps/s and the cost per
+    agent plus link (flat when the step is linear in agents and links)."""
     rows = []
     for n in sizes:
-        clusters = max(n // 50, 1) if n >= 100 else 4
-        size = n // clusters
-        extra = dict(n_followers=clusters * size,
-                     topology={"kind": "hybrid", "clusters": clusters, "cluster_size": size},
-                     neighbour_slots=size, formation={"shape": "grid", "spacing": 15.0},
-                     initial_layout="around_slots", follower_spread=3.0)
-        env = AUVFormationEnv("paper-homogeneous", **{**_scenario("kinematic", n), **extra})
+        scenario = hybrid_scenario(n)
+        followers = scenario["n_followers"]
+        env = AUVFormationEnv("paper-homogeneous", **scenario)
         env.reset(seed=0)
         links = env.world.episodes[0].plan.size
-        rate = parallel_env_rate("kinematic", clusters * size, steps=steps, **extra)
-        rows.append({"followers": clusters * size, "links": links, "env_steps_per_s": rate,
-                     "us_per_agent_plus_link": 1e6 / rate / (clusters * size + links)})
+        rate = parallel_env_rate("kinematic", followers, steps=steps, **scenario)
+        rows.append({"followers": followers, "links": links, "env_steps_per_s": rate,
+                     "agent_steps_per_s": rate * followers,
+                     "us_per_agent_plus_link": 1e6 / rate / (followers + links)})
     return rows
 
 

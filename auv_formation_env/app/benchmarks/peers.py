@@ -7,7 +7,9 @@ Run: ``auv-formation bench --peers [--quick] [--json]``. MPE2 is the ``bench`` e
 reported as missing. Each case takes ``rounds`` timed blocks, one per round, in rotation; the
 figure is its best block (the least disturbed). One thread: set ``OMP_NUM_THREADS=1``. Actions
 are random, drawn once per case. The numba kernels are compiled (or loaded from the cache)
-before the timing starts, and that first-call time is reported separately.
+before the timing starts, and that first-call time is reported separately. The hybrid-graph
+row is the kinematic ParallelEnv at 1,000 followers in clusters of 50 (:func:`.env.hybrid_scenario`,
+200 with ``--quick``).
 """
 
 from __future__ import annotations
@@ -53,6 +55,23 @@ def _parallel_case(model: str, n: int, backend: str) -> Callable[[int], None]:
     return run
 
 
+def _hybrid_case(n: int) -> Callable[[int], None]:
+    from ...environment import AUVFormationEnv
+    from .env import hybrid_scenario
+
+    env = AUVFormationEnv("paper-homogeneous", backend="numba", **hybrid_scenario(n))
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = {a: v for a, v in zip(env.agents, rng.uniform(-0.2, 0.2, (len(env.agents), 3)),
+                                    strict=True)}
+
+    def run(k: int) -> None:
+        for _ in range(k):
+            env.step(actions)
+
+    return run
+
+
 def _vec_case(model: str, slots: int, n: int, backend: str) -> Callable[[int], None]:
     from ...vector import make_vec_env
 
@@ -71,6 +90,7 @@ def _vec_case(model: str, slots: int, n: int, backend: str) -> Callable[[int], N
 def cases(quick: bool = False) -> list[dict]:
     """The cases: name, agents per env-step, steps per timed block, and the step function."""
     slots = 256 if quick else 4096
+    hybrid = 200 if quick else 1000  # kinematic followers, clusters of 50 (benchmarks.env)
     rows = [
         ("mpe2 simple_spread N=10", 10, 60, lambda: _mpe2_case(10)),
         ("ParallelEnv 6-DoF REMUS 100 N=10 (numba)", 10, 300,
@@ -79,6 +99,8 @@ def cases(quick: bool = False) -> list[dict]:
          lambda: _parallel_case("fossen6dof", 10, "numpy")),
         ("ParallelEnv kinematic N=4 (numba)", 4, 300,
          lambda: _parallel_case("kinematic", 4, "numba")),
+        (f"ParallelEnv hybrid graph N={hybrid} (numba)", hybrid, 10,
+         lambda: _hybrid_case(hybrid)),
         (f"VecEnv 6-DoF {slots} slots (numba)", slots, 5 if quick else 20,
          lambda: _vec_case("fossen6dof", slots, 4, "numba")),
         (f"VecEnv 6-DoF {slots} slots (numpy)", slots, 5 if quick else 10,
@@ -131,9 +153,9 @@ def print_peers(result: dict) -> None:
     print("Side by side, interleaved in one process (best of the rounds; agent-steps/s):")
     for row in result["peers"]:
         if "missing" in row:
-            print(f"  {row['case']:<44} {row['missing']}")
+            print(f"  {row['case']:<46} {row['missing']}")
             continue
         ratio = f"{row['ratio_to_mpe2']:7.2f}x mpe2" if "ratio_to_mpe2" in row else ""
-        print(f"  {row['case']:<44} {row['env_steps_per_s']:>10,.0f} env-steps/s "
+        print(f"  {row['case']:<46} {row['env_steps_per_s']:>10,.0f} env-steps/s "
               f"{row['agent_steps_per_s']:>12,.0f} agent-steps/s {ratio}"
               f"  (set-up + first step {row['setup_and_first_step_s']:.2f} s)")
