@@ -1,5 +1,7 @@
 """The true step metrics and reward terms (:mod:`auv_formation_env.task.reward`), compiled:
-one pass over the agents, one over the links and one over the pairs of each world.
+one pass over the agents, one over the links and one over the pairs of each world (above
+:data:`~auv_formation_env.task.reward.PAIRWISE_LIMIT` vehicles, a grid search instead, linear in
+the vehicles). :func:`outcome` is the task's whole reading of a step in one call.
 
 Sums run in the reference's order (three-entry norms left to right, per-receiver sums in link
 order, the reward's terms in their listed order), so the results are the reference's bit for bit.
