@@ -37,9 +37,14 @@ def _best(fn, steps: int, repeats: int = 3) -> float:
 
 def parallel_env_rate(model: str, n: int, steps: int = 200, **extra) -> float:
     env = AUVFormationEnv("paper-homogeneous", **{**_scenario(model, n), **extra})
+    return _env_rate(env, steps)
+
+
+def _env_rate(env: AUVFormationEnv, steps: int) -> float:
+    """Env-steps/s of a ParallelEnv under random actions, drawn once."""
     env.reset(seed=0)
     actions = {a: v for a, v in zip(env.agents, np.random.default_rng(0).uniform(
-        -0.2, 0.2, (n, 3)), strict=True)}
+        -0.2, 0.2, (len(env.agents), 3)), strict=True)}
 
     def run(k):
         for _ in range(k):
@@ -82,9 +87,8 @@ def hybrid_rates(sizes=(48, 200, 1000), steps: int = 20) -> list[dict]:
         scenario = hybrid_scenario(n)
         followers = scenario["n_followers"]
         env = AUVFormationEnv("paper-homogeneous", **scenario)
-        env.reset(seed=0)
-        links = env.world.episodes[0].plan.size
-        rate = parallel_env_rate("kinematic", followers, steps=steps, **scenario)
+        rate = _env_rate(env, steps)
+        links = env.world.episodes[0].plan.size  # seed 0's episode, the one timed
         rows.append({"followers": followers, "links": links, "env_steps_per_s": rate,
                      "agent_steps_per_s": rate * followers,
                      "us_per_agent_plus_link": 1e6 / rate / (followers + links)})
