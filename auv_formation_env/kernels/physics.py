@@ -82,20 +82,3 @@ def advance(table, trig, leader_start, offsets, agent_pv, agent_attitude, lead_a
             weights[b, k] = weight
     return True
 
-
-@njit(cache=True, error_model="numpy")
-def clip_actions(actions, out):
-    """``out = clip(actions, -1, 1)``; False if some entry is NaN or infinite (the caller then
-    raises the error naming the agent)."""
-    flat, dest = actions.reshape(-1), out.reshape(-1)
-    ok = True
-    for i in range(flat.shape[0]):
-        v = flat[i]
-        if not math.isfinite(v):
-            ok = False
-        elif v < -1.0:
-            v = -1.0
-        elif v > 1.0:
-            v = 1.0
-        dest[i] = v
-    return ok
