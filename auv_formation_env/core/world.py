@@ -25,7 +25,10 @@ from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
 from .fleet import check_actions
 from .physics import Physics, Snapshot, scenario_max_delay
 from .seeding import SEED_LIMIT, check_seed
-from .task import Task
+from .task import BLOCK_ROWS, TERMS, Task
+
+_FORMATION_ERROR, _MIN_SEPARATION = (BLOCK_ROWS.index(r) for r in ("formation_error",
+                                                                  "min_separation"))
 
 
 @dataclass(frozen=True)
@@ -36,11 +39,18 @@ class StepResult:
     reward: np.ndarray
     terminated: np.ndarray  # (batch,) a world's team ends together
     truncated: np.ndarray  # (batch,)
-    terms: dict[str, np.ndarray]
     formation_error: np.ndarray
     min_separation: np.ndarray
     collision: np.ndarray
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
+    #: ``(13, batch, agents)``: the reward terms, metrics and total reward as rows
+    #: (:data:`~.task.BLOCK_ROWS`), so that per-agent numbers leave in one conversion.
+    block: np.ndarray
+
+    @property
+    def terms(self) -> dict[str, np.ndarray]:
+        """Each weighted reward term ``(batch, agents)`` by name (they sum to the reward)."""
+        return dict(zip(TERMS, self.block[:len(TERMS)], strict=True))
 
 
 #: Most memory the worlds of one batch may hold together (bytes, estimated by
@@ -192,9 +202,10 @@ class BatchedWorld:
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)
         self._observation = self.task.observe(snapshot)
+        block = outcome.block
         return StepResult(self._observation, outcome.reward, outcome.terminated,
-                          outcome.truncated, outcome.terms, outcome.metrics.formation_error,
-                          outcome.metrics.min_separation, outcome.collision, outcome.ended_by)
+                          outcome.truncated, block[_FORMATION_ERROR], block[_MIN_SEPARATION],
+                          outcome.collision, outcome.ended_by, block)
 
     # -- what users read -----------------------------------------------------------------------
 

@@ -22,7 +22,7 @@ def test_bench_peers_quick_prints_measured_figures(capsys):
     assert main(["bench", "--peers", "--quick", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["peers"]
     assert rows[0]["case"].startswith("mpe2") and rows[1]["case"].startswith("vmas")
-    assert len(rows) == 8
+    assert len(rows) == 9
     for row in rows[2:]:
         assert row["agent_steps_per_s"] > 0 and row["setup_and_first_step_s"] > 0
     for k, (peer, key) in enumerate((("mpe2", "ratio_to_mpe2"), ("vmas", "ratio_to_vmas"))):
