@@ -14,6 +14,7 @@ import numpy as np
 from ..task.observation import ObservationLayout, SlotMap, as_float32, build_observation
 from ..task.reward import PAIRWISE_LIMIT, TERMS, StepMetrics, reward_terms, step_metrics
 from ..task.scenario import Scenario
+from ..validation import InputError
 from .episode import EpisodeSetup
 
 #: How an episode ended ('' while it runs).
@@ -59,7 +60,7 @@ class Task:
         self.backend = backend
         self.observation_dtype = np.dtype(observation_dtype)
         if self.observation_dtype not in (np.float64, np.float32):
-            raise ValueError(f"observation_dtype: got {self.observation_dtype}; allowed: "
+            raise InputError(f"observation_dtype: got {self.observation_dtype}; allowed: "
                              "float64 or float32")
         s = scenario
         if backend == "numba":

@@ -3,10 +3,11 @@
 world by one control step (set-point map, autopilot, RK4 sub-steps with the quaternion
 renormalised after each, bound guard, broadcast position and velocity, attitude block).
 
-Every formula is the reference's, term by term and in its order of operations, so the two agree
-to rounding (the transcendental functions come from different libraries: numpy's SIMD loops
-there, :mod:`.vmath`'s, within 3 ulp of libm, here). Coefficients are packed per vehicle into one
-row of :data:`FIELDS`.
+Every formula is the reference's, in its order of operations, so the two agree to rounding: the
+transcendental functions come from different libraries (numpy's SIMD loops there, :mod:`.vmath`'s,
+within 3 ulp of libm, here); ``hypot`` is ``sqrt(x*x + y*y)`` here (the set-point speed, the
+attitude norm: no overflow at these magnitudes); the mass-matrix rows add their zero entries
+(:func:`_row`). Coefficients are packed per vehicle into one row of :data:`FIELDS`.
 """
 
 from __future__ import annotations

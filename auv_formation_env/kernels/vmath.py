@@ -1,18 +1,21 @@
-"""``exp``, ``atan2`` and ``asin`` written in arithmetic and selects, so that a loop over lanes
-that calls them still compiles to SIMD instructions (a libm call stops LLVM's vectoriser; numba
-has no vector math library here: SVML is absent). numpy's own ufuncs do the same with their SIMD
-loops, which is why the two backends already differ in the last bit.
+"""``exp``, ``atan2`` and ``asin`` written in arithmetic and selects, so that they compute in SIMD
+with the loop over lanes that calls them. A libm call inside a vectorised loop is made one lane
+at a time (LLVM scalarises it: numba has no vector math library here, SVML is absent), and at
+15 to 41 ns a call these were most of the 6-DoF step. numpy's own ufuncs do the same with their
+SIMD loops, which is why the two backends already differ in the last bit.
 
-Accuracy, measured against libm (``math``) over 10^6 arguments per function in
-``tests/kernels/test_kernels_vmath.py``: within 1 ulp for ``exp`` and 3 for ``atan2`` and
-``asin``. In a loop over lanes they took 4.6, 9.6 and 6.7 ns per value, libm 18, 45 and 33 ns
-(one run, side by side). NaN in, NaN out; signed zeros follow C99; infinite arguments are not
-supported by ``atan2`` (a non-finite vehicle state is an error before it is used).
+Accuracy, measured against libm (``math``) in ``tests/kernels/test_kernels_vmath.py`` (10^6 to
+10^7 arguments per function, densest where the reductions switch): within 1 ulp for ``exp``, 2
+for ``atan2`` and 3 for ``asin``. In a loop over lanes they took 5.7, 7.7 and 9.1 ns per value,
+libm 15, 41 and 30 ns (one run, side by side, loaded machine). NaN in, NaN out; signed zeros
+follow C99; infinite arguments are not supported by ``atan2`` (a non-finite vehicle state is an
+error before it is used).
 
 Methods (textbook, e.g. Muller, *Elementary Functions*, 2016): ``exp`` reduces by ln 2 with a
 two-part constant (Cody & Waite) and sums its Taylor series to degree 14, then scales by 2^n
-built from the exponent bits; ``atan2`` reduces to atan(t), t in [0, 1], then to
-|z| <= tan(pi/8) through atan t = pi/4 + atan((t - 1)/(t + 1)), and sums the series to z^43.
+built from the exponent bits; ``atan2`` reduces to atan(s/b), s <= b the smaller and larger of
+|x| and |y|, then to |z| <= tan(pi/8) through atan(s/b) = pi/4 + atan((s - b)/(s + b)), sums the
+series to z^43, and adds the octant's multiple of pi/4 carried in two parts.
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ LOG2E = 1.44269504088896338700e00
 EXP_LOW, EXP_HIGH = -746.0, 710.0
 TAN_PI_8 = 0.41421356237309504880
 PI, PI_2, PI_4 = math.pi, math.pi / 2, math.pi / 4
+#: What the float64 pi, pi/2 and pi/4 leave out (pi - float64(pi), and its halves).
+PI_LO, PI_2_LO, PI_4_LO = 1.2246467991473532e-16, 6.123233995736766e-17, 3.061616997868383e-17
 #: 1/k! for k = 14 .. 2 (exp's Taylor series, highest first).
 _EXP_SERIES = tuple(1.0 / math.factorial(k) for k in range(14, 1, -1))
 #: (-1)^k / (2k + 1) for k = 21 .. 1 (atan's series, highest first).
@@ -100,10 +105,8 @@ def exp(x):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _atan_unit(t):
-    """atan t for t in [0, 1]."""
-    reduce = t > TAN_PI_8
-    z = (t - 1.0) / (t + 1.0) if reduce else t
+def _atan_small(z):
+    """atan z for |z| <= tan(pi/8), by its series."""
     z2 = z * z
     p = _ATAN_SERIES[0]
     p = p * z2 + _ATAN_SERIES[1]
@@ -126,19 +129,24 @@ def _atan_unit(t):
     p = p * z2 + _ATAN_SERIES[18]
     p = p * z2 + _ATAN_SERIES[19]
     p = p * z2 + _ATAN_SERIES[20]
-    value = z + z * (z2 * p)
-    return PI_4 + value if reduce else value
+    return z + z * (z2 * p)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def atan2(y, x):
-    """The angle of (x, y) in (-pi, pi], for finite arguments (see the module docstring)."""
+    """The angle of (x, y) in [-pi, pi], for finite arguments (see the module docstring)."""
     ax, ay = abs(x), abs(y)
     big, small = max(ax, ay), min(ax, ay)
-    t = small / big if big > 0 else 0.0
-    angle = _atan_unit(t)
-    angle = PI_2 - angle if ay > ax else angle
-    angle = PI - angle if _negative(x) else angle
+    # atan(small/big) in [0, pi/4]; above tan(pi/8), as pi/4 + atan((s - b)/(s + b)) with the
+    # quotient taken straight from s and b (one rounding, not two through s/b).
+    reduce = small > TAN_PI_8 * big
+    z = (small - big) / (small + big) if reduce else (small / big if big > 0 else 0.0)
+    # The angle is carried as hi + lo, lo the part of pi/4, pi/2, pi that float64 leaves out.
+    hi, lo = _atan_small(z), 0.0
+    hi, lo = (PI_4 + hi, PI_4_LO) if reduce else (hi, lo)
+    hi, lo = (PI_2 - hi, PI_2_LO - lo) if ay > ax else (hi, lo)
+    hi, lo = (PI - hi, PI_LO - lo) if _negative(x) else (hi, lo)
+    angle = hi + lo
     angle = -angle if _negative(y) else angle
     return angle if (x == x and y == y) else x + y
 

@@ -11,6 +11,8 @@ numba = pytest.importorskip("numba")
 from auv_formation_env.kernels import vmath  # noqa: E402
 
 njit = numba.njit
+#: The bounds the module docstring states (ulp against libm).
+BOUND = {"exp": 1, "atan2": 2, "asin": 3}
 
 
 @njit(error_model="numpy")
@@ -49,7 +51,7 @@ def test_exp_within_1_ulp_over_its_whole_range():
     rng = np.random.default_rng(0)
     x = np.concatenate((rng.uniform(-745, 709.7, 500_000), rng.uniform(-10, 1, 500_000),
                         [0.0, -0.0, 1e-300, -1e-300, 709.78, -744.4, -708.4]))
-    assert ulp_error(0, x, x) <= 1
+    assert ulp_error(0, x, x) <= BOUND["exp"]
 
 
 def test_atan2_within_3_ulp_in_every_quadrant_and_scale():
@@ -59,7 +61,10 @@ def test_atan2_within_3_ulp_in_every_quadrant_and_scale():
     x = rng.normal(size=n) * 10.0 ** rng.uniform(-12, 4, n)
     x[:1000] = y[:1000] * rng.choice([-1.0, 1.0], 1000)  # |x| = |y|, the reduction's edge
     x[1000:2000] = y[1000:2000] / np.tan(np.pi / 8)  # t = tan(pi / 8), its other edge
-    assert ulp_error(1, y, x) <= 3
+    assert ulp_error(1, y, x) <= BOUND["atan2"]
+    # ratios around tan(pi/8), where the reduction switches, densely
+    x = rng.uniform(-2, 2, 5_000_000)
+    assert ulp_error(1, rng.uniform(0.35, 0.6, x.size) * x, x) <= BOUND["atan2"]
 
 
 def test_asin_within_3_ulp_up_to_the_ends():
@@ -67,7 +72,9 @@ def test_asin_within_3_ulp_up_to_the_ends():
     x = np.concatenate((rng.uniform(-1, 1, 900_000),
                         1 - 10.0 ** rng.uniform(-16, -1, 50_000),
                         rng.uniform(-1e-8, 1e-8, 50_000), [1.0, -1.0, 0.0, -0.0]))
-    assert ulp_error(2, x, x) <= 3
+    assert ulp_error(2, x, x) <= BOUND["asin"]
+    x = rng.uniform(0.35, 0.6, 10_000_000)  # where a review found 4 ulp (2 in 10^7)
+    assert ulp_error(2, x, x) <= BOUND["asin"]
 
 
 def test_special_values_follow_c99():
@@ -88,14 +95,26 @@ def test_special_values_follow_c99():
     assert np.isnan(out[0])
 
 
-@njit(error_model="numpy")
-def _lanes(x, out):
-    for k in range(x.shape[0]):
-        out[k] = vmath.atan2(x[k], 1.5) + vmath.exp(x[k]) + vmath.asin(0.5 * x[k])
+def test_the_6dof_lane_loops_are_vectorised():
+    """The lane loops of the 6-DoF kernel compile to packed double arithmetic, counted in their
+    assembly (compiled afresh from their Python source, not loaded from the cache). Measured on
+    the AVX-512 development machine: 829, 219 and 109 packed operations; with every loop of the
+    derivative kept scalar (an early exit in each), LLVM still packs 256 within one lane, so
+    the bounds are half the measured counts."""
+    from auv_formation_env.kernels import torpedo, torpedo_step
 
-
-def test_a_loop_over_lanes_calling_them_is_vectorised():
-    x = np.linspace(-1, 1, 64)
-    _lanes(x, np.empty_like(x))
-    assembly = next(iter(_lanes.inspect_asm().values()))
-    assert re.search(r"v(mul|add|div)pd\s+%[yz]mm", assembly)  # packed double arithmetic
+    rows = np.random.default_rng(0).uniform(0.1, 1.0, torpedo_step.STEP_ROWS * torpedo.CHUNK)
+    c = np.ones(len(torpedo.FIELDS))
+    settings, gains = np.ones(6), np.ones(len(torpedo_step.GAINS))
+    calls = {
+        "derivative_lanes": (torpedo.derivative_lanes,
+                             (rows, 32, c, np.eye(6), np.eye(6), np.zeros(3)), 414),
+        "_autopilot": (torpedo_step._autopilot, (rows, 32, c, settings, gains), 109),
+        "_outputs_lanes": (torpedo_step._outputs_lanes, (rows, 32), 54),
+    }
+    for name, (kernel, args, least) in calls.items():
+        fresh = njit(error_model="numpy")(kernel.py_func)
+        fresh(*args)
+        assembly = next(iter(fresh.inspect_asm().values()))
+        packed = re.findall(r"\bv?(?:mul|add|sub|div)pd\s", assembly)
+        assert len(packed) >= least, (name, len(packed))
