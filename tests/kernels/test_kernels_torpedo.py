@@ -63,11 +63,46 @@ def test_derivative_agrees_to_1e12(seed, scale, current, strips):
     assert np.all(np.abs(got - expected) <= 1e-12 * size), np.abs(got - expected).max()
 
 
-def fleets(level, n=3, **extra):
+def fleets(level, n=3, worlds=2, **extra):
     scenario = get_scenario("paper-homogeneous", model="fossen6dof", action_level=level,
                             n_followers=n, neighbour_slots=2, topology={"kind": "ring"},
                             vehicles=("remus100", "remus600-scaled"), **extra)
-    return Fossen6DofFleet(scenario, 2), CompiledFossen6DofFleet(scenario, 2)
+    return Fossen6DofFleet(scenario, worlds), CompiledFossen6DofFleet(scenario, worlds)
+
+
+#: More worlds than two lane groups of 32 (``kernels.torpedo.CHUNK``), the last one partial.
+MANY = 70
+
+
+@pytest.mark.parametrize("level", ["acceleration", "velocity", "actuator"])
+def test_many_worlds_fill_several_lane_groups_and_agree(level):
+    reference, compiled = fleets(level, worlds=MANY)
+    rng = np.random.default_rng(3)
+    state = np.concatenate((random_states(rng, (MANY, 3), 1.0),
+                            rng.normal(0, 0.5, (MANY, 3, 3))), axis=-1)
+    actions = rng.uniform(-1, 1, (MANY, 3, 3))
+    expected = reference.step(state, actions, reference.position_velocity(state))
+    got = compiled.step(state, actions, compiled.position_velocity(state))
+    size = np.maximum(np.abs(expected).max(axis=(0, 1)), 1e-300)
+    assert np.all(np.abs(got - expected) <= 1e-11 * size)
+    # each world is the world alone
+    _, alone = fleets(level, worlds=1)
+    for w in (0, 31, 32, 63, 64, MANY - 1):
+        np.testing.assert_array_equal(alone.step(state[w:w + 1], actions[w:w + 1], None)[0],
+                                      got[w])
+
+
+@pytest.mark.parametrize("world, agent", [(33, 1), (MANY - 1, 2)])
+def test_guard_names_the_world_and_agent_in_any_lane_group(world, agent):
+    reference, compiled = fleets("acceleration", worlds=MANY)
+    state = reference.initial_state(np.zeros((MANY, 3, 3)), 0.0, 1.5)
+    state[world, agent, 9] = np.nan
+    messages = []
+    for fleet in (reference, compiled):
+        with pytest.raises(FloatingPointError) as info:
+            fleet.step(state, np.zeros((MANY, 3, 3)), fleet.position_velocity(state))
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] and f"({world}, {agent})" in messages[1]
 
 
 @pytest.mark.parametrize("level", ["acceleration", "velocity", "actuator"])
@@ -114,12 +149,13 @@ def test_guard_names_the_world_and_agent_like_the_reference(bad):
 
 
 def test_parallel_worlds_give_the_serial_results(monkeypatch):
-    serial = fleets("acceleration")[1]
+    serial = fleets("acceleration", worlds=MANY)[1]
     monkeypatch.setenv("AUV_FORMATION_THREADS", "2")
-    parallel = fleets("acceleration")[1]
+    parallel = fleets("acceleration", worlds=MANY)[1]
     assert parallel._step is not serial._step
     rng = np.random.default_rng(1)
-    state = np.concatenate((random_states(rng, (2, 3), 1.0), np.zeros((2, 3, 3))), axis=-1)
-    actions = rng.uniform(-1, 1, (2, 3, 3))
+    state = np.concatenate((random_states(rng, (MANY, 3), 1.0), np.zeros((MANY, 3, 3))),
+                           axis=-1)
+    actions = rng.uniform(-1, 1, (MANY, 3, 3))
     np.testing.assert_array_equal(serial.step(state, actions, None),
                                   parallel.step(state, actions, None))
