@@ -16,9 +16,10 @@ Sub-environment ``w * N + i`` is agent ``i`` of world ``w``. Semantics, followin
 - Observations are written in float32 by the world (clipped to float32's range, see
   :func:`~auv_formation_env.task.observation.as_float32`), with no float64 copy on the way.
 - Between episode ends a sub-environment's info is an empty dict, and these empty dicts are
-  the same objects from step to step (building 4,096 new ones cost 8 % of a 6-DoF step); the
-  list is new each step, every dict at an episode end is new, and if a caller writes into one
-  of the empty ones, all of them are replaced by new ones at the next step.
+  the same objects from step to step (building 4,096 new ones cost 8 % of a 6-DoF step). The
+  list is new each step and every dict at an episode end is new (SB3's wrappers write only
+  into those). A caller that writes into an empty one writes into the dict that the earlier
+  steps' lists hold too, since the last such write; from the next step on all of them are new.
 - :meth:`AUVFormationVecEnv.episode_conditions` gives each world's current seed and conditions.
 """
 

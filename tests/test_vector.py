@@ -46,16 +46,17 @@ def test_auto_reset_with_terminal_observation_and_truncation_flag():
     assert not np.array_equal(obs[0], infos[0]["terminal_observation"])
 
 
-def test_infos_between_episode_ends_are_empty_and_a_write_does_not_leak():
+def test_infos_between_episode_ends_are_empty_and_new_after_a_write():
     venv = make_vec_env("paper-homogeneous", n_envs=2, seed=1, duration=0.2)
     venv.reset()
     actions = np.zeros((venv.num_envs, 3))
     first = venv.step(actions)[3]
     second = venv.step(actions)[3]
     assert first is not second and all(info == {} for info in first + second)
+    assert first[0] is second[0]  # the empty ones are shared across steps (the docstring)
     second[0]["mine"] = 1  # a caller writes into an info
     third = venv.step(actions)[3]
-    assert third[0] == {} and second[0] == {"mine": 1}
+    assert third[0] == {} and second[0] == {"mine": 1} and first[0] == {"mine": 1}
     assert all("episode" in info for info in venv.step(actions)[3])  # 4 steps: 0.2 s
     assert all(info == {} for info in venv.step(actions)[3])
 

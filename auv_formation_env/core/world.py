@@ -13,6 +13,8 @@ step mixes worlds. :meth:`reset_worlds` restarts some worlds while the others go
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -54,8 +56,24 @@ class StepResult:
 
 
 #: Most memory the worlds of one batch may hold together (bytes, estimated by
-#: :func:`world_bytes`): the upper bound on ``batch``.
+#: :func:`world_bytes`): the upper bound on ``batch``, unless ``$AUV_FORMATION_BATCH_GIB`` sets
+#: another (GiB; for a machine with more memory).
 BATCH_MEMORY_LIMIT = 16 * 2**30
+
+
+def batch_memory_limit() -> int:
+    """:data:`BATCH_MEMORY_LIMIT`, or ``$AUV_FORMATION_BATCH_GIB`` GiB when it is set."""
+    text = os.environ.get("AUV_FORMATION_BATCH_GIB", "").strip()
+    if not text:
+        return BATCH_MEMORY_LIMIT
+    try:
+        gib = float(text)
+    except ValueError:
+        gib = -1.0
+    if not (math.isfinite(gib) and gib > 0):
+        raise InputError(f"AUV_FORMATION_BATCH_GIB: got {text!r}; allowed: a positive number "
+                         "of GiB")
+    return int(gib * 2**30)
 
 
 def world_bytes(scenario: Scenario) -> int:
@@ -97,12 +115,14 @@ class BatchedWorld:
         self.backend = resolve_backend(backend)
         self.conditions = self._check_conditions(scenario, batch, conditions)
         per_world = max(world_bytes(v) for v in {id(v): v for v in self.conditions}.values())
-        if batch * per_world > BATCH_MEMORY_LIMIT:
+        limit = batch_memory_limit()
+        if batch * per_world > limit:
             raise InputError(
                 f"batch (n_envs): got {batch}: a world of this scenario holds about "
                 f"{per_world / 2**20:.3g} MiB (its channel history and step arrays), "
                 f"{batch * per_world / 2**30:.3g} GiB in all; allowed: at most "
-                f"{BATCH_MEMORY_LIMIT // per_world} worlds ({BATCH_MEMORY_LIMIT / 2**30:g} GiB)")
+                f"{limit // per_world} worlds ({limit / 2**30:g} GiB; "
+                "$AUV_FORMATION_BATCH_GIB sets another bound)")
         self.lead_agent = scenario.leader == "agent"
         self.n_agents = scenario.n_followers + int(self.lead_agent)
         # Agent a is graph node a + 1 (followers) or a (when the leader is agent 0).

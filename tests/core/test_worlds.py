@@ -217,3 +217,23 @@ def test_batch_is_bounded_by_the_memory_its_worlds_hold():
     assert world_bytes(slow) > world_bytes(scenario)
     with pytest.raises(InputError, match="batch"):
         BatchedWorld(slow, batch=BATCH_MEMORY_LIMIT // world_bytes(slow) + 1)
+
+
+def test_the_batch_bound_can_be_raised_for_a_bigger_machine(monkeypatch):
+    from auv_formation_env.core.world import BATCH_MEMORY_LIMIT, world_bytes
+    from auv_formation_env.validation import InputError
+
+    scenario = get_scenario("paper-homogeneous", delay={"kind": "constant", "tau": 500.0},
+                            duration=600.0)
+    most = BATCH_MEMORY_LIMIT // world_bytes(scenario)
+    monkeypatch.setenv("AUV_FORMATION_BATCH_GIB", "0.00390625")  # 4 MiB: not one such world
+    with pytest.raises(InputError, match=r"at most 0 worlds \(0.00390625 GiB"):
+        BatchedWorld(scenario, batch=1)
+    monkeypatch.setenv("AUV_FORMATION_BATCH_GIB", "many")
+    with pytest.raises(InputError, match="AUV_FORMATION_BATCH_GIB: got 'many'"):
+        BatchedWorld(scenario, batch=1)
+    monkeypatch.setenv("AUV_FORMATION_BATCH_GIB", "32")
+    twice = 32 * 2**30 // world_bytes(scenario)
+    assert twice >= 2 * most
+    with pytest.raises(InputError, match=rf"at most {twice} worlds \(32 GiB"):
+        BatchedWorld(scenario, batch=twice + 1)

@@ -46,9 +46,9 @@ def _vmas_case(n: int, worlds: int) -> Callable[[int], None] | None:
     try:
         import torch
         import vmas
-    except ImportError:
+    except Exception:  # not installed, or its old gym broken: the row says it is missing
         return None
-    torch.set_num_threads(1)
+    torch.set_num_threads(1)  # one thread, as every case here (the process keeps it)
     env = vmas.make_env("simple_spread", num_envs=worlds, device="cpu", continuous_actions=True,
                         n_agents=n, seed=0)
     env.reset()
@@ -115,7 +115,8 @@ def cases(quick: bool = False) -> list[dict]:
     hybrid = 200 if quick else 1000  # kinematic followers, clusters of 50 (benchmarks.env)
     rows = [
         ("mpe2 simple_spread N=10", 10, 60, lambda: _mpe2_case(10)),
-        ("vmas simple_spread N=10, 1024 worlds", 10 * (64 if quick else 1024), 5 if quick else 20,
+        (f"vmas simple_spread N=10, {64 if quick else 1024} worlds", 10 * (64 if quick else 1024),
+         5 if quick else 20,
          lambda: _vmas_case(10, 64 if quick else 1024)),
         ("ParallelEnv 6-DoF REMUS 100 N=10 (numba)", 10, 300,
          lambda: _parallel_case("fossen6dof", 10, "numba")),
