@@ -6,11 +6,27 @@ as is, then runs the API and determinism modules again with ``AUV_FORMATION_BACK
 """
 
 import os
+import signal
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("AUV_FORMATION_BACKEND", "numpy")
+
+
+@pytest.fixture(autouse=True)
+def _sigint_handler_left_as_found():
+    """Every test leaves the process's Ctrl-C handler as it found it: a handler changed here
+    would be every later test's, and an ignored SIGINT is inherited by every process started
+    after it. Whatever the suite started with is kept (a background job of a non-interactive
+    shell starts with SIGINT ignored, and Python keeps it so); only a change is an error."""
+    before = signal.getsignal(signal.SIGINT)
+    yield
+    after = signal.getsignal(signal.SIGINT)
+    if after != before:
+        signal.signal(signal.SIGINT, before)  # so the tests after this one run as they would
+        pytest.fail(f"the test left the SIGINT handler changed: {before!r} -> {after!r}",
+                    pytrace=False)
 
 
 @pytest.fixture

@@ -354,6 +354,35 @@ def test_the_shipped_model_is_refused_on_a_scenario_with_other_slots(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_a_ray_task_run_in_this_process_puts_the_ctrl_c_handler_back(monkeypatch):
+    """Ray may run a task in the calling process: the worker set-up ignores Ctrl-C there, and the
+    task puts the caller's handler back afterwards, whatever it was (else the user's Ctrl-C would
+    be ignored from then on, and so would it be in every process started later)."""
+    sweep = Sweep(scenarios=HOMOGENEOUS, policies=("zero",), delays=(0.0,),
+                  topologies=("paper",), seeds=(0, 1), duration=1.0)
+    (unit,) = runner.units(sweep.jobs())
+    monkeypatch.setenv("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1"))
+    try:
+        import torch
+
+        threads = torch.get_num_threads()  # the worker set-up makes it 1: put back below
+    except ImportError:
+        torch = None
+
+    def handler(signum, frame):
+        raise AssertionError("not called")
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        rows = runner._unit_in_worker(unit, sweep.duration, sweep.overrides)
+        assert signal.getsignal(signal.SIGINT) is handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if torch is not None:
+            torch.set_num_threads(threads)
+    assert rows == run_unit(unit, sweep.duration, sweep.overrides)
+
+
 @pytest.mark.slow
 def test_ctrl_c_prints_one_line_and_resume_continues(tmp_path):
     # Six 6-DoF units of 300 steps (about a second each), polled every 5 ms, so the interrupt
