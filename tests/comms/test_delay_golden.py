@@ -32,6 +32,9 @@ import auv_formation_env as afe
 from auv_formation_env.analysis import delay_margin, exact_margin_sweep, margins
 from auv_formation_env.app.policies import resolve_policy
 
+# One worker runs the whole module: its module-scoped fixture `golden` is built once.
+pytestmark = pytest.mark.xdist_group("test_delay_golden")
+
 #: The paper's §4 graph as printed: node 0 the leader, a_ij > 0 when i hears j.
 PAPER = np.array([[0, 1, 1, 0, 0],
                   [1, 0, 0, 1, 1],

@@ -13,6 +13,9 @@ from auv_formation_env.dynamics.integrate import rk4_step
 from auv_formation_env.dynamics.maneuver import STEP_TESTS, step_response, step_responses
 from auv_formation_env.dynamics.vehicles import REMUS100, REMUS600_SCALED
 
+# One worker runs the whole module: its module-scoped fixture `responses` is built once.
+pytestmark = pytest.mark.xdist_group("test_autopilot")
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("spec", [REMUS100, REMUS600_SCALED], ids=lambda s: s.name)

@@ -8,6 +8,9 @@ pytest.importorskip("stable_baselines3")
 
 from auv_formation_env.task.observation import ObservationLayout
 
+# One worker runs the whole module: its module-scoped fixture `trained_k4` is built once.
+pytestmark = pytest.mark.xdist_group("test_learning")
+
 
 @pytest.fixture(scope="module")
 def trained_k4(tmp_path_factory):
