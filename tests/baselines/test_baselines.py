@@ -332,13 +332,24 @@ def test_composed_velocity_level_forms_the_formation(preset, name, tau, after_s,
     assert errors[int(after_s / dt):].max() < limit_m
 
 
+@pytest.fixture(scope="module")
+def remus_hybrid_at_acceleration_level():
+    """The predictor on remus-hybrid for 120 s at the acceleration level, the run both composed
+    levels are held to (built once for the two; read-only)."""
+    errors, dt = resolved_errors("remus-hybrid", "predictor", duration=120.0)
+    errors.flags.writeable = False
+    return errors, dt
+
+
 @pytest.mark.slow
+@pytest.mark.xdist_group("remus_hybrid_at_acceleration_level")  # one worker builds the fixture
 @pytest.mark.parametrize("level", ["velocity", "actuator"])
-def test_remus_hybrid_composed_at_the_velocity_and_actuator_levels(level):
+def test_remus_hybrid_composed_at_the_velocity_and_actuator_levels(
+        level, remus_hybrid_at_acceleration_level):
     """The same law through the environment's set-point map and autopilot, run policy-side
     from the observation: within 1.5 m from 60 s on, and within 5 cm of the acceleration-level
     run throughout."""
-    reference, dt = resolved_errors("remus-hybrid", "predictor", duration=120.0)
+    reference, dt = remus_hybrid_at_acceleration_level
     errors, _ = resolved_errors("remus-hybrid", "predictor", duration=120.0, action_level=level)
     assert errors[int(60 / dt):].max() < 1.5
     assert np.abs(errors - reference).max() < 0.05
