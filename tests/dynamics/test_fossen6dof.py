@@ -169,7 +169,9 @@ def test_cross_flow_integrals_match_quadrature(rng):
 def test_neutral_vehicle_at_rest_stays_at_rest():
     params = f.Fossen6DofParams.from_specs([REMUS100, REMUS600_SCALED])
     start = f.initial_state((1, 2), position=(3.0, -2.0, 10.0))
-    end = simulate(start, np.zeros((1, 2, 3)), params, duration=120.0)
+    # 20 s: a net force of 1e-9 of the weight moves it by some 6e-8 m by then, 6e4 times the
+    # tolerance (a longer run only integrates the same zero derivative further).
+    end = simulate(start, np.zeros((1, 2, 3)), params, duration=20.0)
     np.testing.assert_allclose(end, start, atol=1e-12)
 
 
@@ -211,11 +213,12 @@ def test_roll_oscillation_matches_the_linearisation():
     params = f.Fossen6DofParams.from_specs([REMUS100])
     state = f.initial_state((1, 1), euler=(np.radians(2.0), 0.0, 0.0))
     dt, roll = 0.01, []
-    for _ in range(3000):
+    for _ in range(600):  # 6 s: the first six zero crossings (2.5 periods) are within 3 s
         state = rk4_step(f.derivative, state, np.zeros((1, 1, 3)), params, dt, 1, f.normalise)
         roll.append(f.euler_angles(state)[0, 0, 0])
     roll = np.array(roll)
     crossings = np.nonzero(np.diff(np.sign(roll)) != 0)[0]
+    assert len(crossings) >= 7
     t = dt * (crossings + 1 - roll[crossings + 1] / (roll[crossings + 1] - roll[crossings]))
     period = 2 * np.mean(np.diff(t[:6]))
     assert 2 * np.pi / period == pytest.approx(omega_d, rel=0.01)
