@@ -15,20 +15,32 @@ SMALL = ["--scenarios", "paper-homogeneous", "--policies", "paper-consensus", "p
          "--topologies", "paper", "--seeds", "3", "--duration", "4", "--no-progress"]
 
 
-def test_same_seeds_give_the_same_csv_and_a_report(tmp_path, capsys):
-    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "a")]) == 0
+#: The tests that compare a run of SMALL with its default run share that run (one worker).
+SHARES_SMALL = pytest.mark.xdist_group("small_sweep")
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """SMALL run once as given (the default workers): the folder, which the tests only read."""
+    out = tmp_path_factory.mktemp("small") / "sweep"
+    assert main(["evaluate", *SMALL, "--out", str(out)]) == 0
+    return out
+
+
+@SHARES_SMALL
+def test_same_seeds_give_the_same_csv_and_a_report(small, tmp_path, capsys):
     assert main(["evaluate", *SMALL, "--out", str(tmp_path / "b"), "--workers", "1"]) == 0
-    a = (tmp_path / "a" / "episodes.csv").read_bytes()
+    a = (small / "episodes.csv").read_bytes()
     assert a == (tmp_path / "b" / "episodes.csv").read_bytes()
     assert len(a.decode().splitlines()) == 1 + 3 * 2 * 3
-    report = (tmp_path / "a" / "report.md").read_text()
+    report = (small / "report.md").read_text()
     assert "predictor" in report and "Exact delay margins" in report
-    assert (tmp_path / "a" / "robustness.png").stat().st_size > 0
+    assert (small / "robustness.png").stat().st_size > 0
 
 
-def test_a_killed_sweep_resumes_to_the_same_rows(tmp_path, capsys):
-    reference = tmp_path / "reference"
-    assert main(["evaluate", *SMALL, "--out", str(reference)]) == 0
+@SHARES_SMALL
+def test_a_killed_sweep_resumes_to_the_same_rows(small, tmp_path, capsys):
+    reference = small
     target = tmp_path / "killed"
     args = [sys.executable, "-m", "auv_formation_env.app.cli", "evaluate", *SMALL, "--workers", "1",
             "--out", str(target)]
@@ -89,12 +101,12 @@ def test_non_writable_output_folder(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_ray_backend_gives_the_same_csv_as_processes(tmp_path, capsys):
+@SHARES_SMALL
+def test_ray_backend_gives_the_same_csv_as_processes(small, tmp_path, capsys):
     pytest.importorskip("ray")
-    assert main(["evaluate", *SMALL, "--out", str(tmp_path / "proc")]) == 0
     assert main(["evaluate", *SMALL, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
     assert (tmp_path / "ray" / "episodes.csv").read_bytes() == \
-        (tmp_path / "proc" / "episodes.csv").read_bytes()
+        (small / "episodes.csv").read_bytes()
 
 
 def test_random_delay_setting_keeps_the_scenarios_own_models(tmp_path, capsys):
