@@ -14,6 +14,17 @@ import pytest
 os.environ.setdefault("AUV_FORMATION_BACKEND", "numpy")
 
 
+KERNELS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (see pyproject's addopts), tests/kernels/ runs on one worker: on a
+    fresh clone its numba kernels compile there once rather than on each worker."""
+    for item in items:
+        if str(item.path).startswith(KERNELS + os.sep):
+            item.add_marker(pytest.mark.xdist_group("numba_kernels"))
+
+
 @pytest.fixture(autouse=True)
 def _sigint_handler_left_as_found():
     """Every test leaves the process's Ctrl-C handler as it found it: a handler changed here
