@@ -199,7 +199,6 @@ def test_sign_conventions():
     assert end[0, 1, S.index("z")] > 3.0  # ... and it dives
 
 
-@pytest.mark.slow
 def test_roll_oscillation_matches_the_linearisation():
     """Small roll at rest: the coupled sway-roll linearisation predicts the damped frequency."""
     c = derive_coefficients(REMUS100)
