@@ -25,6 +25,9 @@ from .task.reward import TERMS, reward_terms, step_metrics
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
 
+#: An action the dict did not hold (``dict.get``'s default in the action check).
+_MISSING = object()
+
 #: Values of ``infos[agent]["ended_by"]``: an index into this tuple (0 while the episode runs).
 ENDINGS = ("running", "horizon", "collision", "left_region")
 
@@ -170,11 +173,9 @@ class AUVFormationEnv(ParallelEnv):
             raise InputError(f"actions: got {type(actions).__name__}; allowed: a dict from "
                              f"agent name to an array of 3 numbers ({', '.join(self.agents)})")
         agents = self.agents
-        try:
-            values = [actions[a] for a in agents]
-        except KeyError:
-            values = None
-        if values is None or len(actions) != len(agents):
+        # .get, not [ ]: a defaultdict would fill in (and insert) what is missing
+        values = [actions.get(a, _MISSING) for a in agents]
+        if len(actions) != len(agents) or any(v is _MISSING for v in values):
             known = set(agents)
             unknown = [a for a in actions if a not in known]
             if unknown:
@@ -220,7 +221,10 @@ class AUVFormationEnv(ParallelEnv):
 
     @property
     def snapshot(self):
-        """The true state of the world now (a :class:`~.core.physics.Snapshot` of batch one)."""
+        """The true state of the world now (a :class:`~.core.physics.Snapshot` of batch one).
+
+        Valid until the next step or reset: on the numba backend it is the same object, updated
+        in place, every step; keep ``snapshot.copy()`` to keep it."""
         return self.world.snapshot
 
     def _frame(self) -> dict:

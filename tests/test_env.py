@@ -174,6 +174,58 @@ def test_infos_carry_reward_terms_that_sum_to_the_reward():
         assert info["formation_error"] >= 0 and info["min_separation"] > 0
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_each_reward_info_is_its_own_term(backend):
+    """Every reward_<term> and metric in the infos is that term of that agent, computed apart
+    by the reference's functions from the snapshot (a swap of two terms goes red)."""
+    pytest.importorskip("numba")
+    from auv_formation_env.task.reward import TERMS, reward_terms, step_metrics
+
+    env = afe.parallel_env("paper-homogeneous", backend=backend, collision_distance=6.0,
+                           terminate_on_collision=False)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    s = env.scenario
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, (len(env.agents), 3))
+        infos = env.step(dict(zip(env.agents, actions, strict=True)))[-1]
+        metrics = step_metrics(env.snapshot, env.world.agent_nodes)
+        _, terms = reward_terms(metrics, actions[None], s.rewards, s.collision_distance,
+                                s.near_miss_distance, s.success_threshold)
+        for i, agent in enumerate(env.agents):
+            for t in TERMS:
+                assert infos[agent][f"reward_{t}"] == terms[t][0, i], (agent, t)
+            assert infos[agent]["formation_error"] == metrics.formation_error[0, i]
+            assert infos[agent]["min_separation"] == metrics.min_separation[0, i]
+
+
+def test_a_defaultdict_of_actions_is_not_filled_in():
+    from collections import defaultdict
+
+    env = afe.parallel_env("paper-homogeneous")
+    env.reset(seed=0)
+    actions = defaultdict(lambda: np.zeros(3), {env.agents[0]: np.zeros(3)})
+    with pytest.raises(ValueError, match="missing for follower_1"):
+        env.step(actions)
+    assert list(actions) == [env.agents[0]]  # the caller's dict is left as it was
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_copied_snapshot_is_kept_while_the_live_one_moves_on(backend):
+    pytest.importorskip("numba")
+    env = afe.parallel_env("paper-homogeneous", backend=backend)
+    env.reset(seed=0)
+    env.step({a: np.ones(3) for a in env.agents})
+    kept = env.snapshot.copy()
+    frozen = {k: np.array(v, copy=True) for k, v in vars(kept).items() if k != "channel"}
+    content = kept.channel.content.copy()
+    env.step({a: -np.ones(3) for a in env.agents})
+    for name, value in frozen.items():
+        np.testing.assert_array_equal(getattr(kept, name), value, err_msg=name)
+    np.testing.assert_array_equal(kept.channel.content, content)
+    assert not np.array_equal(env.snapshot.agent_position, kept.agent_position)
+
+
 def test_info_keys_are_every_term_then_the_metrics_at_reset_and_at_every_step():
     from auv_formation_env.task.reward import TERMS
 

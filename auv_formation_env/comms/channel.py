@@ -36,7 +36,7 @@ over links, vehicles or worlds in Python.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import ClassVar
 
 import numpy as np
@@ -137,6 +137,10 @@ class ChannelView:
     age: np.ndarray
     valid: np.ndarray
     now: np.ndarray
+
+    def copy(self) -> ChannelView:
+        """A copy that later steps leave alone (writable arrays)."""
+        return ChannelView(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
 
 class Channel:

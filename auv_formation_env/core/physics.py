@@ -8,7 +8,7 @@ virtual leader on its path, link weights, the channel) and returns one frozen
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -28,7 +28,8 @@ class Snapshot:
     """The true state of every world after a step; per-agent arrays are ``(worlds, agents, ...)``,
     per-node ``(worlds, nodes, ...)`` (node 0 is the leader), per-link ``(worlds, links)``.
 
-    Arrays are shared with the physics: read them, do not keep them past the next step.
+    Arrays are shared with the physics: read them, do not keep them past the next step (on the
+    numba backend the snapshot itself is one object updated in place); :meth:`copy` keeps one.
     """
 
     time: np.ndarray  # (worlds,) s
@@ -47,6 +48,10 @@ class Snapshot:
     link_senders: np.ndarray
     link_weights: np.ndarray  # now (true; for rewards and metrics, never observations)
     channel: ChannelView
+
+    def copy(self) -> Snapshot:
+        """A copy that later steps and resets leave alone."""
+        return Snapshot(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
 _POSITION, _VELOCITY = POSITION_VELOCITY.slice("position"), POSITION_VELOCITY.slice("velocity")
 #: One row of :class:`ReferenceTable`: the path's displacement, velocity and acceleration (NED)

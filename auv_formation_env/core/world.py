@@ -231,6 +231,8 @@ class BatchedWorld:
 
     @property
     def snapshot(self) -> Snapshot:
+        """The worlds' true state now; valid until the next step or reset (on numba one object
+        updated in place): keep ``snapshot.copy()``."""
         if self.physics.snapshot is None:
             raise RuntimeError("snapshot read before reset()")
         return self.physics.snapshot

@@ -117,6 +117,8 @@ def nearest_grid(node_position, agent_nodes, out):
             low, high = np.inf, -np.inf
             for i in range(nodes):
                 v = node_position[b, i, d]
+                if not abs(v) < np.inf:  # NaN or inf: no grid (and the k-d tree refuses too)
+                    raise ValueError("node positions must be finite for the nearest distances")
                 low, high = min(low, v), max(high, v)
             lo[d], span[d] = low, high - low
         # The two widest axes carry the grid; the third only enters the distances.

@@ -51,3 +51,51 @@ def test_hybrid_world_matches_the_reference():
         for name in ("observation", "reward", "min_separation", "formation_error", "collision",
                      "terminated", "truncated", "block"):
             np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_grid_search_refuses_non_finite_positions_as_the_k_d_tree_does(bad):
+    positions = np.random.default_rng(0).normal(0, 50, (1, 80, 3))
+    positions[0, 40, 1] = bad
+    with pytest.raises(ValueError, match="finite"):
+        nearest_grid(positions, np.arange(1, 80), np.empty((1, 79)))
+
+
+def _both(scenario, batch=16):
+    worlds = [BatchedWorld(scenario, batch=batch, backend=b) for b in ("numpy", "numba")]
+    for w in worlds:
+        w.reset(11)
+    return worlds
+
+
+def _same(ref, got):
+    for name in ("terminated", "truncated", "collision", "block"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), name)
+    np.testing.assert_array_equal(got.ended_by, ref.ended_by)
+
+
+def test_termination_rules_match_the_reference_at_the_edges():
+    """Collisions counted but not ending the episode (terminate_on_collision=False), collisions
+    that end it, and worlds that leave the region on the horizon's own step (terminated, not
+    truncated): the flags and ended_by on numba are the reference's."""
+    rng = np.random.default_rng(2)
+    for terminate in (False, True):
+        scenario = get_scenario("paper-homogeneous", duration=1.0, collision_distance=8.0,
+                                region_radius=1e6, terminate_on_collision=terminate)
+        worlds, seen = _both(scenario), set()
+        for _ in range(20):
+            actions = rng.uniform(-1, 1, (16, worlds[0].n_agents, 3))
+            ref, got = (w.step(actions) for w in worlds)
+            _same(ref, got)
+            seen |= set(ref.ended_by)
+            assert (ref.collision.any(axis=1) <= ref.terminated).all() or not terminate
+        assert ("collision" in seen) == terminate and "horizon" in seen
+    # one step is the whole episode, and some worlds start beyond a 12 m region
+    scenario = get_scenario("paper-homogeneous", duration=0.05, region_radius=12.0)
+    worlds = _both(scenario)
+    ref, got = (w.step(np.zeros((16, w.n_agents, 3))) for w in worlds)
+    _same(ref, got)
+    lost = ref.ended_by == "left_region"
+    assert lost.any() and (~lost).any()
+    assert ref.terminated[lost].all() and not ref.truncated[lost].any()
+    assert ref.truncated[~lost].all()
