@@ -99,3 +99,22 @@ def test_termination_rules_match_the_reference_at_the_edges():
     assert lost.any() and (~lost).any()
     assert ref.terminated[lost].all() and not ref.truncated[lost].any()
     assert ref.truncated[~lost].all()
+
+
+def test_links_growing_at_a_later_reset_keep_the_backends_equal():
+    """A later episode with more links than the first grows the link table (and the numba
+    channel's and physics' buffers made for the first one): the steps stay the reference's."""
+    scenario = get_scenario("random-topology", duration=0.5)
+    worlds = [BatchedWorld(scenario, batch=1, backend=b) for b in ("numpy", "numba")]
+    rng = np.random.default_rng(4)
+    capacities = []
+    for seed in (0, 1, 2):  # seed 0 draws 8 links, seed 1 sixteen
+        first = [w.reset([seed]) for w in worlds]
+        np.testing.assert_array_equal(first[1], first[0])
+        capacities.append(worlds[1].physics.links.capacity)
+        for _ in range(6):
+            actions = rng.uniform(-1, 1, (1, worlds[0].n_agents, 3))
+            ref, got = (w.step(actions) for w in worlds)
+            np.testing.assert_array_equal(got.observation, ref.observation)
+            np.testing.assert_array_equal(got.block, ref.block)
+    assert capacities[0] < capacities[1]
