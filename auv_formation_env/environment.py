@@ -141,7 +141,7 @@ class AUVFormationEnv(ParallelEnv):
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
-        self._steps = steps = int(self.world.physics.ticks[0])
+        self._steps = steps = int(self.world.ticks[0])
         columns = result.block[INFO_ROWS, 0].tolist()
         infos = _infos(names, columns, result.collision[0].tolist(), steps)
         if terminated or truncated:

@@ -53,6 +53,7 @@ class Snapshot:
         """A copy that later steps and resets leave alone."""
         return Snapshot(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
+
 _POSITION, _VELOCITY = POSITION_VELOCITY.slice("position"), POSITION_VELOCITY.slice("velocity")
 #: One row of :class:`ReferenceTable`: the path's displacement, velocity and acceleration (NED)
 #: and its heading atan2(v_east, v_north).

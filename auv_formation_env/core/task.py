@@ -27,6 +27,7 @@ BLOCK_ROWS = (*TERMS, "formation_error", "neighbour_error", "velocity_error", "m
 #: the nearest distance (one gather and one ``tolist`` give the API layer all of them).
 INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
                       BLOCK_ROWS.index("min_separation")])
+_DISTANCE_TO_LEADER = BLOCK_ROWS.index("distance_to_leader")
 
 
 @dataclass(frozen=True)
@@ -102,8 +103,7 @@ class Task:
         reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
                                      s.near_miss_distance, s.success_threshold)
         collision = metrics.min_separation < s.collision_distance
-        lost = (metrics.distance_to_leader > s.region_radius).any(axis=1)
-        collided = collision.any(axis=1) & s.terminate_on_collision
+        lost, collided = self._lost_and_collided(metrics.distance_to_leader, collision)
         terminated = lost | collided
         truncated = (snapshot.ticks >= s.max_steps) & ~terminated
         ended_by = self._ended_by(terminated, truncated, lost, collided)
@@ -127,11 +127,16 @@ class Task:
             self._settings, block, collision, terminated, truncated)
         ended_by = self._running
         if ended:
-            lost = (block[BLOCK_ROWS.index("distance_to_leader")]
-                    > self.scenario.region_radius).any(axis=1)
-            collided = collision.any(axis=1) & self.scenario.terminate_on_collision
-            ended_by = self._ended_by(terminated, truncated, lost, collided)
+            ended_by = self._ended_by(terminated, truncated, *self._lost_and_collided(
+                block[_DISTANCE_TO_LEADER], collision))
         return Outcome(block[-1], collision, terminated, truncated, ended_by, block)
+
+    def _lost_and_collided(self, distance_to_leader, collision) -> tuple:
+        """Per world: a vehicle left the region; a collision ends the episode (the compiled
+        outcome applies the same rule in :func:`~..kernels.metrics.outcome`)."""
+        s = self.scenario
+        lost = (distance_to_leader > s.region_radius).any(axis=1)
+        return lost, collision.any(axis=1) & s.terminate_on_collision
 
     def _ended_by(self, terminated, truncated, lost, collided) -> np.ndarray:
         """How each world's episode ended; only made when one did (object arrays are slow)."""

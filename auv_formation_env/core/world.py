@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.backend import resolve_backend
+from ..task.observation import ObservationLayout
 from ..task.scenario import Scenario, scenario_to_dict
 from ..validation import InputError
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
@@ -81,7 +82,7 @@ def world_bytes(scenario: Scenario) -> int:
     and its per-step arrays (state, observations and the buffers around them, about four float64
     copies of an observation-sized row per agent)."""
     agents = scenario.n_followers + int(scenario.leader == "agent")
-    row = 19 + 22 * scenario.neighbour_slots + 64
+    row = ObservationLayout(scenario.neighbour_slots).size + 64
     return scenario.channel_bytes + agents * row * 8 * 4
 
 

@@ -16,31 +16,26 @@ BOUND = {"exp": 1, "atan2": 2, "asin": 3}
 
 
 @njit(error_model="numpy")
-def _ours(kind, y, x, out):
+def _fill(kind, y, x, ours, libm):
     for k in range(x.shape[0]):
         if kind == 0:
-            out[k] = vmath.exp(x[k])
+            ours[k], libm[k] = vmath.exp(x[k]), math.exp(x[k])
         elif kind == 1:
-            out[k] = vmath.atan2(y[k], x[k])
+            ours[k], libm[k] = vmath.atan2(y[k], x[k]), math.atan2(y[k], x[k])
         else:
-            out[k] = vmath.asin(x[k])
+            ours[k], libm[k] = vmath.asin(x[k]), math.asin(x[k])
 
 
-@njit(error_model="numpy")
-def _libm(kind, y, x, out):
-    for k in range(x.shape[0]):
-        if kind == 0:
-            out[k] = math.exp(x[k])
-        elif kind == 1:
-            out[k] = math.atan2(y[k], x[k])
-        else:
-            out[k] = math.asin(x[k])
+def evaluate(kind, y, x):
+    """Ours and libm's, for exp (kind 0, of x), atan2 (1, of y and x) or asin (2, of x)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ours, libm = np.empty_like(x), np.empty_like(x)
+    _fill(kind, y, x, ours, libm)
+    return ours, libm
 
 
 def ulp_error(kind, y, x):
-    ours, libm = np.empty_like(x), np.empty_like(x)
-    _ours(kind, y, x, ours)
-    _libm(kind, y, x, libm)
+    ours, libm = evaluate(kind, y, x)
     assert np.array_equal(np.isfinite(ours), np.isfinite(libm))
     normal = np.abs(libm) >= np.finfo(float).tiny  # subnormal results: judged absolutely below
     assert np.all(np.abs(ours - libm)[~normal] <= 2 * np.finfo(float).smallest_subnormal)
@@ -81,18 +76,12 @@ def test_special_values_follow_c99():
     values = (0.0, -0.0, 1.0, -1.0, 1e-310, -1e-310)
     for y in values:
         for x in values:
-            ours, libm = np.empty(1), np.empty(1)
-            _ours(1, np.array([y]), np.array([x]), ours)
-            _libm(1, np.array([y]), np.array([x]), libm)
-            assert ours[0] == libm[0] and math.copysign(1, ours[0]) == math.copysign(1, libm[0])
-    out = np.empty(3)
-    _ours(0, out, np.array([np.nan, np.inf, -np.inf]), out)
-    assert np.isnan(out[0]) and out[1] == np.inf and out[2] == 0.0
-    for y, x in ((np.nan, 1.0), (1.0, np.nan)):
-        _ours(1, np.array([y]), np.array([x]), out[:1])
-        assert np.isnan(out[0])
-    _ours(2, out, np.array([np.nan]), out[:1])
-    assert np.isnan(out[0])
+            (ours,), (libm,) = evaluate(1, [y], [x])
+            assert ours == libm and math.copysign(1, ours) == math.copysign(1, libm)
+    ours, _ = evaluate(0, [0.0] * 3, [np.nan, np.inf, -np.inf])
+    assert np.isnan(ours[0]) and ours[1] == np.inf and ours[2] == 0.0
+    assert np.isnan(evaluate(1, [np.nan, 1.0], [1.0, np.nan])[0]).all()
+    assert np.isnan(evaluate(2, [np.nan], [np.nan])[0]).all()
 
 
 def test_the_6dof_lane_loops_are_vectorised():
