@@ -85,7 +85,7 @@ class AUVFormationEnv(ParallelEnv):
         self._renderer = None  # visual.render.Renderer, made on the first frame
         self.record = bool(record) or render_mode is not None
         self.scenario = get_scenario(scenario, **overrides)
-        self.metadata = {**self.metadata, "name": _env_name(self.scenario)}
+        self.metadata = {**self.metadata, "name": env_name(self.scenario)}
         self.world = BatchedWorld(self.scenario, batch=1, backend=backend)
         self.layout = self.world.layout
         followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
@@ -258,10 +258,11 @@ class AUVFormationEnv(ParallelEnv):
             self._renderer = None
 
 
-def _env_name(scenario: Scenario) -> str:
-    """PettingZoo-style versioned name, one per preset (``auv_formation_paper_homogeneous_v1``)."""
+def env_name(scenario: Scenario, version: int = 1) -> str:
+    """PettingZoo-style versioned name, one per preset and version
+    (``auv_formation_paper_homogeneous_v1``; the unversioned constructor's is v1's)."""
     stem = "".join(c if c.isalnum() else "_" for c in (scenario.name or "custom")).lower()
-    return f"auv_formation_{stem}_v1"
+    return f"auv_formation_{stem}_v{version}"
 
 
 def parallel_env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any) -> AUVFormationEnv:
@@ -283,10 +284,11 @@ def _infos(names: list[str], columns: list[list], collision: list[bool], steps: 
     return dict(zip(names, [
         {"reward_formation_leader": t0, "reward_formation_neighbours": t1,
          "reward_velocity_consensus": t2, "reward_control_effort": t3, "reward_near_miss": t4,
-         "reward_collision": t5, "reward_success": t6, "formation_error": error,
+         "reward_collision": t5, "reward_success": t6, "reward_formation_progress": t7,
+         "reward_action_rate": t8, "formation_error": error,
          "min_separation": separation, "collision": hit, "steps": steps,
          "ended_by": 0,  # an index into ENDINGS: still running
          "end_time": -1.0,  # s; -1 while the episode runs
          "collision_pair": [-1, -1]}
-        for t0, t1, t2, t3, t4, t5, t6, error, separation, hit
+        for t0, t1, t2, t3, t4, t5, t6, t7, t8, error, separation, hit
         in zip(*columns, collision, strict=True)], strict=True))

@@ -12,7 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..task.observation import ObservationLayout, SlotMap, as_float32, build_observation
-from ..task.reward import PAIRWISE_LIMIT, TERMS, StepMetrics, reward_terms, step_metrics
+from ..task.reward import (
+    PAIRWISE_LIMIT,
+    STATEFUL_TERMS,
+    TERMS,
+    StepMetrics,
+    action_rate_term,
+    formation_errors,
+    progress_term,
+    reward_terms,
+    step_metrics,
+)
 from ..task.scenario import Scenario
 from ..validation import InputError
 from .episode import EpisodeSetup
@@ -28,6 +38,12 @@ BLOCK_ROWS = (*TERMS, "formation_error", "neighbour_error", "velocity_error", "m
 INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
                       BLOCK_ROWS.index("min_separation")])
 _DISTANCE_TO_LEADER = BLOCK_ROWS.index("distance_to_leader")
+_FORMATION_ERROR = BLOCK_ROWS.index("formation_error")
+#: The compiled outcome's rows: the stateless terms, then the metrics (the stateful terms
+#: between them are added by the task, in TERMS order).
+_STATELESS = len(TERMS) - len(STATEFUL_TERMS)
+_PROGRESS, _ACTION_RATE = (TERMS.index(t) for t in STATEFUL_TERMS)
+_METRICS = slice(len(TERMS), len(BLOCK_ROWS) - 1)
 
 
 @dataclass(frozen=True)
@@ -41,7 +57,7 @@ class Outcome:
     terminated: np.ndarray  # (worlds,)
     truncated: np.ndarray  # (worlds,)
     ended_by: np.ndarray  # (worlds,) str: '' (running), horizon, collision or left_region
-    block: np.ndarray  # (13, worlds, agents), rows BLOCK_ROWS
+    block: np.ndarray  # (len(BLOCK_ROWS), worlds, agents), rows BLOCK_ROWS
 
     @property
     def terms(self) -> dict[str, np.ndarray]:
@@ -53,7 +69,11 @@ class Outcome:
 
 
 class Task:
-    """Slots, observation, reward and termination of ``worlds`` worlds."""
+    """Slots, observation, reward and termination of ``worlds`` worlds.
+
+    Its state is each world's slot map and, for the stateful reward terms
+    (:data:`~..task.reward.STATEFUL_TERMS`), the last step's formation error and action.
+    """
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
                  backend: str = "numpy", observation_dtype=np.float64):
@@ -69,7 +89,8 @@ class Task:
             from ..task import compiled
 
             self._compiled, self._kernel = compiled, metrics.outcome
-            self._weights = np.array([getattr(s.rewards, t) for t in TERMS], dtype=float)
+            self._weights = np.array([getattr(s.rewards, t) for t in TERMS[:_STATELESS]],
+                                     dtype=float)
             self._settings = np.array([s.collision_distance, s.near_miss_distance,
                                        s.success_threshold, s.region_radius,
                                        float(s.terminate_on_collision), s.max_steps,
@@ -77,14 +98,30 @@ class Task:
             self._agent_nodes = np.ascontiguousarray(agent_nodes, dtype=np.int64)
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
+        agents = len(agent_nodes)
+        self._previous_error = np.zeros((worlds, agents))
+        self._previous_actions = np.zeros((worlds, agents, 3))
+        self._has_previous = np.zeros(worlds, dtype=bool)
         # While no world has ended, every step's ended_by is this one read-only array.
         self._running = np.full(worlds, "", dtype=object)
         self._running.flags.writeable = False
 
-    def start(self, rows: np.ndarray, setups: list[EpisodeSetup]) -> None:
+    def start(self, rows: np.ndarray, setups: list[EpisodeSetup], snapshot) -> None:
+        """New episodes in ``rows``: their slot maps, and the stateful terms' memory from the
+        reset state (the progress term's first step measures from the initial error)."""
         for world, setup in zip(rows, setups, strict=True):
             self.slots.fill(int(world), setup.plan.receivers, setup.plan.senders,
                             self.agent_nodes)
+        self._previous_error = self._previous_error.copy()
+        self._previous_error[rows] = formation_errors(snapshot)[rows]
+        self._has_previous[rows] = False
+
+    def _remember(self, formation_error: np.ndarray, actions: np.ndarray) -> None:
+        """The step's formation error and action, for the next step's stateful terms (new
+        arrays: a block or action handed out may be changed by its holder)."""
+        self._previous_error = np.array(formation_error, dtype=float)
+        self._previous_actions = np.array(actions, dtype=float)
+        self._has_previous[:] = True
 
     def observe(self, snapshot) -> np.ndarray:
         """Observations ``(worlds, agents, size)`` in ``observation_dtype`` (float32 ones are
@@ -101,7 +138,10 @@ class Task:
         s = self.scenario
         metrics = step_metrics(snapshot, self.agent_nodes)
         reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
-                                     s.near_miss_distance, s.success_threshold)
+                                     s.near_miss_distance, s.success_threshold,
+                                     self._previous_error, self._previous_actions,
+                                     self._has_previous)
+        self._remember(metrics.formation_error, actions)
         collision = metrics.min_separation < s.collision_distance
         lost, collided = self._lost_and_collided(metrics.distance_to_leader, collision)
         terminated = lost | collided
@@ -116,7 +156,7 @@ class Task:
         """:meth:`outcome` in one compiled call (:func:`~..kernels.metrics.outcome`); the
         arrays are new each step (a step's result may be kept), the constants are not."""
         worlds, agents = self.worlds, len(self.agent_nodes)
-        block = np.empty((len(BLOCK_ROWS), worlds, agents))
+        block = np.zeros((len(BLOCK_ROWS), worlds, agents))
         collision = np.empty((worlds, agents), dtype=bool)
         terminated, truncated = np.empty(worlds, dtype=bool), np.empty(worlds, dtype=bool)
         ended = self._kernel(
@@ -124,12 +164,29 @@ class Task:
             snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
             snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
             snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions, self._weights,
-            self._settings, block, collision, terminated, truncated)
+            self._settings, block[:_STATELESS], block[_METRICS], block[-1], collision,
+            terminated, truncated)
+        self._add_stateful_terms(block, actions)
         ended_by = self._running
         if ended:
             ended_by = self._ended_by(terminated, truncated, *self._lost_and_collided(
                 block[_DISTANCE_TO_LEADER], collision))
         return Outcome(block[-1], collision, terminated, truncated, ended_by, block)
+
+    def _add_stateful_terms(self, block: np.ndarray, actions: np.ndarray) -> None:
+        """The stateful terms into ``block`` and its total, after the compiled stateless ones
+        and in the reference's order (so the sums are the reference's bit for bit); a term of
+        weight 0 is left at 0 (adding it would not change the total)."""
+        rewards = self.scenario.rewards
+        error = block[_FORMATION_ERROR]
+        if rewards.formation_progress != 0.0:
+            block[_PROGRESS] = progress_term(rewards, self._previous_error, error)
+            block[-1] += block[_PROGRESS]
+        if rewards.action_rate != 0.0:
+            block[_ACTION_RATE] = action_rate_term(rewards, self._previous_actions, actions,
+                                                   self._has_previous)
+            block[-1] += block[_ACTION_RATE]
+        self._remember(error, actions)
 
     def _lost_and_collided(self, distance_to_leader, collision) -> tuple:
         """Per world: a vehicle left the region; a collision ends the episode (the compiled

@@ -46,7 +46,7 @@ class StepResult:
     min_separation: np.ndarray
     collision: np.ndarray
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
-    #: ``(13, batch, agents)``: the reward terms, metrics and total reward as rows
+    #: ``(len(BLOCK_ROWS), batch, agents)``: the reward terms, metrics and total reward as rows
     #: (:data:`~.task.BLOCK_ROWS`), so that per-agent numbers leave in one conversion.
     block: np.ndarray
 
@@ -194,7 +194,7 @@ class BatchedWorld:
         for world, setup in zip(rows, setups, strict=True):
             self.episodes[int(world)] = setup
         snapshot = self.physics.start(rows, setups)
-        self.task.start(rows, setups)
+        self.task.start(rows, setups, snapshot)
         observation = self.task.observe(snapshot)
         if self._observation is None:
             self._observation = observation

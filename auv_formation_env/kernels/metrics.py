@@ -77,7 +77,9 @@ def step_metrics(node_position, node_offset, agent_position, agent_velocity, age
 @njit(cache=True, error_model="numpy")
 def reward_terms(metrics, actions, weights, collision_distance, near_miss_distance,
                  success_threshold, terms, total):
-    """``terms`` ``(7, worlds, agents)`` in ``reward_terms``' order, and their sum ``total``."""
+    """``terms`` ``(7, worlds, agents)``: the reference's seven stateless terms in its order
+    (:data:`~auv_formation_env.task.reward.TERMS`), and their sum ``total`` (the task adds the
+    stateful terms after, in the same order)."""
     worlds, agents = actions.shape[0], actions.shape[1]
     for b in range(worlds):
         for a in range(agents):
@@ -92,7 +94,7 @@ def reward_terms(metrics, actions, weights, collision_distance, near_miss_distan
             terms[5, b, a] = -weights[5] * (1.0 if sep < collision_distance else 0.0)
             terms[6, b, a] = weights[6] * (1.0 if metrics[0, b, a] < success_threshold else 0.0)
             acc = 0.0
-            for t in range(7):
+            for t in range(terms.shape[0]):
                 acc = acc + terms[t, b, a]
             total[b, a] = acc
 
@@ -184,11 +186,12 @@ def nearest_grid(node_position, agent_nodes, out):
 @njit(cache=True, error_model="numpy")
 def outcome(node_position, node_offset, agent_position, agent_velocity, agent_offset,
             reference_position, reference_velocity, receivers, senders, link_weights,
-            agent_nodes, ticks, actions, weights, settings, block, collision, terminated,
-            truncated):
-    """The task's whole reading of a step in one call: ``block`` ``(13, worlds, agents)`` gets
-    the seven reward terms (:func:`reward_terms`' order), the five metrics
-    (:func:`step_metrics`' order) and the total reward; then each agent's collision flag and
+            agent_nodes, ticks, actions, weights, settings, terms, metrics, total, collision,
+            terminated, truncated):
+    """The task's whole reading of a step in one call: ``terms`` ``(7, worlds, agents)`` gets
+    the seven stateless reward terms (:func:`reward_terms`' order), ``metrics``
+    ``(5, worlds, agents)`` the five metrics (:func:`step_metrics`' order) and ``total`` their
+    sum; then each agent's collision flag and
     each world's termination and truncation. ``settings``: collision distance, near-miss
     distance, success threshold, region radius, terminate on collision (0 or 1), max steps,
     the pairwise limit. Returns True if some world's episode ended."""
@@ -197,7 +200,6 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
     collision_distance, near_miss, success = settings[0], settings[1], settings[2]
     radius, stop_on_collision, max_steps = settings[3], settings[4] > 0, settings[5]
     pairwise = nodes <= settings[6]
-    metrics = block[7:12]
     step_metrics(node_position, node_offset, agent_position, agent_velocity, agent_offset,
                  reference_position, reference_velocity, receivers, senders, link_weights,
                  agent_nodes, pairwise, metrics)
@@ -205,8 +207,7 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
         metrics[3] = np.inf
     elif not pairwise:
         nearest_grid(node_position, agent_nodes, metrics[3])
-    reward_terms(metrics, actions, weights, collision_distance, near_miss, success, block[0:7],
-                 block[12])
+    reward_terms(metrics, actions, weights, collision_distance, near_miss, success, terms, total)
     ended = False
     for b in range(worlds):
         lost, collided = False, False

@@ -109,6 +109,14 @@ class RewardWeights:
         near_miss: per step while another vehicle is closer than near_miss_distance.
         collision: once, on a collision (closer than collision_distance).
         success: per step while the formation error is below success_threshold.
+        formation_progress: c of the potential Phi = -c e (e the formation error, m): the term
+            is gamma Phi(s') - Phi(s) = c (e - gamma e'), potential-based shaping (Ng, Harada &
+            Russell 1999), which leaves the optimal policy unchanged. c = 1 / (1 - gamma) makes
+            it pay, per step, what the level term ``formation_leader`` charges over the horizon.
+        action_rate: per squared change of the normalised action since the previous step (no
+            charge on an episode's first step), so a progress reward does not buy chatter.
+        progress_discount: gamma of ``formation_progress``; the pair (c, gamma) goes with the
+            learner's discount (PPO's ``gamma``), which it must equal for the property to hold.
     """
 
     formation_leader: float = 1.0
@@ -118,10 +126,16 @@ class RewardWeights:
     near_miss: float = 1.0
     collision: float = 100.0
     success: float = 0.0
+    formation_progress: float = 0.0
+    action_rate: float = 0.0
+    progress_discount: float = 0.99
 
     def __post_init__(self) -> None:
         for f in fields(self):
             nonneg("rewards", f.name, getattr(self, f.name))
+        if not 0.0 < self.progress_discount <= 1.0:
+            raise InputError(f"rewards.progress_discount: got {self.progress_discount!r}; "
+                             "allowed: a discount in (0, 1]")
 
 
 @dataclass(frozen=True)

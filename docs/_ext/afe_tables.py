@@ -305,7 +305,8 @@ class EnvironmentCard(PresetDirective):
         from auv_formation_env.envs import ENVIRONMENTS
 
         s = self.scenario
-        module = next(m for m, p in ENVIRONMENTS.items() if p == s.name)
+        module = max((m for m, (p, _) in ENVIRONMENTS.items() if p == s.name),
+                     key=lambda m: ENVIRONMENTS[m][1])
         env = afe.parallel_env(s.name)
         agent = env.possible_agents[0]
         agents = env.possible_agents
@@ -516,9 +517,8 @@ class VersionTable(PresetDirective):
     def build(self):
         envs = importlib.import_module("auv_formation_env.envs")
         environment = importlib.import_module("auv_formation_env.environment")
-        name = environment._env_name(self.scenario)
-        rows = [[code(module), str(envs.VERSION), code(name)]
-                for module, p in envs.ENVIRONMENTS.items() if p == self.arguments[0]]
+        rows = [[code(module), str(v), code(environment.env_name(self.scenario, v))]
+                for module, (p, v) in envs.ENVIRONMENTS.items() if p == self.arguments[0]]
         if not rows:
             raise ValueError("no registered versioned module")
         return [table(["module", "version", "metadata name"], rows, [4, 1, 4])]
