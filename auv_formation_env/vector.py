@@ -21,6 +21,11 @@ Sub-environment ``w * N + i`` is agent ``i`` of world ``w``. Semantics, followin
   into those). A caller that writes into an empty one writes into the dict that the earlier
   steps' lists hold too, since the last such write; from the next step on all of them are new.
 - :meth:`AUVFormationVecEnv.episode_conditions` gives each world's current seed and conditions.
+- ``stagger=True`` (for training) ends each world's first episode after a number of steps drawn
+  uniformly from 1 to the horizon (from the VecEnv's seed; ``TimeLimit.truncated``, ended by
+  ``horizon``), so the worlds' episode phases spread out and a rollout sees every part of an
+  episode, not one phase of all of them at once. Later episodes run their full length, and the
+  steps a first episode does run are the ParallelEnv's, as above.
 """
 
 from __future__ import annotations
@@ -67,8 +72,13 @@ class AUVFormationVecEnv(OneObjectVecEnv):
     """See the module docstring. Observations are float32 for the policy network."""
 
     def __init__(self, scenario: str | Scenario, n_envs: int = 1, seed: int | None = None,
-                 render_mode: str | None = None, backend: str | None = None, **overrides: Any):
+                 render_mode: str | None = None, backend: str | None = None,
+                 stagger: bool = False, **overrides: Any):
+        if not isinstance(stagger, (bool, np.bool_)):
+            raise InputError(f"stagger: got {stagger!r}; allowed: True or False")
         self.render_mode = render_mode  # before the base __init__, which reads it
+        self.stagger = bool(stagger)
+        self._first_horizon: np.ndarray | None = None
         self.scenario = get_scenario(scenario, **overrides)
         self.world = BatchedWorld(self.scenario, batch=n_envs, backend=backend,
                                   observation_dtype=np.float32)
@@ -101,10 +111,18 @@ class AUVFormationVecEnv(OneObjectVecEnv):
                              for w in range(self.n_worlds)]
             self._seed = None
         observation = self.world.reset([stream.next() for stream in self._streams])
+        if self.stagger:
+            self._first_horizon = self._first_horizons()
         self._episode_returns[:] = 0.0
         self._episode_lengths[:] = 0
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._flat(observation)
+
+    def _first_horizons(self) -> np.ndarray:
+        """Each world's first-episode length for ``stagger``: uniform in 1..max_steps, drawn
+        from the worlds' episode seeds (so a seeded VecEnv staggers alike every time)."""
+        rng = np.random.default_rng([0x57A6, *(e.seed for e in self.world.episodes)])
+        return rng.integers(1, self.scenario.max_steps, size=self.n_worlds, endpoint=True)
 
     def _flat(self, observation: np.ndarray) -> np.ndarray:
         """``(n_envs * N, size)`` float32, a view of the world's (new every step) array."""
@@ -135,18 +153,21 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         # in ``last_formation_error`` (an array), and in each info at an episode's end.
         infos = self._empty_infos()
         self.last_formation_error = result.formation_error.reshape(-1)
-        ended = result.terminated | result.truncated
+        truncated, ended_by = result.truncated, result.ended_by
+        if self._first_horizon is not None:
+            truncated, ended_by = self._staggered_ends(result)
+        ended = result.terminated | truncated
         dones = np.repeat(ended, self.n_agents)
         if ended.any():
             worlds = np.nonzero(ended)[0]
             snapshot = self.world.snapshot
             for w in worlds:
-                end = {"ended_by": str(result.ended_by[w]), "end_time": float(snapshot.time[w]),
+                end = {"ended_by": str(ended_by[w]), "end_time": float(snapshot.time[w]),
                        "steps": int(snapshot.ticks[w])}
                 for k in range(w * self.n_agents, (w + 1) * self.n_agents):
                     info = infos[k] = {}
                     info["terminal_observation"] = observation[k].copy()
-                    info["TimeLimit.truncated"] = bool(result.truncated[w])
+                    info["TimeLimit.truncated"] = bool(truncated[w])
                     info["formation_error"] = float(self.last_formation_error[k])
                     info["episode"] = {"r": float(self._episode_returns[k]),
                                        "l": int(self._episode_lengths[k])}
@@ -156,6 +177,23 @@ class AUVFormationVecEnv(OneObjectVecEnv):
             self._episode_returns[dones] = 0.0
             self._episode_lengths[dones] = 0
         return observation, rewards, dones, infos
+
+    def _staggered_ends(self, result) -> tuple[np.ndarray, np.ndarray]:
+        """Truncation and ended_by with the staggered first episodes ended at their horizon;
+        a world's first horizon is spent when its first episode ends, however it ends."""
+        horizon = self._first_horizon
+        early = (self.world.ticks >= horizon) & ~result.terminated & ~result.truncated
+        truncated = result.truncated | early
+        ended_by = result.ended_by
+        if early.any():
+            ended_by = np.array(ended_by, dtype=object)
+            ended_by[early] = "horizon"
+        spent = result.terminated | truncated
+        if spent.any():
+            horizon = horizon.copy()
+            horizon[spent] = np.iinfo(np.int64).max
+            self._first_horizon = None if (horizon == np.iinfo(np.int64).max).all() else horizon
+        return truncated, ended_by
 
     # -- the rest of the VecEnv interface ------------------------------------------------------
 

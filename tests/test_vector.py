@@ -122,3 +122,39 @@ def test_the_vec_env_spread_over_processes_is_the_same_vec_env():
         assert one.episode_conditions() == two.episode_conditions()
     finally:
         two.close()
+
+
+def test_stagger_spreads_the_first_episodes_and_keeps_their_steps():
+    """With stagger, the first episodes end at different, seed-determined steps, truncated at
+    their horizon; the steps they run are those of the unstaggered VecEnv; later episodes run
+    full length."""
+    kwargs = dict(n_envs=6, seed=3, duration=1.0)
+    staggered = make_vec_env("paper-homogeneous", stagger=True, **kwargs)
+    plain = make_vec_env("paper-homogeneous", **kwargs)
+    agents, steps = staggered.n_agents, staggered.scenario.max_steps
+    obs_a, obs_b = staggered.reset(), plain.reset()
+    horizons = staggered._first_horizon.copy()
+    first_end = np.full(6, -1)
+    later = []
+    for t in range(2 * steps + 1):
+        action = np.full((6 * agents, 3), 0.3, dtype=np.float32)
+        obs_a, _, done_a, infos = staggered.step(action)
+        obs_b, *_ = plain.step(action)
+        worlds = done_a.reshape(6, agents)[:, 0]
+        for w in np.nonzero(worlds)[0]:
+            info = infos[w * agents]
+            assert info["TimeLimit.truncated"] and info["ended_by"] == "horizon"
+            if first_end[w] < 0:
+                first_end[w] = t + 1
+            else:
+                later.append(info["steps"])
+        running = (first_end < 0) & ~worlds
+        rows = np.repeat(running, agents)
+        np.testing.assert_array_equal(obs_a[rows], obs_b[rows])
+    assert len(set(first_end.tolist())) > 1 and first_end.min() >= 1
+    assert first_end.max() <= steps
+    assert later and all(n == steps for n in later)
+    again = make_vec_env("paper-homogeneous", stagger=True, **kwargs)
+    again.reset()
+    np.testing.assert_array_equal(again._first_horizon, horizons)
+    np.testing.assert_array_equal(first_end, horizons)

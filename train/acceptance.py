@@ -6,6 +6,7 @@ the three checks: the candidate below ``random`` in every cell, below ``paper-co
 cell with tau >= 0.2 s, and its mean over the cells at most 1.5 m.
 
     python train/acceptance.py evaluation/episodes.csv --candidate ppo-generalist
+    python train/acceptance.py evaluation/episodes.csv --candidate ppo-scratch --paired predictor
 """
 
 from __future__ import annotations
@@ -74,13 +75,48 @@ def table(path: str, candidate: str, policies: list[str]) -> str:
     return "\n".join(lines)
 
 
+def paired(path: str, candidate: str, reference: str = "predictor") -> str:
+    """Per cell (scenario, graph, delay): the paired difference candidate - reference over the
+    seeds both ran to the horizon, its mean with a 95 % Student-t interval, and whether the
+    interval lies entirely below zero (the candidate better on these seeds)."""
+    from scipy import stats
+
+    errors: dict[tuple, dict[int, float]] = defaultdict(dict)
+    with open(path) as handle:
+        for row in csv.DictReader(handle):
+            if row["ended_by"] == "horizon" and row["policy"] in (candidate, reference):
+                key = (row["scenario"], row["topology"], float(row["delay"]), row["policy"])
+                errors[key][int(row["seed"])] = float(row["formation_error"])
+    cells = sorted({k[:3] for k in errors})
+    lines = [f"| scenario | graph | tau (s) | {candidate} (m) | {reference} (m) | paired "
+             "difference, 95 % (m) | better |", "|---|---|---|---|---|---|---|"]
+    for cell in cells:
+        mine, theirs = errors[(*cell, candidate)], errors[(*cell, reference)]
+        seeds = sorted(set(mine) & set(theirs))
+        if len(seeds) < 2:
+            continue
+        d = np.array([mine[s] - theirs[s] for s in seeds])
+        half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+        better = d.mean() + half < 0
+        lines.append(f"| {cell[0]} | {cell[1]} | {cell[2]:g} | "
+                     f"{np.mean([mine[s] for s in seeds]):.3f} | "
+                     f"{np.mean([theirs[s] for s in seeds]):.3f} | {d.mean():+.3f} ± {half:.3f}"
+                     f" | {'yes' if better else 'no'} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("episodes")
     parser.add_argument("--candidate", default="ppo-generalist")
     parser.add_argument("--policies", nargs="+",
                         default=["ppo-generalist", "predictor", "paper-consensus", "random"])
+    parser.add_argument("--paired", metavar="REFERENCE", default="",
+                        help="instead: the paired difference candidate - REFERENCE per cell")
     args = parser.parse_args()
+    if args.paired:
+        print(paired(args.episodes, args.candidate, args.paired))
+        return
     print(table(args.episodes, args.candidate, args.policies))
 
 

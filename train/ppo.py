@@ -8,10 +8,18 @@ parsed with argparse. Every follower of every world is one sub-environment of on
 - ``checkpoints/`` (model plus normalisation, every ``checkpoint_every`` steps), which ``--resume``
   continues from;
 - ``tb/`` (TensorBoard logs);
-- ``eval.csv``: deterministic evaluation on fixed seeds every ``eval_every`` steps, with the
-  held-out curve (paper-homogeneous on the paper, ring, star and random graphs at 0 and 0.5 s,
-  seeds 50_000, ...) and ``eval_curve.png`` of it beside the model;
+- ``eval.csv``: deterministic evaluation on fixed validation seeds every ``eval_every`` steps,
+  with the held-out curve (by default paper-homogeneous on the paper, ring, star and random
+  graphs at 0 and 0.5 s, seeds 50_000, ...) and ``eval_curve.png`` of it beside the model;
+- ``best.zip`` (and ``best.json``): the checkpoint best on the validation curve's mean, the one
+  to ship (choose on validation seeds, report on others);
 - ``summary.json``: the final evaluation, throughput and where the wall time went.
+
+The reward is the environment's v2 by default (``--reward-version``): the potential-based
+formation-progress term (with c = 1 / (1 - gamma) at PPO's gamma) and the action-rate penalty of
+:mod:`auv_formation_env.task.versions`. The environments, the validation curve, the imitation
+warm start and the timing live in :mod:`auv_formation_env.learning` (``recipe``, ``curve``,
+``imitation``, ``timing``).
 
 ``--policy set`` (the default) is the permutation-invariant ``SlotSetExtractor`` with a fixed,
 K-invariant scaling (rewards alone are normalised); ``--policy mlp`` the flat MLP of ``ppo-paper``
@@ -26,11 +34,7 @@ Example (a smoke run; the shipped policies' commands are in the README):
 
 from __future__ import annotations
 
-import argparse
-import csv
 import dataclasses
-import io
-import itertools
 import json
 import math
 import os
@@ -38,7 +42,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
+from auv_formation_env.learning.recipe import (
+    check_args,
+    make_envs,
+    set_curriculum,
+    training_overrides,
+    worlds_of,
+)
+from auv_formation_env.util.dataclass_cli import parse_dataclass
 
 
 @dataclass
@@ -101,6 +112,29 @@ class Args:
     curve), e.g. '{"rewards": {"success": 1.0}, "success_threshold": 0.25}'"""
     teams: list[int] = field(default_factory=list)
     """team sizes trained together, one VecEnv of n_envs worlds each (default: the scenario's)"""
+    shapes: str = ""
+    """formation shapes trained together (comma-separated registered shapes, 'all', 'random'
+    for offsets drawn per part), one VecEnv per team size and shape (default: the scenario's)"""
+    spacing_low: float = 5.0
+    """with --shapes: each part's spacing is drawn uniformly from [--spacing-low,
+    --spacing-high] (m)"""
+    spacing_high: float = 5.0
+    """upper end of the spacing draw (m)"""
+    reward_version: int = 2
+    """environment version of the reward: 2, the learnable one (potential-based progress term
+    and action-rate penalty, auv_formation_env.task.versions), or 1 (per-step levels only)"""
+    action_rate: float = -1.0
+    """weight of the action-rate penalty (negative: the version's own, 0.05 in v2)"""
+    stagger: bool = True
+    """spread the worlds' episode phases: each world's first episode ends at a random step"""
+    control_period: float = 0.0
+    """seconds between actions (a whole multiple of the scenario's dt, the physics sub-stepped
+    to keep its step): 0 keeps the scenario's dt"""
+    pooling: str = "mean,max"
+    """pools of the set extractor over the slots: mean, max and optionally sum (degree-aware)"""
+    activation: str = "tanh"
+    """activation of the set extractor and the heads: tanh, softsign or relu (relu and
+    softsign are several times cheaper than tanh on the CPU)"""
     init_from: str = ""
     """start from the weights of this model.zip (e.g. a run's checkpoints/imitation.zip), with
     the log-std of --log-std-init"""
@@ -125,7 +159,16 @@ class Args:
     """evaluation episodes, on seeds 10_000, 10_001, ... (training scenario) and 50_000, ...
     (the held-out curve)"""
     heldout_curve: bool = True
-    """also evaluate on paper-homogeneous, paper/ring/star/random graphs, tau = 0 and 0.5 s"""
+    """also evaluate on --heldout-scenario over --heldout-graphs x --heldout-delays (validation
+    seeds 50_000, ...); the checkpoint best on their mean is kept as best.zip"""
+    heldout_scenario: str = "paper-homogeneous"
+    """preset of the validation curve"""
+    heldout_graphs: str = "paper,ring,star,random"
+    """graphs of the validation curve (comma-separated)"""
+    heldout_delays: str = "0,0.5"
+    """constant delays of the validation curve (s, comma-separated)"""
+    heldout_duration: float = 20.0
+    """episode length of the validation curve (s)"""
     checkpoint_every: int = 100_000
     """checkpoint every this many agent-steps"""
     out: str = "runs"
@@ -139,80 +182,11 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    docs = _field_docs()
-    for f in dataclasses.fields(Args):
-        default = getattr(Args(), f.name)
-        flag = "--" + f.name.replace("_", "-")
-        if isinstance(default, bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default,
-                                help=docs.get(f.name))
-        elif isinstance(default, list):
-            parser.add_argument(flag, type=int, nargs="+", default=default, help=docs.get(f.name))
-        else:
-            parser.add_argument(flag, type=type(default), default=default, help=docs.get(f.name))
-    return Args(**vars(parser.parse_args(argv)))
-
-
-def _field_docs() -> dict[str, str]:
-    """The string under each field of Args, for --help."""
-    import ast
-    import inspect
-
-    tree = ast.parse(inspect.getsource(Args))
-    body = tree.body[0].body
-    docs = {}
-    for node, nxt in itertools.pairwise(body):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr):
-            docs[node.target.id] = nxt.value.value
-    return docs
+    return parse_dataclass(Args, argv, __doc__.splitlines()[0])
 
 
 def run_name(args: Args) -> str:
     return f"{args.scenario}__ppo__seed{args.seed}"
-
-
-def training_overrides(args: Args, team: int | None = None) -> dict:
-    """Scenario overrides of one training VecEnv: duration, team size (with K = the team size,
-    the largest in-degree any graph can give) and the randomisation."""
-    overrides: dict = {"duration": args.duration}
-    if team is not None:
-        overrides.update(n_followers=team, neighbour_slots=team)
-    if args.randomise:
-        from auv_formation_env.task.scenario import get_scenario
-
-        n = team if team is not None else get_scenario(args.scenario).n_followers
-        # The base graph; the kind is drawn per episode. knn's k: with k = 2 nearest, 4 % of
-        # 6-node and 11 % of 7-node position draws give a graph cut off from the leader; with
-        # k = 3 (up to 5 nodes) and 4 (more) none of 500 draws did, for teams of 3 to 6 and 8.
-        overrides["topology"] = {"kind": args.graphs.split(",")[0], "k": 3 if n <= 4 else 4}
-        overrides["randomisation"] = {
-            "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
-            "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),
-            "topology_kinds": tuple(args.graphs.split(","))}
-    if args.train_overrides:
-        overrides.update(json.loads(args.train_overrides))
-    return overrides
-
-
-def make_envs(args: Args, n_envs: int, seed: int):
-    """The training VecEnv: one per team size, joined by ``MixedVecEnv`` when there are several
-    (part j seeded ``seed + 10_000 j``)."""
-    from auv_formation_env.vector import make_vec_env
-
-    if not args.teams:
-        return make_vec_env(args.scenario, n_envs=n_envs, seed=seed,
-                            **training_overrides(args))
-    from auv_formation_env.learning.mixed import MixedVecEnv
-
-    return MixedVecEnv([make_vec_env(args.scenario, n_envs=n_envs, seed=seed + 10_000 * j,
-                                     **training_overrides(args, team))
-                        for j, team in enumerate(args.teams)])
-
-
-def worlds_of(venv) -> list:
-    """The BatchedWorlds under a training VecEnv (for the curriculum)."""
-    return [part.world for part in getattr(venv, "parts", [venv])]
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -222,6 +196,16 @@ def main(argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from auv_formation_env.learning.checkpoints import (
+        freeze_policy,
+        newest_checkpoint,
+        run_provenance,
+        save_model,
+    )
+    from auv_formation_env.learning.curve import append_eval, evaluate, plot_curve
+    from auv_formation_env.learning.extractor import slots_of
+    from auv_formation_env.learning.imitation import imitate
+    from auv_formation_env.learning.timing import timed_classes
     from auv_formation_env.util.atomic import atomic_write_text
     from auv_formation_env.util.runtime import keep_freed_memory
 
@@ -231,12 +215,16 @@ def main(argv: list[str] | None = None) -> Path:
     checkpoints = folder / "checkpoints"
     checkpoints.mkdir(parents=True, exist_ok=True)
     atomic_write_text(folder / "args.json", json.dumps(dataclasses.asdict(args), indent=2))
+    if not (folder / "run.json").exists():  # where the run came from (train/ship.py reads it)
+        provenance = run_provenance(Path(__file__), argv)
+        atomic_write_text(folder / "run.json", json.dumps(provenance, indent=2))
 
     TimedPPO, TimedVecEnv = timed_classes()
+    print(json.dumps({"training_scenario_overrides": training_overrides(args)}))
     base = make_envs(args, args.n_envs, args.seed)
     timed = TimedVecEnv(base)
     venv = VecMonitor(timed)
-    newest = _newest_checkpoint(checkpoints) if args.resume else None
+    newest = newest_checkpoint(checkpoints) if args.resume else None
     if newest is not None:
         stats = newest.with_suffix(".pkl")
         venv = VecNormalize.load(str(stats), venv) if stats.exists() else venv
@@ -251,7 +239,9 @@ def main(argv: list[str] | None = None) -> Path:
         if args.policy == "set":
             from auv_formation_env.learning.extractor import policy_kwargs
 
-            kwargs = policy_kwargs(args.hidden, args.net_arch)
+            kwargs = policy_kwargs(args.hidden, args.net_arch,
+                                   tuple(p for p in args.pooling.split(",") if p),
+                                   args.activation)
         else:
             kwargs = {"net_arch": list(args.net_arch)}
         kwargs["log_std_init"] = args.log_std_init
@@ -276,7 +266,7 @@ def main(argv: list[str] | None = None) -> Path:
             model.policy.log_std.fill_(args.log_std_init)
         print(f"weights from {args.init_from}")
         # The starting network's score, the "before" of the curve.
-        _append_eval(folder / "eval.csv", {"steps": 0, **evaluate(model, args),
+        append_eval(folder / "eval.csv", {"steps": 0, **evaluate(model, args),
                                            "agent_steps_per_s": 0.0})
 
     class Periodic(BaseCallback):
@@ -290,17 +280,21 @@ def main(argv: list[str] | None = None) -> Path:
             self.start = time.perf_counter()
             self.start_steps = model.num_timesteps
             self.eval_time = 0.0
+            self.best = math.inf
+            if (folder / "best.json").exists():  # a resumed run keeps its best so far
+                saved = json.loads((folder / "best.json").read_text())["validation"]
+                self.best = saved.get("heldout_mean", saved["formation_error_rms"])
 
         def _on_rollout_start(self) -> None:
-            _freeze_policy(model, self.num_timesteps < args.value_warmup)
+            freeze_policy(model, self.num_timesteps < args.value_warmup)
             if args.curriculum:
                 fraction = min(1.0, 2 * self.num_timesteps / args.total_timesteps)
                 for world in worlds_of(base):
-                    _set_curriculum(world, tau_max, fraction)
+                    set_curriculum(world, tau_max, fraction)
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_save:
-                _save(model, checkpoints / f"step_{self.num_timesteps:012d}")
+                save_model(model, checkpoints / f"step_{self.num_timesteps:012d}")
                 self.next_save += args.checkpoint_every
             if self.num_timesteps >= self.next_eval:
                 began = time.perf_counter()
@@ -309,7 +303,13 @@ def main(argv: list[str] | None = None) -> Path:
                 rate = (self.num_timesteps - self.start_steps) / (
                     time.perf_counter() - self.start - self.eval_time)
                 row = {"steps": self.num_timesteps, **row, "agent_steps_per_s": rate}
-                _append_eval(folder / "eval.csv", row)
+                append_eval(folder / "eval.csv", row)
+                score = row.get("heldout_mean", row["formation_error_rms"])
+                if score < self.best:
+                    self.best = score
+                    save_model(model, folder / "best")
+                    atomic_write_text(folder / "best.json", json.dumps(
+                        {"steps": self.num_timesteps, "validation": row}, indent=2))
                 for key, value in row.items():
                     self.logger.record(f"eval/{key}", value)
                 self.next_eval += args.eval_every
@@ -317,12 +317,17 @@ def main(argv: list[str] | None = None) -> Path:
 
     if newest is None and args.imitate:
         began = time.perf_counter()
-        for row in imitate(model, base, args):
+        from auv_formation_env.app.policies import resolve_policy
+
+        scenario = worlds_of(base)[0].scenario
+        slots = slots_of(venv.observation_space.shape[-1]).slots
+        expert = resolve_policy(args.imitate, slots, scenario.max_acceleration, scenario)
+        for row in imitate(model, base, args, expert):
             print(json.dumps(row))
         imitation_time = time.perf_counter() - began
         row = {"steps": 0, **evaluate(model, args), "agent_steps_per_s": 0.0}
-        _append_eval(folder / "eval.csv", row)
-        _save(model, checkpoints / "imitation")
+        append_eval(folder / "eval.csv", row)
+        save_model(model, checkpoints / "imitation")
         atomic_write_text(folder / "imitation.json", json.dumps(
             {"wall_time_s": imitation_time, "eval": row}, indent=2))
 
@@ -335,7 +340,7 @@ def main(argv: list[str] | None = None) -> Path:
                 reset_num_timesteps=newest is None,
                 progress_bar=args.progress and _has_progress_bar())
     elapsed = time.perf_counter() - started
-    _save(model, folder / "model")
+    save_model(model, folder / "model")
     summary = evaluate(model, args)
     training = elapsed - periodic.eval_time
     summary.update(steps=model.num_timesteps, wall_time_s=elapsed,
@@ -343,299 +348,9 @@ def main(argv: list[str] | None = None) -> Path:
                    time_s=model.timing(periodic.eval_time))
     atomic_write_text(folder / "summary.json", json.dumps(summary, indent=2))
     if (folder / "eval.csv").exists():
-        _plot_curve(folder / "eval.csv", folder / "eval_curve.png")
+        plot_curve(folder / "eval.csv", folder / "eval_curve.png")
     print(json.dumps(summary))
     return folder
-
-
-def check_args(args: Args) -> None:
-    """``ValueError`` naming the argument for values no run can use."""
-    if args.policy not in ("set", "mlp"):
-        raise ValueError(f"policy: got {args.policy!r}; allowed: set, mlp")
-    if args.teams and args.policy != "set":
-        raise ValueError("teams: got several team sizes with --policy mlp; allowed: only with "
-                         "--policy set (a flat MLP reads one K)")
-    if any(team < 1 for team in args.teams):
-        raise ValueError(f"teams: got {args.teams}; allowed: team sizes >= 1")
-    if not (args.tau_max >= 0 and math.isfinite(args.tau_max)):
-        raise ValueError(f"tau_max: got {args.tau_max}; allowed: a finite delay >= 0 s")
-    if not 0 < args.clip_range:
-        raise ValueError(f"clip_range: got {args.clip_range}; allowed: > 0")
-    if args.target_kl < 0:
-        raise ValueError(f"target_kl: got {args.target_kl}; allowed: >= 0 (0: no early stop)")
-    if args.train_overrides:
-        try:
-            parsed = json.loads(args.train_overrides)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"train_overrides: got {args.train_overrides!r}; allowed: a JSON "
-                             f"object of scenario overrides ({exc})") from None
-        if not isinstance(parsed, dict):
-            raise ValueError(f"train_overrides: got {args.train_overrides!r}; allowed: a JSON "
-                             "object of scenario overrides")
-    if not 0 <= args.loss_max < 1:
-        raise ValueError(f"loss_max: got {args.loss_max}; allowed: 0 <= loss < 1")
-
-
-def timed_classes():
-    """SB3's PPO and a VecEnv wrapper that time rollout collection, the environment's steps and
-    the optimisation (defined on call, so that --help and bad arguments import no SB3)."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecEnvWrapper
-
-    class TimedVecEnv(VecEnvWrapper):
-        """Accumulates the wall time spent stepping and resetting the environment."""
-
-        def __init__(self, venv):
-            super().__init__(venv)
-            self.env_time = 0.0
-            self.last_formation_error = None
-
-        def reset(self):
-            began = time.perf_counter()
-            out = self.venv.reset()
-            self.env_time += time.perf_counter() - began
-            return out
-
-        def step_wait(self):
-            began = time.perf_counter()
-            out = self.venv.step_wait()
-            self.env_time += time.perf_counter() - began
-            self.last_formation_error = self.venv.last_formation_error
-            return out
-
-    class TimedPPO(PPO):
-        """SB3's PPO, timing its rollout collection and its optimisation."""
-
-        rollout_time = 0.0
-        train_time = 0.0
-        env_timer = None
-
-        rollout_env_time = 0.0
-
-        def collect_rollouts(self, *a, **k):
-            began = time.perf_counter()
-            env_before = self.env_timer.env_time if self.env_timer is not None else 0.0
-            try:
-                return super().collect_rollouts(*a, **k)
-            finally:
-                self.rollout_time += time.perf_counter() - began
-                if self.env_timer is not None:
-                    self.rollout_env_time += self.env_timer.env_time - env_before
-
-        def train(self) -> None:
-            began = time.perf_counter()
-            super().train()
-            self.train_time += time.perf_counter() - began
-
-        def _excluded_save_params(self) -> list[str]:
-            return [*super()._excluded_save_params(), "env_timer"]
-
-        def timing(self, eval_time: float) -> dict:
-            """Wall time (s) by part: the environment's step, the rest of the rollout (policy
-            forward passes, the rollout buffer, callbacks less evaluation) and the optimisation."""
-            env = self.rollout_env_time  # the steps inside rollouts (not the first reset)
-            return {"environment": env,
-                    "rollout_policy_and_buffer": self.rollout_time - env - eval_time,
-                    "optimisation": self.train_time, "evaluation": eval_time}
-
-    return TimedPPO, TimedVecEnv
-
-
-def imitate(model, venv, args: Args) -> list[dict]:
-    """DAgger warm start: each round steps ``venv`` ``imitate_steps`` times, a falling share of
-    the sub-environments driven by the expert (``args.imitate``, resolved as evaluate resolves
-    it, on the padded observation) and the rest by the network, labels every observation with
-    the expert's action, and regresses the network's mean action on all labels so far."""
-    import torch
-
-    from auv_formation_env.app.policies import resolve_policy
-    from auv_formation_env.learning.extractor import slots_of
-
-    scenario = worlds_of(venv)[0].scenario
-    slots = slots_of(venv.observation_space.shape[-1]).slots
-    expert = resolve_policy(args.imitate, slots, scenario.max_acceleration, scenario)
-    policy = model.policy
-    optimizer = torch.optim.Adam(policy.parameters(), lr=args.imitate_lr)
-    rng = np.random.default_rng(args.seed)
-    inputs, labels, log = [], [], []
-    obs = venv.reset()
-    for round_ in range(args.imitate_rounds):
-        share = 1.0 - round_ / max(args.imitate_rounds - 1, 1)
-        for _ in range(args.imitate_steps):
-            target = np.asarray(expert.predict(obs)[0], dtype=np.float32)
-            inputs.append(obs)
-            labels.append(target)
-            driven = rng.random(len(obs)) < share
-            action = np.where(driven[:, None], target, act(model, obs))
-            obs, *_ = venv.step(action)
-        x = torch.as_tensor(np.concatenate(inputs))
-        y = torch.as_tensor(np.concatenate(labels))
-        policy.set_training_mode(True)
-        losses = []
-        for _ in range(args.imitate_epochs):
-            order = torch.as_tensor(rng.permutation(len(x)))
-            for start in range(0, len(x), args.batch_size):
-                idx = order[start:start + args.batch_size]
-                mean = policy.get_distribution(x[idx]).distribution.mean
-                loss = torch.mean((mean - y[idx]) ** 2)
-                optimizer.zero_grad()
-                loss.backward()
-                optimizer.step()
-                losses.append(loss.item())
-        policy.set_training_mode(False)
-        log.append({"imitation_round": round_, "expert_share": share, "samples": len(x),
-                    "mse_last_epoch": float(np.mean(losses[-max(1, len(x) // args.batch_size):]))})
-    return log
-
-
-def act(model, observation: np.ndarray) -> np.ndarray:
-    """Deterministic actions of a training model for observations of any K (set policy) or of
-    its own length (mlp), with its observation normalisation."""
-    import torch
-
-    normaliser = model.get_vec_normalize_env()
-    if normaliser is not None and normaliser.norm_obs:
-        observation = normaliser.normalize_obs(observation)
-    with torch.no_grad():
-        actions = model.policy._predict(torch.as_tensor(observation, dtype=torch.float32), True)
-    return np.clip(actions.numpy(), -1.0, 1.0)
-
-
-def _episodes(model, env, seed: int) -> np.ndarray:
-    """RMS over the last quarter of the mean formation error, one per world of ``env`` (each
-    world's first episode from ``seed + w``; a world that ends early is scored on what it ran)."""
-    env.seed(seed)
-    obs = env.reset()
-    n, agents = env.n_worlds, env.n_agents
-    trace, alive = [], np.ones(n, dtype=bool)
-    while alive.any():
-        obs, _, done, _ = env.step(act(model, obs))
-        worlds_done = done.reshape(n, agents)[:, 0]
-        error = env.last_formation_error.reshape(n, agents).mean(axis=1)
-        trace.append(np.where(alive & ~worlds_done, error, np.nan))
-        alive &= ~worlds_done
-    trace = np.array(trace)  # (steps, worlds)
-    out = np.empty(n)
-    for w in range(n):
-        column = trace[:, w][np.isfinite(trace[:, w])]
-        quarter = column[int(0.75 * len(column)):] if len(column) else np.array([np.nan])
-        out[w] = np.sqrt(np.mean(quarter**2))
-    return out
-
-
-#: The held-out curve: graphs and constant delays on paper-homogeneous (the paper graph is not
-#: among the training graphs of --randomise).
-HELDOUT_GRAPHS = ("paper", "ring", "star", "random")
-HELDOUT_DELAYS = (0.0, 0.5)
-
-
-def evaluate(model, args: Args) -> dict:
-    """Deterministic episodes: on the training scenario (first team size) on seeds 10_000, ...
-    (``formation_error_rms``, m), and with ``--heldout-curve`` on paper-homogeneous over
-    HELDOUT_GRAPHS x HELDOUT_DELAYS on seeds 50_000, ... (``heldout_<graph>_<tau>`` and their
-    mean ``heldout_mean``, m)."""
-    from auv_formation_env.vector import make_vec_env
-
-    team = args.teams[0] if args.teams else None
-    env = make_vec_env(args.scenario, n_envs=args.eval_seeds, seed=0,
-                       **training_overrides(args, team))
-    row = {"formation_error_rms": float(np.mean(_episodes(model, env, 10_000)))}
-    if args.heldout_curve and (args.policy == "set" or env.world.layout.slots == 4):
-        cells = []
-        for graph in HELDOUT_GRAPHS:
-            for tau in HELDOUT_DELAYS:
-                held = make_vec_env("paper-homogeneous", n_envs=args.eval_seeds, seed=0,
-                                    duration=20.0, topology={"kind": graph},
-                                    delay={"kind": "constant", "tau": tau})
-                value = float(np.mean(_episodes(model, held, 50_000)))
-                row[f"heldout_{graph}_{tau:g}"] = value
-                cells.append(value)
-        row["heldout_mean"] = float(np.mean(cells))
-    return row
-
-
-def _plot_curve(csv_path: Path, png: Path) -> None:
-    """Formation error against agent-steps, one line per held-out cell and their mean."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from auv_formation_env.util.atomic import atomic_write_bytes
-
-    with csv_path.open() as handle:
-        rows = list(csv.DictReader(handle))
-    steps = np.array([float(r["steps"]) for r in rows])
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for key in rows[0]:
-        if key.startswith("heldout_") or key == "formation_error_rms":
-            values = np.array([float(r[key]) if r.get(key) else np.nan for r in rows])
-            label = {"formation_error_rms": "training scenario", "heldout_mean": "held-out mean"}
-            ax.plot(steps, values, lw=2.5 if key in label else 1.0,
-                    label=label.get(key, key[8:].replace("_", ", tau = ") + " s"))
-    ax.set_xlabel("agent-steps")
-    ax.set_ylabel("formation error, RMS of last quarter (m)")
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title("evaluation on held-out seeds (paper-homogeneous, 20 s episodes)")
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write_bytes(png, buffer.getvalue())
-
-
-def _save(model, path: Path) -> None:
-    model.save(str(path))
-    normaliser = model.get_vec_normalize_env()
-    if normaliser is not None:
-        normaliser.save(str(path.with_suffix(".pkl")))
-
-
-def _newest_checkpoint(folder: Path) -> Path | None:
-    found = sorted(folder.glob("step_*.zip"))
-    return found[-1] if found else None
-
-
-def _set_curriculum(world, tau_max: float, fraction: float) -> None:
-    """Draw delays up to ``fraction * tau_max`` from each world's next reset on (every world
-    draws from its own ``conditions`` scenario)."""
-    tau_range = (0.0, tau_max * fraction)
-
-    def bounded(scenario):
-        return dataclasses.replace(scenario, randomisation=dataclasses.replace(
-            scenario.randomisation, tau_range=tau_range))
-
-    world.scenario = bounded(world.scenario)
-    world.conditions = [bounded(c) for c in world.conditions]
-
-
-def _freeze_policy(model, frozen: bool) -> None:
-    """Freeze (or free) everything but the value function: no gradient, so Adam leaves it as
-    is. The value function is its head and, unshared (``--no-share-extractor``), its own
-    features extractor; a shared extractor is the policy's and freezes with it."""
-    policy = model.policy
-    own = () if policy.share_features_extractor else policy.vf_features_extractor.parameters()
-    value = {id(p) for p in (*policy.mlp_extractor.value_net.parameters(),
-                             *policy.value_net.parameters(), *own)}
-    for parameter in policy.parameters():
-        if id(parameter) not in value:
-            parameter.requires_grad_(not frozen)
-
-
-def _append_eval(path: Path, row: dict) -> None:
-    from auv_formation_env.util.atomic import atomic_write_text
-
-    rows = []
-    if path.exists():
-        with path.open() as handle:
-            rows = list(csv.DictReader(handle))
-    rows.append({k: f"{v:.6g}" if isinstance(v, float) else v for k, v in row.items()})
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[-1]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buffer.getvalue())
 
 
 def _has_tensorboard() -> bool:

@@ -23,10 +23,11 @@ from baselines import (
 
 from ..validation import InputError
 
-#: The trained policies shipped with the package (meta.json in each folder: the command that made
-#: it, the commit, the training time).
-SHIPPED = {name: Path(__file__).parents[1] / "shipped" / name / "model.zip"
-           for name in ("ppo-generalist", "ppo-paper", "ppo-remus")}
+#: The trained policies shipped with the package: every folder of ``shipped/`` with a model.zip
+#: (meta.json in each: the command that made it, the commit, the training seeds and time).
+SHIPPED_DIR = Path(__file__).parents[1] / "shipped"
+SHIPPED = {folder.name: folder / "model.zip" for folder in sorted(SHIPPED_DIR.iterdir())
+           if (folder / "model.zip").is_file()}
 
 
 class PPOPolicy:

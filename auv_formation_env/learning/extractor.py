@@ -7,9 +7,11 @@ The observation is the own-vehicle block followed by K neighbour slots (``Observ
    chosen per field name (below), shared by every slot, and clamped to +-``CLAMP``.
 2. **Per-slot encoding**: one shared network phi maps each slot's scaled fields, plus four derived
    vectors computed from the same fields (below), to ``hidden`` features.
-3. **Masked pooling** over the valid slots only: the mean and the element-wise maximum. An
-   invalid slot's content is replaced by zeros before phi and left out of both pools, so it has
-   no effect whatever it holds; a slot order has none either (the mean's float sum aside).
+3. **Masked pooling** over the valid slots only: the mean and the element-wise maximum, and
+   optionally (``pools``) the sum, divided by a fixed :data:`SUM_SCALE`: the degree-aware pool
+   Eq. 16's sum over neighbours needs, which a mean and a max cannot form on dense graphs. An
+   invalid slot's content is replaced by zeros before phi and left out of every pool, so it has
+   no effect whatever it holds; a slot order has none either (the float sums aside).
 4. The pooled features, log(1 + valid slots) and an encoding of the own block are concatenated.
 
 Derived per-slot vectors (what Eq. 16, its symmetric form and the predictor combine; the network
@@ -49,6 +51,39 @@ SLOT_SCALES = {
 #: Scales of the derived vectors: formation errors (m) and velocity differences (m/s).
 ERROR_SCALE = 5.0
 VELOCITY_ERROR_SCALE = 2.0
+#: The sum pool is divided by this (a typical in-degree), so its features start near the mean's.
+SUM_SCALE = 4.0
+#: The pools :class:`SlotSetExtractor` can concatenate, in this order.
+POOLS = ("mean", "max", "sum")
+class _SigmoidTanh(torch.autograd.Function):
+    """tanh(x) as 2 sigmoid(2x) - 1, with the derivative 1 - y^2 from the saved output."""
+
+    @staticmethod
+    def forward(ctx, x):
+        y = torch.sigmoid(x * 2.0).mul_(2.0).sub_(1.0)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, grad):
+        (y,) = ctx.saved_tensors
+        return grad * (1.0 - y * y)
+
+
+class FastTanh(nn.Module):
+    """tanh, computed as 2 sigmoid(2x) - 1: the same function to float32 rounding (within
+    2e-7 here), twice as fast on this CPU (0.60 against 1.16 ms per 262,144 values, one thread:
+    torch's tanh is the costliest op of these small networks)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return _SigmoidTanh.apply(x)
+
+
+#: Activations of phi and the own encoding (and, through :func:`policy_kwargs`, of the heads):
+#: tanh (the shipped v1 networks'), fast_tanh (the same function, cheaper), and the cheaper
+#: but differently shaped softsign and relu (each learned worse than tanh here at 1 M steps).
+ACTIVATIONS = {"tanh": nn.Tanh, "fast_tanh": FastTanh, "softsign": nn.Softsign,
+               "relu": nn.ReLU}
 
 
 def _scale_vector(spec, scales: dict[str, float]) -> np.ndarray:
@@ -72,15 +107,25 @@ def slots_of(length: int) -> ObservationLayout:
 
 
 class SlotSetExtractor(BaseFeaturesExtractor):
-    """See the module docstring. ``features_dim = 3 * hidden + 1``.
+    """See the module docstring. ``features_dim = (1 + len(pools)) * hidden + 1``.
 
     Args:
         observation_space: the training VecEnv's space (any K; only its length is checked).
         hidden: width of phi, of the pooled features and of the own encoding.
+        pools: which of :data:`POOLS` to concatenate (the shipped v1 networks: mean and max).
+        activation: a name of :data:`ACTIVATIONS`.
     """
 
-    def __init__(self, observation_space: gym.spaces.Box, hidden: int = 64):
-        super().__init__(observation_space, features_dim=3 * hidden + 1)
+    def __init__(self, observation_space: gym.spaces.Box, hidden: int = 64,
+                 pools: tuple[str, ...] = ("mean", "max"), activation: str = "tanh"):
+        if activation not in ACTIVATIONS:
+            raise InputError(f"activation: got {activation!r}; allowed: "
+                             f"{', '.join(ACTIVATIONS)}")
+        pools = tuple(pools)
+        if not pools or any(p not in POOLS for p in pools) or len(set(pools)) != len(pools):
+            raise InputError(f"pools: got {pools!r}; allowed: distinct names of {POOLS}")
+        super().__init__(observation_space, features_dim=(1 + len(pools)) * hidden + 1)
+        self.pools = tuple(p for p in POOLS if p in pools)
         slots_of(int(observation_space.shape[-1]))
         layout = ObservationLayout(0)
         self.own_size, self.slot_size = layout.own_size, layout.slot_size
@@ -93,9 +138,10 @@ class SlotSetExtractor(BaseFeaturesExtractor):
         self.register_buffer("slot_scale", torch.as_tensor(
             _scale_vector(SLOT_FIELDS, SLOT_SCALES), dtype=torch.float32))
         slot_in = self.slot_size + 12
-        self.phi = nn.Sequential(nn.Linear(slot_in, hidden), nn.Tanh(),
-                                 nn.Linear(hidden, hidden), nn.Tanh())
-        self.own_net = nn.Sequential(nn.Linear(self.own_size + 3, hidden), nn.Tanh())
+        act = ACTIVATIONS[activation]
+        self.phi = nn.Sequential(nn.Linear(slot_in, hidden), act(),
+                                 nn.Linear(hidden, hidden), act())
+        self.own_net = nn.Sequential(nn.Linear(self.own_size + 3, hidden), act())
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         obs = torch.nan_to_num(observations.float())
@@ -133,12 +179,23 @@ class SlotSetExtractor(BaseFeaturesExtractor):
 
         own_error = (own_velocity - own[..., o["reference_velocity"]]) / VELOCITY_ERROR_SCALE
         own_in = torch.cat((own / self.own_scale, own_error), dim=-1).clamp(-CLAMP, CLAMP)
-        return torch.cat((self.own_net(own_in), mean, peak, torch.log1p(count)), dim=-1)
+        pooled = {"mean": mean, "max": peak, "sum": total / SUM_SCALE}
+        return torch.cat((self.own_net(own_in), *(pooled[p] for p in self.pools),
+                          torch.log1p(count)), dim=-1)
 
 
-def policy_kwargs(hidden: int = 64, net_arch: list[int] | None = None) -> dict:
-    """SB3 ``policy_kwargs`` for a PPO ``MlpPolicy`` on :class:`SlotSetExtractor`."""
+def policy_kwargs(hidden: int = 64, net_arch: list[int] | None = None,
+                  pools: tuple[str, ...] = ("mean", "max"), activation: str = "tanh") -> dict:
+    """SB3 ``policy_kwargs`` for a PPO ``MlpPolicy`` on :class:`SlotSetExtractor` (the heads
+    use the same activation)."""
     arch = list(net_arch or [64, 64])
+    extractor: dict = {"hidden": hidden}
+    if tuple(pools) != ("mean", "max"):
+        extractor["pools"] = tuple(pools)
+    extra: dict = {}
+    if activation != "tanh":
+        extractor["activation"] = activation
+        extra["activation_fn"] = ACTIVATIONS[activation]
     return {"features_extractor_class": SlotSetExtractor,
-            "features_extractor_kwargs": {"hidden": hidden},
+            "features_extractor_kwargs": extractor, **extra,
             "net_arch": {"pi": arch, "vf": arch}}

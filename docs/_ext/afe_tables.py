@@ -47,6 +47,13 @@ REWARD_FORMULAS = {
     "near_miss": "−w · [min separation < near_miss_distance]",
     "collision": "−w · [min separation < collision_distance]",
     "success": "+w · [formation error < success_threshold]",
+    "formation_progress": "c · (e − γ e′) = γΦ(s′) − Φ(s) with Φ = −c e, e the formation error "
+                          "(m): potential-based, the optimal policy unchanged; 0 in v1, "
+                          "c = 1/(1 − γ) = 100 in v2",
+    "action_rate": "−w · ‖action − previous action‖² (none on an episode's first step); 0 in "
+                   "v1, 0.05 in v2",
+    "progress_discount": "γ of formation_progress (not a term: it goes with the learner's "
+                         "discount)",
 }
 
 
@@ -387,6 +394,10 @@ class RewardTable(PresetDirective):
         weights = self.scenario.rewards
         rows = []
         for f in dataclasses.fields(weights):
+            if f.name == "progress_discount":
+                rows.append([code("rewards.progress_discount"),
+                             number(weights.progress_discount), REWARD_FORMULAS[f.name]])
+                continue
             if f.name not in REWARD_FORMULAS:
                 raise ValueError(f"reward term {f.name!r} has no formula in the docs extension")
             rows.append([code(f"reward_{f.name}"), number(getattr(weights, f.name)),

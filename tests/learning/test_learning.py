@@ -197,3 +197,45 @@ def test_evaluate_takes_a_toml_scenario(tmp_path):
                  "--duration", "1", "--out", str(out), "--no-progress", "--workers", "1"]) == 0
     rows = (out / "episodes.csv").read_text().splitlines()
     assert len(rows) == 3 and str(toml) in rows[1]
+
+
+def test_the_sum_pool_counts_neighbours_where_mean_and_max_cannot():
+    """Two valid slots with the same content against one: the mean and max pools are equal, the
+    sum pool (with pools=(mean, max, sum)) is twice as large; invalid slots add nothing."""
+    import gymnasium as gym
+    import torch
+
+    from auv_formation_env.learning.extractor import SlotSetExtractor
+    from auv_formation_env.task.observation import ObservationLayout
+
+    layout = ObservationLayout(3)
+    space = gym.spaces.Box(-np.inf, np.inf, (layout.size,), np.float32)
+    torch.manual_seed(0)
+    extractor = SlotSetExtractor(space, hidden=8, pools=("mean", "max", "sum"))
+    assert extractor.features_dim == 4 * 8 + 1
+    rng = np.random.default_rng(0)
+    slot = rng.normal(size=layout.slot_size).astype(np.float32)
+    slot[layout.slot["valid"].start] = 1.0
+    own = rng.normal(size=layout.own_size).astype(np.float32)
+    empty = np.zeros(layout.slot_size, dtype=np.float32)
+    one = np.concatenate((own, slot, empty, empty))
+    two = np.concatenate((own, slot, slot, empty))
+    with torch.no_grad():
+        f1, f2 = extractor(torch.as_tensor(np.stack((one, two))))
+    own_mean_max = slice(0, 3 * 8)
+    assert torch.allclose(f1[own_mean_max], f2[own_mean_max], atol=1e-6)
+    assert torch.allclose(f2[24:32], 2 * f1[24:32], atol=1e-6)
+    with pytest.raises(Exception, match="pools: got"):
+        SlotSetExtractor(space, pools=("median",))
+
+
+def test_fast_tanh_is_tanh_with_tanhs_gradient():
+    import torch
+
+    from auv_formation_env.learning.extractor import FastTanh
+
+    x = torch.linspace(-12, 12, 4001, dtype=torch.float32, requires_grad=True)
+    y = FastTanh()(x)
+    assert torch.allclose(y, torch.tanh(x), rtol=0, atol=3e-7)
+    (grad,) = torch.autograd.grad(y.sum(), x)
+    assert torch.allclose(grad, 1 - torch.tanh(x.detach()) ** 2, rtol=0, atol=1e-6)

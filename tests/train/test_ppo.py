@@ -86,7 +86,7 @@ def test_bad_arguments_are_refused_naming_them():
     sys.modules[spec.name] = script  # dataclasses look their module up there
     spec.loader.exec_module(script)
     for extra, fragment in ((["--policy", "cnn"], "policy: got 'cnn'"),
-                            (["--policy", "mlp", "--teams", "3", "4"], "teams:"),
+                            (["--policy", "mlp", "--teams", "3", "4"], "teams, shapes:"),
                             (["--teams", "0"], "teams: got [0]"),
                             (["--loss-max", "1.0"], "loss_max: got 1.0"),
                             (["--tau-max", "-1"], "tau_max: got -1.0")):
@@ -231,7 +231,7 @@ def test_the_delay_curriculum_bounds_the_delays_every_world_draws():
     args = script.parse_args(["--randomise", "--teams", "2", "3", "--n-envs", "3"])
     venv = script.make_envs(args, args.n_envs, 0)
     for world in script.worlds_of(venv):
-        script._set_curriculum(world, 1.5, 0.1)
+        script.set_curriculum(world, 1.5, 0.1)
     venv.reset()
     drawn = [c["delay"]["max_delay"] for part in venv.parts for c in part.episode_conditions()]
     assert len(drawn) == 6 and max(drawn) <= 0.15 + 1e-12 and max(drawn) > 0
@@ -290,3 +290,47 @@ def test_ppo_options_are_refused_naming_them():
                             (["--train-overrides", "{bad"], "train_overrides: got")):
         with pytest.raises(ValueError, match=fragment.replace("[", "\\[")):
             script.check_args(script.parse_args(extra))
+
+
+def test_recipe_options_are_refused_naming_them():
+    script = _load_script()
+    for extra, fragment in ((["--reward-version", "7"], "reward_version: got 7"),
+                            (["--shapes", "blob"], "shapes: got 'blob'"),
+                            (["--spacing-low", "0"], "spacing_low, spacing_high: got 0.0"),
+                            (["--control-period", "0.07"], "control_period: got 0.07"),
+                            (["--pooling", "mean,median"], "pooling: got 'mean,median'"),
+                            (["--gamma", "1.0"], "gamma: got 1.0"),
+                            (["--policy", "mlp", "--shapes", "wedge,column"], "teams, shapes:")):
+        with pytest.raises(ValueError, match=fragment.replace("[", "\\[")):
+            script.check_args(script.parse_args(extra))
+
+
+def test_training_parts_cover_teams_and_shapes_with_the_v2_reward_at_ppos_gamma():
+    """--teams x --shapes: one VecEnv part per pair, each with its shape, a spacing drawn in
+    the range, the v2 reward with its progress discount set to PPO's gamma, staggered starts;
+    'random' draws offsets at least a spacing apart; the control period sub-steps the physics."""
+    import numpy as np
+
+    script = _load_script()
+    args = script.parse_args(["--randomise", "--teams", "3", "5", "--shapes", "wedge,random",
+                              "--n-envs", "2",
+                              "--spacing-low", "4", "--spacing-high", "8", "--gamma", "0.98",
+                              "--control-period", "0.1"])
+    script.check_args(args)
+    venv = script.make_envs(args, args.n_envs, 0)
+    scenarios = [part.scenario for part in venv.parts]
+    assert [s.n_followers for s in scenarios] == [3, 3, 5, 5]
+    assert all(part.stagger for part in venv.parts)
+    for s in scenarios:
+        assert s.rewards.progress_discount == 0.98
+        assert s.rewards.formation_progress == pytest.approx(50.0)
+        assert s.rewards.action_rate == 0.05
+        assert 4 <= s.formation.spacing <= 8
+        assert (s.dt, s.substeps) == (0.1, 2)
+    assert scenarios[0].formation.shape == "wedge" and not scenarios[0].formation.offsets
+    offsets = np.asarray(scenarios[3].formation.offsets)
+    assert offsets.shape == (5, 3)
+    gaps = np.linalg.norm(offsets[:, None] - offsets[None], axis=-1) + np.eye(5) * 1e9
+    assert gaps.min() >= scenarios[3].formation.spacing - 1e-9
+    v1 = script.parse_args(["--reward-version", "1"])
+    assert "rewards" not in script.training_overrides(v1)
