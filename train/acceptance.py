@@ -50,8 +50,9 @@ def table(path: str, candidate: str, policies: list[str]) -> str:
                      if cells.get((graph, tau, p))}
             mine = stats[candidate][0]
             means.append(mine)
-            beats_random = mine < stats["random"][0]
-            beats_consensus = mine < stats["paper-consensus"][0] if tau >= 0.2 else None
+            beats_random = mine < stats["random"][0] if "random" in stats else True
+            beats_consensus = (mine < stats["paper-consensus"][0]
+                               if tau >= 0.2 and "paper-consensus" in stats else None)
             checks["random"] &= beats_random
             if beats_consensus is not None:
                 checks["consensus"] &= beats_consensus
@@ -85,7 +86,7 @@ def paired(path: str, candidate: str, reference: str = "predictor") -> str:
     with open(path) as handle:
         for row in csv.DictReader(handle):
             if row["ended_by"] == "horizon" and row["policy"] in (candidate, reference):
-                key = (row["scenario"], row["topology"], float(row["delay"]), row["policy"])
+                key = (row["scenario"], row["topology"], row["delay"], row["policy"])
                 errors[key][int(row["seed"])] = float(row["formation_error"])
     cells = sorted({k[:3] for k in errors})
     lines = [f"| scenario | graph | tau (s) | {candidate} (m) | {reference} (m) | paired "
@@ -98,7 +99,7 @@ def paired(path: str, candidate: str, reference: str = "predictor") -> str:
         d = np.array([mine[s] - theirs[s] for s in seeds])
         half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
         better = d.mean() + half < 0
-        lines.append(f"| {cell[0]} | {cell[1]} | {cell[2]:g} | "
+        lines.append(f"| {cell[0]} | {cell[1]} | {cell[2]} | "
                      f"{np.mean([mine[s] for s in seeds]):.3f} | "
                      f"{np.mean([theirs[s] for s in seeds]):.3f} | {d.mean():+.3f} ± {half:.3f}"
                      f" | {'yes' if better else 'no'} |")

@@ -59,6 +59,10 @@ def main() -> None:
     parser.add_argument("--imitation", default="false",
                         help="'false', or a description of the imitation in its history")
     parser.add_argument("--note", default="")
+    parser.add_argument("--commit", default="",
+                        help="the commit holding the runs' code, where run.json's is dirty")
+    parser.add_argument("--init-note", default="",
+                        help="where the --init-from weights of the commands come from")
     args = parser.parse_args()
     records = [run_record(r) for r in args.runs]
     scores = np.array([r["validation_score_m"] for r in records])
@@ -74,15 +78,18 @@ def main() -> None:
         "name": args.name,
         "note": args.note,
         "command": [r["command"] for r in records],
-        "git_commit": sorted({r["git_commit"] for r in records}),
+        "git_commit": [args.commit] if args.commit else sorted({r["git_commit"]
+                                                                 for r in records}),
         "imitation": False if args.imitation == "false" else args.imitation,
+        **({"init_from": args.init_note} if args.init_note else {}),
         "reward_version": first["reward_version"],
         "training_seeds": {
             "runs": [r["seed"] for r in records],
             "worlds": "world w of training part j starts from seed + w + 10000 j, then the "
                       "64-bit episode seeds of its stream",
-            "validation": "10000-10004 (training scenario) and 50000-50004 (validation curve); "
-                          "acceptance seeds 1000-1019 and 3000-3019 are used by no run",
+            "validation": (f"10000-{10000 + first['eval_seeds'] - 1} (training scenario) and "
+                           f"50000-{50000 + first['eval_seeds'] - 1} (validation curve); "
+                           "acceptance seeds 1000-1019 and 3000-3019 are used by no run"),
         },
         "agent_steps": [r["agent_steps"] for r in records],
         "wall_time_s": [r["wall_time_s"] for r in records],
