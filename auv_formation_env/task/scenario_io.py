@@ -86,16 +86,18 @@ def merge(base: dict, overrides: dict) -> dict:
     that a registered section whose ``kind`` changes starts afresh from the new kind's
     defaults (the old kind's fields mean nothing to it)."""
     out = dict(base)
+    model_changes = "model" in overrides and overrides["model"] != base.get("model")
     for key, value in overrides.items():
         old = out.get(key)
         tables = (*_SECTIONS, *_REGISTERED, "vehicle")
         if key in tables and isinstance(value, dict) and isinstance(old, dict):
             fresh = key in _REGISTERED and value.get("kind", old.get("kind")) != old.get("kind")
+            # Another model's [vehicle] keys mean nothing to the new one: it starts afresh.
+            fresh = fresh or (key == "vehicle" and model_changes)
             out[key] = dict(value) if fresh else {**old, **value}
         else:
             out[key] = value
-    if "model" in overrides and overrides["model"] != base.get("model") and (
-            "vehicle" not in overrides):
+    if model_changes and "vehicle" not in overrides:
         out["vehicle"] = None  # another model: its own default parameters
     return out
 

@@ -36,3 +36,13 @@ def test_scenario_round_trips_through_toml(tmp_path):
 def test_overrides_replace_fields_and_sections():
     s = get_scenario("paper-homogeneous", dt=0.1, delay={"tau": 0.3})
     assert s.dt == 0.1 and s.delay.kind == "constant" and s.delay.tau == 0.3
+
+
+def test_a_model_change_with_vehicle_keys_starts_the_vehicle_section_afresh():
+    """The old model's [vehicle] keys are not carried over to the new model (they were, so the
+    kinematic model's lambda_r reached the 6-DoF fleet's section and was refused)."""
+    from auv_formation_env.task.scenario import get_scenario
+
+    s = get_scenario("paper-homogeneous", model="fossen6dof", vehicle={"vehicles": ["remus100"]})
+    assert s.model == "fossen6dof"
+    assert get_scenario("paper-remus").vehicle == s.vehicle
