@@ -294,11 +294,13 @@ FLEETS: Registry[type] = Registry("scenario.model", Fleet)
 
 
 def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity"),
-                   parameters: type | None = None) -> type:
+                   parameters: type | None = None, steered: bool = False) -> type:
     """Register a vehicle model: its name, the action levels it takes, its parameter section
-    (``[vehicle]``; None: none) and its fleet."""
+    (``[vehicle]``; None: none), whether it steers by heading (composed baselines then map a
+    point law onto its heading, speed and depth) and its fleet."""
     if name not in MODELS:
-        register_model(name, action_levels, parameters or DoubleIntegratorParameters)
+        register_model(name, action_levels, parameters or DoubleIntegratorParameters,
+                       steered=steered)
     return FLEETS.register(name, cls)
 
 
