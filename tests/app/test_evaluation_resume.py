@@ -487,13 +487,16 @@ def test_report_summary_names_the_best_policy_per_band(tmp_path):
     assert lines[2].startswith("| paper | beyond the margin | 0.5, 1 | predictor | 10/40 "
                                "[0.13, 0.41] |")
     assert len(lines) == 3
-    assert text.index("## Summary") < text.index("| topology | delay (s) |")
+    assert text.index("## Summary") < text.index("| scenario | topology | delay (s) |")
     # The long table: an all-success cell shows its interval, not "1.00 ± 0.00".
-    assert "| paper | 0 | paper-consensus | 0.30 ± 0.00 | 1.00 [0.83, 1.00] |" in text
+    # (each row names its scenario: two scenarios' rows of one graph are told apart)
+    assert ("| paper-homogeneous | paper | 0 | paper-consensus | 0.30 ± 0.00 | "
+            "1.00 [0.83, 1.00] |") in text
     assert "1.00 ± 0.00" not in text
     # Collision steps 1 in seeds 0, 3, ..., 18 (7 of 20): mean 0.35, interval within [0, 1].
-    cell = re.search(r"\| paper \| 0 \| paper-consensus \|.*\| ([\d.]+) \[([\d.]+), "
-                     r"([\d.]+)\] \(7/20\) \| 0 \(0, 0\) \|$", text, re.MULTILINE)
+    cell = re.search(r"\| paper-homogeneous \| paper \| 0 \| paper-consensus \|.*"
+                     r"\| ([\d.]+) \[([\d.]+), ([\d.]+)\] \(7/20\) \| 0 \(0, 0\) \|$", text,
+                     re.MULTILINE)
     assert cell is not None
     low, high = float(cell.group(2)), float(cell.group(3))
     assert 0.0 <= low < 0.35 < high <= 1.0

@@ -88,14 +88,14 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
         "mean over seeds with a 95 % percentile-bootstrap interval (never below zero), and the "
         "episodes with any collision. Other metrics: mean ± 95 % Student-t half-width over "
         "seeds; settling time over the episodes that settled.", "",
-        "| topology | delay (s) | policy | formation error (m) | success | "
+        "| scenario | topology | delay (s) | policy | formation error (m) | success | "
         "settling (s, settled) | control energy | min separation (m) | collision steps "
         "(episodes) | ended early (collision, left region) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in table:
         lines.append(
-            f"| {e['topology']} | {delay_label(e['delay'])} | {e['policy']} | "
+            f"| {e['scenario']} | {e['topology']} | {delay_label(e['delay'])} | {e['policy']} | "
             f"{_interval(e['formation_error'], 2)} | {_range(e['success'], 2)} | "
             f"{_interval(e['settling_time'], 1)} ({e['settled']}/{e['episodes']}) | "
             f"{_interval(e['control_energy'], 0)} | {_interval(e['min_separation'], 2)} | "
