@@ -450,7 +450,7 @@ def _synthetic_rows(cells: dict[tuple[str, float], list[tuple[int, float]]],
             job = f"{policy}|paper-homogeneous|{topology}|tau={delay:g}|seed={seed}"
             rows[job] = {"job": job, "policy": policy, "scenario": "paper-homogeneous",
                          "delay": repr(float(delay)), "topology": topology, "seed": str(seed),
-                         "formation_error": repr(error), "final_formation_error": repr(error),
+                         "formation_error": repr(error), "final_formation_error": repr(error / 2),
                          "max_formation_error": repr(error), "settling_time": "1.0",
                          "success": str(success), "control_energy": "1.0",
                          "min_separation": "5.0", "collision_steps": str(int(seed % 3 == 0)),
@@ -490,9 +490,13 @@ def test_report_summary_names_the_best_policy_per_band(tmp_path):
     assert text.index("## Summary") < text.index("| scenario | topology | delay (s) |")
     # The long table: an all-success cell shows its interval, not "1.00 ± 0.00".
     # (each row names its scenario: two scenarios' rows of one graph are told apart)
-    assert ("| paper-homogeneous | paper | 0 | paper-consensus | 0.30 ± 0.00 | "
-            "1.00 [0.83, 1.00] |") in text
-    assert "1.00 ± 0.00" not in text
+    # the final error is its own column (the synthetic rows' final is half the last quarter's)
+    assert "| paper-homogeneous | paper | 0 | paper-consensus | 0.30 ± 0.00 | 0.15 ± 0.00 |" in text
+    assert "| final (m) |" in text
+    assert "| 0.30 ± 0.00 | 0.15 ± 0.00 | 1.00 [0.83, 1.00] |" in text
+    success_column = [line.split(" | ")[6] for line in text.splitlines()
+                      if line.startswith("| paper-homogeneous | paper |")]
+    assert success_column and not any("±" in cell for cell in success_column)
     # Collision steps 1 in seeds 0, 3, ..., 18 (7 of 20): mean 0.35, interval within [0, 1].
     cell = re.search(r"\| paper-homogeneous \| paper \| 0 \| paper-consensus \|.*"
                      r"\| ([\d.]+) \[([\d.]+), ([\d.]+)\] \(7/20\) \| 0 \(0, 0\) \|$", text,

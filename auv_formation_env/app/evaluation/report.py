@@ -83,20 +83,24 @@ def write_report(sweep: Sweep, rows: dict[str, dict], out: Path) -> Path:
     lines += [
         "", "## Every cell", "",
         "Formation error: RMS over the last quarter of the episode of the mean distance to the "
-        "slots (m). Success: settled below the scenario's threshold and stayed there; the rate "
+        "slots (m); final: the same distance at the last step. Where the final error is well "
+        "below the last quarter's, the episode ended in the transient: the cell judges how fast "
+        "a policy converges, not where it settles (lengthen --duration for the steady state). "
+        "Success: settled below the scenario's threshold and stayed there; the rate "
         "with its 95 % Clopper-Pearson interval (exact binomial, within [0, 1]). Collision steps: "
         "mean over seeds with a 95 % percentile-bootstrap interval (never below zero), and the "
         "episodes with any collision. Other metrics: mean ± 95 % Student-t half-width over "
         "seeds; settling time over the episodes that settled.", "",
-        "| scenario | topology | delay (s) | policy | formation error (m) | success | "
+        "| scenario | topology | delay (s) | policy | formation error (m) | final (m) | success | "
         "settling (s, settled) | control energy | min separation (m) | collision steps "
         "(episodes) | ended early (collision, left region) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in table:
         lines.append(
             f"| {e['scenario']} | {e['topology']} | {delay_label(e['delay'])} | {e['policy']} | "
-            f"{_interval(e['formation_error'], 2)} | {_range(e['success'], 2)} | "
+            f"{_interval(e['formation_error'], 2)} | "
+            f"{_interval(e['final_formation_error'], 2)} | {_range(e['success'], 2)} | "
             f"{_interval(e['settling_time'], 1)} ({e['settled']}/{e['episodes']}) | "
             f"{_interval(e['control_energy'], 0)} | {_interval(e['min_separation'], 2)} | "
             f"{_range(e['collision_steps'], 1)} ({e['collided']}/{e['episodes']}) | "

@@ -93,7 +93,8 @@ def aggregate(rows: dict[str, dict]) -> list[dict]:
         for ending in ENDINGS[1:]:
             entry[ending] = sum(r["ended_by"] == ending for r in members)
         entry["full"] = len(full)
-        for metric in ("formation_error", "settling_time", "control_energy"):
+        for metric in ("formation_error", "final_formation_error", "settling_time",
+                       "control_energy"):
             entry[metric] = mean_interval(_values(full, metric))
         entry["min_separation"] = mean_interval(_values(members, "min_separation"))
         entry["settled"] = int(np.isfinite(_values(full, "settling_time")).sum())
