@@ -7,11 +7,11 @@ line naming the field, exit status 2, and no file in the working folder changed.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bad_input_cases import CASES, PREAMBLE, Case
 
 from auv_formation_env.app.cli import main
 from auv_formation_env.task.reward import PAIRWISE_LIMIT, nearest_distance
@@ -95,104 +95,6 @@ def test_nearest_distance_of_a_world_does_not_depend_on_the_batch():
 CATALOGUE = Path(__file__).resolve().parent.parent / "docs" / "bad-inputs.md"
 
 
-@dataclass(frozen=True)
-class Case:
-    """One bad input: what a user types, the files already there, and a fragment of the reply."""
-
-    what: str
-    argv: tuple[str, ...]
-    expect: str
-    files: tuple[tuple[str, str], ...] = ()  # (path, content) present before the command
-
-
-CASES = (
-    Case("a delay bound whose history outgrows the memory bound",
-         ("simulate", "--delay", "1.8e5", "--duration", "2e5"),
-         "delay.tau: got 180000 s: a delay bound of 180000 s keeps 3600001 ticks"),
-    Case("an episode whose history outgrows the memory bound (delay longer than the episode)",
-         ("simulate", "--delay", "1e7", "--duration", "2e5"),
-         "scenario.duration: got 200000 s: with a delay bound of 1e+07 s the channel keeps "
-         "4000001 ticks"),
-    Case("the 48-vehicle fleet with a long delay",
-         ("simulate", "--scenario", "remus-hybrid", "--delay", "2e4", "--duration", "3e4"),
-         "delay.tau: got 20000 s"),
-    Case("more steps than the episode bound", ("simulate", "--duration", "1e7"),
-         "scenario.duration: got 1e+07 s at dt 0.05 s, 2e+08 steps; allowed: at most 1e+07"),
-    Case("dt larger than the episode", ("simulate", "--duration", "0.01"),
-         "scenario.dt: got 0.05 s with duration 0.01 s; allowed: dt <= duration"),
-    Case("neighbour slots beyond the other nodes", ("simulate", "--scenario", "slots.toml"),
-         "scenario.neighbour_slots: got 1000000; allowed: an integer in 1..4",
-         files=(("slots.toml", 'name = "slots"\nn_followers = 4\nneighbour_slots = 1000000\n'),)),
-    Case("a bool where an integer belongs", ("simulate", "--scenario", "bool.toml"),
-         "scenario.n_followers: got True; allowed: an integer in 1..10000",
-         files=(("bool.toml", 'name = "bool"\nn_followers = true\n'),)),
-    Case("a bool where a number belongs", ("simulate", "--scenario", "booldt.toml"),
-         "scenario.dt: got True; allowed: a finite number > 0",
-         files=(("booldt.toml", 'name = "booldt"\ndt = true\n'),)),
-    Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
-         "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
-         "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "
-         "alone needs 74.5 GiB"),
-    Case("a graph too large to list", ("topology", "--kind", "complete", "--n", "2001"),
-         "--n: got 2001 nodes; allowed: at most 2000 for this command"),
-    Case("a hybrid fleet too large", ("topology", "--kind", "hybrid", "--clusters", "1000",
-                                      "--cluster-size", "1000"),
-         "--clusters * --cluster-size + 1: got 1000001 nodes; allowed: at most 2000"),
-    Case("an edge probability that can never give a connected graph",
-         ("topology", "--kind", "random", "--n", "2000", "--p", "0.0001"),
-         "p: got 0.0001 on 2000 nodes: a draw has about 200 edges where a connected graph needs "
-         "1999"),
-    Case("a negative seed", ("simulate", "--seed", "-1"),
-         "argument --seed: got -1; allowed: an integer >= 0"),
-    Case("a non-positive area", ("topology", "--kind", "knn", "--area", "-5"),
-         "argument --area: got -5; allowed: a number > 0"),
-    Case("a manoeuvre whose time series outgrows the memory bound",
-         ("maneuver", "--duration", "1e5", "--dt", "0.02"),
-         "duration: got 100000 s at dt 0.02 s: 5000001 samples of 1 manoeuvre need 1.2 GiB; "
-         "allowed: at most 1 GiB"),
-    Case("a demo whose time series outgrows the memory bound", ("demo", "--duration", "20000"),
-         "duration: got 20000 s at dt 0.05 s: 400001 samples of 12 manoeuvres need 1.1 GiB"),
-    Case("--n where the graph kind fixes the size", ("topology", "--kind", "paper", "--n", "7"),
-         "--n: got 7 with --kind paper (a 5-node graph)"),
-    Case("--k where the graph kind does not use it", ("topology", "--kind", "star", "--k", "5"),
-         "--k: got 5 with --kind star, which does not use it; allowed: --k only with --kind knn"),
-    Case("--p where the graph kind does not use it", ("topology", "--kind", "ring", "--p", "0.5"),
-         "--p: got 0.5 with --kind ring, which does not use it; allowed: --p only with --kind "
-         "random"),
-    Case("an ocean current beyond any real one", ("maneuver", "--current-north", "1e6"),
-         "--current-north: got 1e+06 m/s; allowed: -5 to 5 m/s"),
-    Case("a current whose speed is too large", ("maneuver", "--current-north", "4",
-                                                "--current-east", "4"),
-         "current: got (4.0, 4.0, 0.0) m/s (north, east, down); allowed: a finite current of "
-         "speed at most 5 m/s"),
-    Case("a negative step-test duration", ("autopilot", "--duration", "-1"),
-         "duration: got -1 s; allowed: 0.05 to 3600 s"),
-    Case("a zero step-test duration", ("autopilot", "--duration", "0"),
-         "duration: got 0 s; allowed: 0.05 to 3600 s"),
-    Case("demo into a folder holding an earlier result", ("demo", "--out", "d"),
-         "--out: d/validation.json exists; allowed: --overwrite",
-         files=(("d/validation.json", "[]\n"),)),
-    Case("demo into a path that is a file", ("demo", "--out", "d.txt"),
-         "--out: d.txt is a file; allowed: a folder", files=(("d.txt", "x\n"),)),
-    Case("simulate over an earlier run", ("simulate", "--out", "run"),
-         "--out: run/trajectories.csv exists; allowed: --overwrite",
-         files=(("run/trajectories.csv", "t\n0\n"),)),
-    Case("maneuver --csv over an earlier file", ("maneuver", "--csv", "m.csv"),
-         "--csv: m.csv exists; allowed: --overwrite to replace it, or another --csv",
-         files=(("m.csv", "t\n0\n"),)),
-    Case("maneuver --csv into a directory", ("maneuver", "--csv", "folder"),
-         "--csv: folder is a directory; allowed: a file path",
-         files=(("folder/keep.txt", "x\n"),)),
-    Case("maneuver --csv into a missing folder", ("maneuver", "--csv", "missing/m.csv"),
-         "--csv: folder missing does not exist"),
-    Case("topology --plot over an earlier picture", ("topology", "--plot", "g.png"),
-         "--plot: g.png exists; allowed: --overwrite", files=(("g.png", "png\n"),)),
-    Case("reproduce-paper over an earlier reproduction", ("reproduce-paper", "--out", "rep"),
-         "--out: rep/reproduction.json exists; allowed: --overwrite",
-         files=(("rep/reproduction.json", "[]\n"),)),
-)
-
-
 def snapshot(root: Path) -> dict[str, bytes]:
     """Every file under ``root`` (hidden temporary files included) with its bytes."""
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
@@ -247,42 +149,6 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(case, tmp_path, capsys
     assert err.count("\n") == 1 and err.endswith("\n"), err
     assert case.expect in err, err
     assert snapshot(tmp_path) == before
-
-
-PREAMBLE = """\
-# Bad inputs and what they get
-
-Every case below gives one line on stderr and exit status 2, before any work, and changes no
-file. The messages are the real ones: `tests/test_inputs.py` runs each command and fails if this
-page differs from what the commands print (regenerate it with
-`AUV_FORMATION_WRITE_CATALOGUE=1 python -m pytest tests/test_inputs.py -k catalogue`).
-The bounds behind them:
-
-- **Channel memory**: at most 2 GiB per world. The channel keeps
-  `H = min(ceil(max_delay / dt), max_steps) + 1` ticks of
-  `n_nodes * 9 * 8 + max_links * 8 * 2` bytes, with
-  `max_links = n_nodes * min(neighbour_slots, n_nodes - 1)` (`Scenario.channel_bytes`). A
-  message due after the episode's end never arrives, so a delay longer than the episode
-  (`simulate --delay 1e7`) costs no more than the episode itself. The message names the delay
-  field (`delay.tau`, `delay.tau_max`, `delay.max_range`, `randomisation.tau_range`) or
-  `duration`, whichever sets `H`.
-- **Episode length**: at most 10^7 steps (`duration / dt`), and `dt <= duration`.
-- **Graphs**: at most 10,001 nodes in the library (10,000 followers and the leader); the
-  generators hold dense (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes). The
-  `topology` command, which lists every link and every Laplacian eigenvalue, takes at most 2000
-  (a complete graph of 2000 nodes: 19 s, 1.3 GB, 72 MB of JSON). A random graph whose edge
-  probability leaves too few edges for a connected graph is refused instead of redrawn.
-- **Neighbour slots**: at most `n_followers`, the other nodes a follower can hear.
-- **Integers and numbers**: `true` and `false` are neither, in any field; numpy integers are
-  integers.
-- **Manoeuvres** (`maneuver`, `demo`): a current speed of at most 5 m/s; time series of at most
-  1 GiB. **Step tests** (`autopilot`): one step (0.05 s) to 3600 s. **Seeds**: integers >= 0.
-- **Outputs**: `simulate --out`, `demo --out`, `maneuver --csv`, `topology --plot` and
-  `reproduce-paper --out` refuse to replace earlier outputs unless `--overwrite` is given
-  (`evaluate` continues an earlier sweep only with `--resume`). Paths are checked before the
-  work starts, and write errors name the path given, never the hidden temporary file.
-
-"""
 
 
 def catalogue_text(tmp_root: Path, capsys, monkeypatch) -> str:

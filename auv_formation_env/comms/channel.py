@@ -13,7 +13,11 @@ v_i(t - tau_ij).
 ``s + ceil(d / dt - 1e-9)``: the first tick at or after s dt + d (the 1e-9 tolerance keeps a
 delay of exactly m dt from slipping to tick m + 1 through floating-point error). So it is
 invisible at every t < s dt + d and visible from the first grid time >= s dt + d. Zero delay means
-visible at the send tick itself. A message due after the episode's last tick is never delivered.
+visible at the send tick itself. A message due after the episode's last tick is never delivered,
+however long its delay: tick counts past :data:`TICK_CAP` are held at it before the integer
+conversion (which would otherwise wrap a delay of 1e300 s round to "at once"), and a delay that
+is not a number never arrives. Configurations are refused (:func:`check_ticks`) where a delay or
+a period spans more than :data:`MAX_TICKS` ticks.
 
 **Order within a tick.** Record every vehicle's payload and every link's weight in the history;
 senders send (delays and drops drawn); everything due now is delivered; the view is returned. A
@@ -46,6 +50,13 @@ from .delay import PER_LINK, DelayForm, DelayModel, LossForm, LossModel, NoDelay
 from .random import uniforms
 
 _EPS = 1e-9
+#: Most ticks a configured delay or period may span: 2**53 (9.0e15), the largest whole count a
+#: float64 holds exactly; at dt = 0.1 s that is 28 million years. A delay longer than the episode
+#: but within this bound is legitimate (its messages never arrive); beyond it, refused.
+MAX_TICKS = 2**53
+#: What a longer (or non-numeric) delay's tick count is held at before the int64 conversion:
+#: far past any episode (at most 10**7 steps), and exactly representable in both types.
+TICK_CAP = float(2**62)
 #: Streams of the counter-based draws.
 DELAY_STREAM, LINK_DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM, LOSS_START_STREAM = \
     range(5)
@@ -76,6 +87,8 @@ class ChannelConfig:
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise InputError(f"dt: got {self.dt!r}; allowed: a finite number > 0 (s)")
         if self.period is not None:
+            if isinstance(self.period, (int, float)) and self.period > 0:
+                check_ticks("period", self.period, self.dt, "a period")
             ratio = self.period / self.dt if math.isfinite(self.period) else math.nan
             if not (self.period > 0 and abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1):
                 raise InputError(f"period: got {self.period!r}; allowed: a positive whole "
@@ -104,10 +117,24 @@ class ChannelConfig:
 
 
 def delay_ticks(delay: np.ndarray | float, dt: float) -> np.ndarray | int:
-    """Ticks until a message with this delay is visible (see the module's rounding rule)."""
-    ticks = np.ceil(np.asarray(delay, dtype=float) / dt - _EPS).astype(np.int64)
+    """Ticks until a message with this delay is visible (see the module's rounding rule); a
+    count past :data:`TICK_CAP`, or of a delay that is not a number, is TICK_CAP (never)."""
+    raw = np.asarray(delay, dtype=float) / dt - _EPS
+    ticks = np.ceil(np.where(raw <= TICK_CAP, raw, TICK_CAP)).astype(np.int64)
     ticks = np.maximum(ticks, 0)
     return int(ticks) if ticks.ndim == 0 else ticks
+
+
+def check_ticks(name: str, seconds: float, dt: float, what: str = "a delay") -> None:
+    """Refuse ``seconds`` (field ``name``) whose count of ticks of ``dt`` is not a number or is
+    above :data:`MAX_TICKS`."""
+    count = seconds / dt
+    if not count <= MAX_TICKS:
+        never = "; a delay past the episode's end is allowed and never arrives" \
+            if what == "a delay" else ""
+        raise InputError(f"{name}: got {seconds:g} s, {count:.3g} ticks of {dt:g} s; allowed: "
+                         f"{what} of at most 2**53 = {MAX_TICKS:.3g} ticks ({MAX_TICKS * dt:.3g}"
+                         f" s at this dt{never})")
 
 
 def ring_ticks(max_delay: float, dt: float, max_steps: int) -> int:

@@ -14,6 +14,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ..registry import Registry
+from .channel import TICK_CAP
 from .links import LinkPlan
 from .topology import Topology
 
@@ -37,7 +38,8 @@ def switching_schedule(rng: np.random.Generator, pool_size: int, mean_dwell: flo
     segments = math.ceil(4 * horizon_ticks * dt / mean_dwell) + 8
     dwell = rng.exponential(mean_dwell, size=(1, segments))
     starts = np.concatenate((np.zeros((1, 1)), np.cumsum(dwell, axis=1)[:, :-1]), axis=1)
-    starts = np.ceil(starts / dt - 1e-9).astype(np.int64)[0]
+    raw = starts / dt - 1e-9  # a start past TICK_CAP (a dwell of 1e300 s) never comes
+    starts = np.ceil(np.where(raw <= TICK_CAP, raw, TICK_CAP)).astype(np.int64)[0]
     if pool_size == 1:
         return starts, np.zeros(segments, dtype=np.int64)
     first = rng.integers(0, pool_size, size=(1, 1))  # a walk that never stays put

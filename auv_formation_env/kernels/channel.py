@@ -17,6 +17,9 @@ _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _EPS = 1e-9
+#: ``comms.channel.TICK_CAP``: longer (or non-numeric) delays are held here before the int64
+#: conversion, so they never arrive instead of wrapping round to "at once".
+_TICK_CAP = float(2**62)
 DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM = 0, 2, 3
 
 
@@ -85,7 +88,8 @@ def step(rows, payload, receivers, senders, weights, distance, ticks, phase, per
             if drop:
                 dropped[b] += 1
                 continue
-            lag = max(np.int64(math.ceil(delay / dt - _EPS)), 0)
+            raw = delay / dt - _EPS
+            lag = max(np.int64(math.ceil(raw if raw <= _TICK_CAP else _TICK_CAP)), 0)
             arrive = tick + lag
             if arrive <= max_tick:
                 s = arrive % ring

@@ -9,11 +9,12 @@ under it (Sphinx autodoc shows them).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from ..comms.channel import MAX_TICKS, ChannelConfig, check_ticks
 from ..comms.delay import DELAYS, LOSSES, DelayModel, LossModel, NoDelay, NoLoss
 from ..comms.generators import MAX_NODES
 from ..dynamics.models import ACTION_LEVELS, MODELS, Parameters
@@ -176,6 +177,12 @@ class Scenario:
                              "allowed: true or false")
         if self.period is not None:
             positive("scenario", "period", self.period)
+            check_ticks("scenario.period", self.period, self.dt, "a period")
+            ChannelConfig(dt=self.dt, period=self.period, phase=self.phase)
+        if self.topology.switching != "none" and self.topology.mean_dwell < self.dt:
+            raise InputError(f"topology.mean_dwell: got {self.topology.mean_dwell:g} s with dt "
+                             f"{self.dt:g} s; allowed: at least dt (a graph switch per tick on "
+                             "average; the schedule holds 4 duration / mean_dwell switches)")
         if self.topology.kind == "hybrid" and (
             self.topology.clusters * self.topology.cluster_size != self.n_followers
         ):
@@ -189,6 +196,7 @@ class Scenario:
         if self.topology.kind == "paper" and self.n_followers != 4:
             raise InputError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
                              f"{self.n_followers}; allowed: 4")
+        _check_delay_ticks(self)
         _check_channel_memory(self)
 
     def _check_components(self) -> None:
@@ -252,17 +260,47 @@ def channel_bytes_per_tick(scenario: Scenario) -> int:
     return n * 9 * 8 + max_links * 8 * 2
 
 
-def _delay_field(scenario: Scenario) -> tuple[str, float]:
-    """The field that sets the delay bound, and its value."""
+def _delay_field(scenario: Scenario) -> tuple[str, float, str]:
+    """The field that sets the delay bound, its value and its unit ("s" when the field is the
+    bound itself, else ""): ``randomisation.tau_range`` when the drawn bounds pass the model's;
+    else the delay model's field whose default would lower the bound the most (each field is
+    tried at its default, so a registered model needs no list of its own); else ``delay``."""
     d = scenario.delay
-    model_bound = float(d.max_delay)
-    if scenario.randomisation.delay_kinds and scenario.randomisation.tau_range[1] > model_bound:
-        return "randomisation.tau_range", float(scenario.randomisation.tau_range[1])
-    if d.kind == "constant":
-        return "delay.tau", float(d.tau)
-    if d.kind in ("uniform", "per_link"):
-        return "delay.tau_max", float(d.tau_max)
-    return "delay.max_range", float(d.max_range)
+    bound = float(d.max_delay)
+    if scenario.randomisation.delay_kinds and scenario.randomisation.tau_range[1] > bound:
+        return "randomisation.tau_range", float(scenario.randomisation.tau_range[1]), " s"
+    best, most = None, 0.0
+    for f in fields(d) if is_dataclass(d) else ():
+        value = getattr(d, f.name)
+        if f.default is MISSING or not is_number(value) or value == f.default:
+            continue
+        try:
+            lowered = float(replace(d, **{f.name: f.default}).max_delay)
+        except (ValueError, ArithmeticError):  # that default is not allowed beside the others
+            continue
+        drop = bound - lowered  # nan when both are infinite: no information
+        if drop > most:
+            best, most = f.name, drop
+    if best is None:  # no default lowers it alone (tau_min = tau_max): a field equal to it
+        best = next((f.name for f in (fields(d) if is_dataclass(d) else ())
+                     if is_number(getattr(d, f.name)) and getattr(d, f.name) == bound), None)
+    if best is None:
+        return "delay", bound, " s"
+    value = float(getattr(d, best))
+    return f"delay.{best}", value, " s" if value == bound else ""
+
+
+def _check_delay_ticks(scenario: Scenario) -> None:
+    """Refuse a delay bound whose tick count is past ``comms.channel.MAX_TICKS`` (or is not a
+    number), naming the field that sets it."""
+    bound, dt = scenario.max_delay, scenario.dt
+    if bound / dt <= MAX_TICKS:
+        return
+    name, value, unit = _delay_field(scenario)
+    raise InputError(f"{name}: got {value:g}{unit}: a delay bound of {bound:g} s is "
+                     f"{bound / dt:.3g} ticks of {dt:g} s; allowed: at most 2**53 = "
+                     f"{MAX_TICKS:.3g} ticks ({MAX_TICKS * dt:.3g} s at this dt; a delay past "
+                     "the episode's end is allowed and never arrives)")
 
 
 def _check_channel_memory(scenario: Scenario) -> None:
@@ -283,10 +321,9 @@ def _check_channel_memory(scenario: Scenario) -> None:
             f"at most {limit} (fewer slots or followers)")
     delay_ticks = math.ceil(scenario.max_delay / scenario.dt - 1e-9)
     if delay_ticks < scenario.max_steps:
-        name, value = _delay_field(scenario)
-        unit = "m" if name == "delay.max_range" else "s"
+        name, value, unit = _delay_field(scenario)
         raise InputError(
-            f"{name}: got {value:g} {unit}: a delay bound of {scenario.max_delay:g} s keeps "
+            f"{name}: got {value:g}{unit}: a delay bound of {scenario.max_delay:g} s keeps "
             f"{ticks} ticks of {scenario.dt:g} s in the channel, {gib:.1f} GiB per world; "
             f"allowed: at most {limit} (a delay bound under {most_ticks * scenario.dt:g} s here)")
     raise InputError(
