@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_formation_env.dynamics.delayed_nonlinear import nonlinearity
+from auv_formation_env.dynamics.delayed_nonlinear import MAX_HISTORY, nonlinearity
 from auv_formation_env.validation import InputError
 
 from .policy import Policy, restart_rows
@@ -73,6 +73,9 @@ class PaperHeterogeneous(Policy):
         self.gain, self.delayed_gain = gain, delayed_gain
         #: Each agent's own state delay in control steps (fractional where tau_i / dt is).
         self.lags = delays / dt
+        if not np.all(self.lags <= MAX_HISTORY):  # the memory holds one velocity per step
+            raise InputError(f"state_delay: got {state_delay!r} s, {self.lags.max():.3g} steps "
+                             f"of {dt:g} s; allowed: at most {MAX_HISTORY:.0e} control steps")
         whole = np.abs(self.lags - np.rint(self.lags)) < 1e-9
         self.lags[whole] = np.rint(self.lags[whole])
         self.lag = int(np.ceil(self.lags.max()))

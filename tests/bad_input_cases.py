@@ -47,6 +47,11 @@ CASES = (
          "topology.mean_dwell: got 0.001 s with dt 0.1 s; allowed: at least dt",
          files=(("dwell.toml", 'name = "dwell"\n[topology]\nswitching = "random"\n'
                                'mean_dwell = 0.001\n'),)),
+    Case("a vehicle state delay longer than the history bound",
+         ("simulate", "--scenario", "lag.toml"),
+         "state_delay: got [1e+300] s, up to 2e+301 steps",
+         files=(("lag.toml", 'name = "lag"\nmodel = "delayed_nonlinear"\n[vehicle]\n'
+                             'state_delay = [1e300]\n'),)),
     Case("more steps than the episode bound", ("simulate", "--duration", "1e7"),
          "scenario.duration: got 1e+07 s at dt 0.05 s, 2e+08 steps; allowed: at most 1e+07"),
     Case("dt larger than the episode", ("simulate", "--duration", "0.01"),
@@ -144,7 +149,8 @@ The bounds behind them:
 - **Tick counts**: a delay bound (any delay model's, or `randomisation.tau_range`'s) or a
   communication `period` of at most 2^53 ticks (`value / dt`, 4.5e14 s at dt = 0.05 s), the
   largest count a float64 holds exactly; a delay past the episode's end is allowed and never
-  arrives. A switching graph's `mean_dwell` is at least `dt`.
+  arrives. A switching graph's `mean_dwell` is at least `dt`; the Eq. 29 vehicle's
+  `state_delay` at most 10^7 integration steps (its state carries that velocity history).
 - **Episode length**: at most 10^7 steps (`duration / dt`), and `dt <= duration`.
 - **Graphs**: at most 10,001 nodes in the library (10,000 followers and the leader); the
   generators hold dense (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes). The

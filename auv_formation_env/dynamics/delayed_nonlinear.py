@@ -38,6 +38,9 @@ import numpy as np
 from ..validation import InputError
 from .integrate import POSITION_BOUND, SPEED_BOUND, check_finite
 
+#: Longest state delay, in integration steps: the state holds the velocity history of each of
+#: them (3 float64 per step and vehicle, 240 MB per vehicle at the bound).
+MAX_HISTORY = 10_000_000
 #: Speed that scales the tanh nonlinearity (m/s); a choice, the paper gives no f_i.
 SPEED_SCALE = 1.0
 #: Quadratic-interpolation weights of v at the midpoint between history entries L and L - 1,
@@ -50,6 +53,11 @@ def check_state_delay(state_delay, step: float) -> np.ndarray:
     (>= 1) of integration steps ``h``."""
     delay = np.asarray(state_delay, dtype=float)
     lag = np.rint(delay / step)
+    if not np.all(lag <= MAX_HISTORY):  # the state carries the velocity history of every step
+        raise InputError(f"state_delay: got {delay.tolist()} s, up to {np.max(lag):.3g} steps "
+                         f"of {step:g} s; allowed: at most {MAX_HISTORY:.0e} integration steps "
+                         f"({MAX_HISTORY * step:.3g} s here; the state keeps 24 bytes per step "
+                         "per vehicle)")
     if np.any(lag < 1) or np.any(np.abs(lag * step - delay) > 1e-9 * np.maximum(delay, 1)):
         raise InputError(f"state_delay: got {delay.tolist()} s; allowed: whole multiples "
                          f"(>= 1) of the integration step dt / substeps = {step:g} s")

@@ -162,3 +162,16 @@ def test_switching_dwell_times_are_bounded_by_the_tick():
         for _ in range(scenario.max_steps - 1):
             env.step(zero)
             np.testing.assert_array_equal(env.snapshot.link_weights, first)
+
+
+def test_a_state_delay_is_bounded_in_steps_for_the_model_and_its_law():
+    from baselines.heterogeneous import PaperHeterogeneous
+
+    for value in (1e300, 1e6):
+        with pytest.raises(InputError, match=r"^state_delay: got \[.*\] s, up to .* steps of "
+                                             r"0\.05 s; allowed: at most 1e\+07 integration"):
+            get_scenario("paper-heterogeneous", vehicle={"state_delay": [value]})
+        with pytest.raises(InputError, match=r"^state_delay: got .*; allowed: at most 1e\+07 "
+                                             r"control steps"):
+            PaperHeterogeneous(4, state_delay=value, dt=0.05)
+    assert get_scenario("paper-heterogeneous", vehicle={"state_delay": [0.5]})
