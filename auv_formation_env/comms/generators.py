@@ -305,6 +305,40 @@ def _placed(kind: str):
     return build
 
 
+def given(adjacency, n: int | None = None) -> Topology:
+    """The graph of an explicit weighted adjacency (``a_ij``: the weight with which i hears j;
+    row i, column 0 is the pinning gain g_i of follower i), directed unless it is symmetric;
+    ``n``, when given, is the number of nodes it must have."""
+    a = np.asarray(adjacency, dtype=float) if _numeric(adjacency) else None
+    if a is None or a.ndim != 2 or a.size == 0:
+        raise InputError(f"adjacency: got {adjacency!r}; allowed: an (n, n) table of weights "
+                         "(a list of rows of numbers)")
+    if n is not None and a.shape != (n, n):
+        raise InputError(f"adjacency: got shape {a.shape}; allowed: ({n}, {n}), one row and "
+                         "column per node (the leader first)")
+    _check_n(len(a), 2, "adjacency", "adjacency nodes")
+    return Topology(a, directed=not np.array_equal(a, a.T), name="adjacency")
+
+
+def _numeric(value) -> bool:
+    """A rectangular table of real numbers (bools and strings are not)."""
+    try:
+        rows = [list(row) for row in value]
+    except TypeError:
+        return False
+    return len({len(r) for r in rows}) <= 1 and all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool,
+                                                                                    np.bool_))
+        for r in rows for v in r)
+
+
+def _given(n, rng, *, adjacency=(), **_):
+    if not len(adjacency):
+        raise InputError("adjacency: kind 'adjacency' was given no matrix; allowed: the "
+                         "scenario's topology.adjacency, or --adjacency FILE on the command line")
+    return given(adjacency, n), circle_layout(n)
+
+
 def _fixed(make: Callable[[int], Topology]):
     return lambda n, rng, **_: (make(n), circle_layout(n))
 
@@ -319,6 +353,7 @@ register_graph("random", lambda n, rng, *, p, **_: (random_connected(n, p, rng),
                                                     circle_layout(n)), draws=True)
 register_graph("proximity", _placed("proximity"), draws=True)
 register_graph("hybrid", _hybrid)
+register_graph("adjacency", _given)
 
 
 def from_kind(
@@ -332,12 +367,14 @@ def from_kind(
     clusters: int = 4,
     cluster_size: int = 12,
     member_links: str = "none",
+    adjacency=(),
 ) -> tuple[Topology, np.ndarray]:
     """Build a graph by name; returns it and the node positions used (or a circle layout).
 
-    Random kinds draw positions uniformly in an ``area`` x ``area`` square (m) from ``rng``.
+    Random kinds draw positions uniformly in an ``area`` x ``area`` square (m) from ``rng``;
+    kind "adjacency" is the given weighted ``adjacency`` (:func:`given`).
     """
     generator = KINDS.get(kind)
     rng = rng if rng is not None else np.random.default_rng(0)
     return generator(n, rng, k=k, p=p, comm_range=comm_range, area=area, clusters=clusters,
-                     cluster_size=cluster_size, member_links=member_links)
+                     cluster_size=cluster_size, member_links=member_links, adjacency=adjacency)

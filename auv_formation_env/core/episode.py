@@ -91,7 +91,8 @@ def build_topology(spec: TopologySpec, n_nodes: int, positions: np.ndarray,
     else:
         topo, _ = from_kind(spec.kind, n=n_nodes, rng=rng, k=spec.k, p=spec.p,
                             comm_range=spec.comm_range, clusters=spec.clusters,
-                            cluster_size=spec.cluster_size, member_links=spec.member_links)
+                            cluster_size=spec.cluster_size, member_links=spec.member_links,
+                            adjacency=spec.adjacency)
     return replace(topo, leader=0).require_connected()
 
 
@@ -177,6 +178,7 @@ def check_slots_for_every_draw(scenario: Scenario, agent_nodes: np.ndarray) -> N
         topology, _ = from_kind(kind, n=n, rng=rng, k=spec.k, p=spec.p,
                                 comm_range=spec.comm_range, clusters=spec.clusters,
                                 cluster_size=spec.cluster_size, member_links="none"
-                                if spec.member_links == "range" else spec.member_links)
+                                if spec.member_links == "range" else spec.member_links,
+                                adjacency=spec.adjacency)
         check_in_degree(LinkPlan.from_topologies((topology,), agent_nodes), scenario,
                         agent_nodes)

@@ -193,6 +193,7 @@ class Scenario:
         if self.formation.offsets and len(self.formation.offsets) != self.n_followers:
             raise InputError(f"formation.offsets: got {len(self.formation.offsets)} slots; "
                              f"allowed: one per follower ({self.n_followers})")
+        self._check_adjacency()
         if self.topology.kind == "paper" and self.n_followers != 4:
             raise InputError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
                              f"{self.n_followers}; allowed: 4")
@@ -208,6 +209,22 @@ class Scenario:
             if kind not in registry or not isinstance(value, registry.get(kind)):
                 raise InputError(f"scenario.{name}: got {value!r}; allowed: a registered "
                                  f"{name} model ({', '.join(registry)})")
+
+    def _check_adjacency(self) -> None:
+        """A given adjacency has a row per node and is used by some kind the scenario runs."""
+        spec = self.topology
+        kinds = {spec.kind, *spec.switching_pool, *self.randomisation.topology_kinds}
+        if "adjacency" in kinds and not spec.adjacency:
+            raise InputError("topology.adjacency: got none with the kind 'adjacency'; allowed: "
+                             "an (n, n) table of weights, one row per node")
+        if spec.adjacency and "adjacency" not in kinds:
+            raise InputError(f"topology.adjacency: got a matrix with kind {spec.kind!r}, which "
+                             "does not use it; allowed: kind 'adjacency' (or it in "
+                             "switching_pool or randomisation.topology_kinds)")
+        if spec.adjacency and len(spec.adjacency) != self.n_nodes:
+            raise InputError(f"topology.adjacency: got {len(spec.adjacency)} rows; allowed: "
+                             f"{self.n_nodes}, one per node (the leader and {self.n_followers} "
+                             "followers)")
 
     @property
     def n_nodes(self) -> int:

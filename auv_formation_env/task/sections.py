@@ -14,6 +14,7 @@ import numpy as np
 
 from ..comms.delay import DELAYS, LOSSES, drawable
 from ..comms.generators import KINDS as TOPOLOGY_KINDS
+from ..comms.generators import given
 from ..comms.switching import SWITCHING
 from ..registry import Registry
 from ..validation import InputError, choice, integer, nonneg, positive
@@ -34,6 +35,10 @@ class TopologySpec:
         switching: "none", or "random": during the episode the graph switches among
             ``switching_pool`` (graph kinds; empty means the kinds of this spec only) after
             exponential dwell times of mean ``mean_dwell`` seconds, each world on its own schedule.
+        adjacency: kind "adjacency" only: the weighted graph itself, one row per node (the
+            leader first): ``adjacency[i][j] = a_ij``, the weight with which vehicle i hears j
+            (the laws' a_ij; column 0 holds the pinning gains g_i). Symmetric is undirected.
+            Also what "adjacency" means in ``switching_pool`` and ``topology_kinds``.
         proximity graphs are always recomputed from positions every step (links exist while two
         vehicles are within comm_range); every other node is then a candidate neighbour, so
         neighbour_slots must be at least n_followers.
@@ -49,6 +54,7 @@ class TopologySpec:
     switching: str = "none"
     switching_pool: tuple[str, ...] = ()
     mean_dwell: float = 10.0
+    adjacency: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
         choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
@@ -66,6 +72,13 @@ class TopologySpec:
         if isinstance(self.p, (bool, np.bool_)):
             raise InputError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
                              "(0, 1]")
+        uses = self.kind == "adjacency" or "adjacency" in self.switching_pool
+        if uses or len(self.adjacency):
+            try:
+                graph = given(self.adjacency)
+            except InputError as exc:
+                raise InputError(f"topology.{exc}") from None
+            object.__setattr__(self, "adjacency", tuple(map(tuple, graph.adjacency.tolist())))
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         if args.seed_list is not None:
             seeds = tuple(args.seed_list)
         else:
-            seeds = tuple(range(args.seeds)) if args.seeds is not None else defaults.seeds
+            seeds = range(args.seeds) if args.seeds is not None else defaults.seeds
         sweep = Sweep(
             policies=tuple(args.policies or defaults.policies),
             scenarios=tuple(args.scenarios or defaults.scenarios),

@@ -158,12 +158,10 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
 
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
-    jobs = sweep.jobs()
-    order = [job["job"] for job in jobs]
     working = out / WORKING
-    write_rows(working, rows, order)  # what is done, with a whole last row to append after
-    todo = units([job for job in jobs if job["job"] not in rows])
-    bar = _progress(len(jobs), len(rows), progress)
+    write_rows(working, rows, _order(sweep))  # what is done, a whole last row to append after
+    todo = units(job for job in sweep.iter_jobs() if job["job"] not in rows)
+    bar = _progress(sweep.size, len(rows), progress)
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \
                 contextlib.closing(_run_units(todo, sweep, workers, backend)) as results:
@@ -175,10 +173,15 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     finally:
         bar(0, close=True)
     path = out / EPISODES
-    write_rows(path, rows, order)
+    write_rows(path, rows, _order(sweep))
     working.unlink()
     write_report(sweep, read_rows(path), out)
     return path
+
+
+def _order(sweep: Sweep) -> Iterator[str]:
+    """The job ids in canonical order, made as they are written."""
+    return (job["job"] for job in sweep.iter_jobs())
 
 
 def _run_units(todo: list[list[dict]], sweep: Sweep, workers: int,

@@ -115,7 +115,7 @@ def read_rows(path: Path, jobs: dict[str, dict] | None = None) -> dict[str, dict
     return rows
 
 
-def write_rows(path: Path, rows: dict[str, dict], order: list[str]) -> None:
+def write_rows(path: Path, rows: dict[str, dict], order) -> None:
     """The episodes file, atomically, with ``rows`` in the canonical ``order``."""
     atomic_write_text(path, HEADER + "".join(row_line(rows[j]) for j in order if j in rows))
 

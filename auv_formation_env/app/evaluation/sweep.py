@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,6 +43,15 @@ MANIFEST_FORMAT = 1
 #: the margin leaves room for cores that idle on I/O, and stops ``--workers 10000`` from forking the
 #: machine to a halt.
 WORKERS_PER_CORE = 4
+
+
+#: Most episodes (jobs) one sweep may hold: policies x scenarios x delays x topologies x seeds.
+#: Checked first, from the lengths alone (``seeds`` may be a ``range``, never listed), so a sweep
+#: of 10**8 seeds is refused at once. A sweep keeps its finished rows in memory and one CSV row
+#: per job on disk (about 300 bytes): at the bound, some 0.3 GB of CSV and about 1.5 GB of rows.
+MAX_JOBS = 1_000_000
+#: Seeds are numpy SeedSequence entropy: integers in 0 .. 2**63 - 1 (``core.seeding``).
+SEED_BOUND = 2**63
 
 
 def max_workers() -> int:
@@ -84,8 +94,17 @@ class Sweep:
 
     def __post_init__(self) -> None:
         for name in ("policies", "scenarios", "delays", "topologies", "seeds"):
-            if len(getattr(self, name)) == 0:
+            value = getattr(self, name)
+            if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+                raise InputError(f"{name}: got {value!r}; allowed: a list of values")
+            if len(value) == 0:
                 raise InputError(f"{name}: got an empty list; allowed: at least one value")
+        if self.size > MAX_JOBS:
+            raise InputError(
+                f"sweep: got {self.size:,} episodes ({len(self.policies)} policies x "
+                f"{len(self.scenarios)} scenarios x {len(self.delays)} delays x "
+                f"{len(self.topologies)} topologies x {len(self.seeds):,} seeds); allowed: at "
+                f"most MAX_JOBS = {MAX_JOBS:,} per sweep (split it over several --out folders)")
         for name in ("policies", "scenarios", "topologies"):
             bad = [v for v in getattr(self, name) if not isinstance(v, str)
                    or "\n" in v or "\r" in v]
@@ -97,13 +116,19 @@ class Sweep:
         if bad:
             raise InputError(f"delays: got {bad}; allowed: finite delays >= 0 s, or "
                              f"{SCENARIO_DELAY!r}")
-        bad = [s for s in self.seeds if not isinstance(s, (int, np.integer))
-               or isinstance(s, bool) or s < 0]
+        if isinstance(self.seeds, range):
+            bad = [] if self.seeds[0] >= 0 and self.seeds[-1] >= 0 and max(
+                self.seeds[0], self.seeds[-1]) < SEED_BOUND else [self.seeds]
+        else:
+            bad = [s for s in self.seeds if not isinstance(s, (int, np.integer))
+                   or isinstance(s, bool) or not 0 <= s < SEED_BOUND]
         if bad:
-            raise InputError(f"seeds: got {bad}; allowed: integers >= 0")
+            raise InputError(f"seeds: got {bad[:5]}; allowed: integers in 0..2**63 - 1")
         # Job ids carry the delay as %g: two delays with one label would share their rows.
         for name, key in (("policies", None), ("scenarios", None), ("topologies", None),
                           ("seeds", int), ("delays", delay_label)):
+            if name == "seeds" and isinstance(self.seeds, range):
+                continue  # distinct by construction
             repeated = _duplicates(getattr(self, name), key or (lambda v: v))
             if repeated:
                 what = "distinct values" if name != "delays" else \
@@ -117,15 +142,23 @@ class Sweep:
             raise InputError(f"overrides: got {self.overrides!r}; allowed: a dict of scenario "
                              "fields")
 
-    def jobs(self) -> list[dict]:
-        """Every episode, in canonical order (the order of the CSV's rows)."""
-        out = []
+    @property
+    def size(self) -> int:
+        """The number of episodes (jobs), from the lengths alone."""
+        return (len(self.policies) * len(self.scenarios) * len(self.delays)
+                * len(self.topologies) * len(self.seeds))
+
+    def iter_jobs(self) -> Iterator[dict]:
+        """Every episode, in canonical order (the order of the CSV's rows), made as needed."""
         for scenario, topology, delay, seed, policy in itertools.product(
                 self.scenarios, self.topologies, self.delays, self.seeds, self.policies):
-            out.append({"job": _job_id(policy, scenario, topology, delay, int(seed)),
-                        "policy": policy, "scenario": scenario, "delay": delay,
-                        "topology": topology, "seed": int(seed)})
-        return out
+            yield {"job": _job_id(policy, scenario, topology, delay, int(seed)),
+                   "policy": policy, "scenario": scenario, "delay": delay,
+                   "topology": topology, "seed": int(seed)}
+
+    def jobs(self) -> list[dict]:
+        """:meth:`iter_jobs` as a list."""
+        return list(self.iter_jobs())
 
 
 def cell_key(job: dict) -> tuple:
