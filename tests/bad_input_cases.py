@@ -17,6 +17,7 @@ class Case:
     argv: tuple[str, ...]
     expect: str
     files: tuple[tuple[str, str], ...] = ()  # (path, content) present before the command
+    env: tuple[tuple[str, str], ...] = ()  # environment variables set for the command
 
 
 CASES = (
@@ -52,6 +53,20 @@ CASES = (
          "state_delay: got [1e+300] s, up to 2e+301 steps",
          files=(("lag.toml", 'name = "lag"\nmodel = "delayed_nonlinear"\n[vehicle]\n'
                              'state_delay = [1e300]\n'),)),
+    Case("a sweep past the bound on its size", ("evaluate", "--seeds", "100000000"),
+         "sweep: got 21,000,000,000 episodes (7 policies x 2 scenarios x 5 delays x 3 "
+         "topologies x 100,000,000 seeds); allowed: at most MAX_JOBS = 1,000,000"),
+    Case("a seed past numpy's seeds", ("evaluate", "--seed-list", "18446744073709551616"),
+         "seeds: got [18446744073709551616]; allowed: integers in 0..2**63 - 1"),
+    Case("an unknown simulator backend in the environment", ("simulate", "--duration", "1"),
+         "AUV_FORMATION_BACKEND: got 'bogus'; allowed: numpy, numba (any case)",
+         env=(("AUV_FORMATION_BACKEND", "bogus"),)),
+    Case("zero kernel threads in the environment", ("simulate", "--duration", "1"),
+         "AUV_FORMATION_THREADS: got '0'; allowed: an integer in 1..1024",
+         env=(("AUV_FORMATION_THREADS", "0"),)),
+    Case("a kernel thread count that is not a number", ("simulate", "--duration", "1"),
+         "AUV_FORMATION_THREADS: got 'abc'; allowed: an integer in 1..1024",
+         env=(("AUV_FORMATION_THREADS", "abc"),)),
     Case("more steps than the episode bound", ("simulate", "--duration", "1e7"),
          "scenario.duration: got 1e+07 s at dt 0.05 s, 2e+08 steps; allowed: at most 1e+07"),
     Case("dt larger than the episode", ("simulate", "--duration", "0.01"),
@@ -151,6 +166,11 @@ The bounds behind them:
   largest count a float64 holds exactly; a delay past the episode's end is allowed and never
   arrives. A switching graph's `mean_dwell` is at least `dt`; the Eq. 29 vehicle's
   `state_delay` at most 10^7 integration steps (its state carries that velocity history).
+- **Sweeps**: at most 10^6 episodes (`MAX_JOBS`: policies x scenarios x delays x topologies x
+  seeds), checked from the counts alone before any job is made; seeds are integers in
+  0..2^63 - 1.
+- **Environment variables**: `AUV_FORMATION_BACKEND` is numpy or numba (any case, spaces
+  ignored); `AUV_FORMATION_THREADS` an integer in 1..1024, checked whenever a world is built.
 - **Episode length**: at most 10^7 steps (`duration / dt`), and `dt <= duration`.
 - **Graphs**: at most 10,001 nodes in the library (10,000 followers and the leader); the
   generators hold dense (n, n) matrices of 8 n^2 bytes each (74.5 GiB at 100,000 nodes). The

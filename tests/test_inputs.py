@@ -134,7 +134,16 @@ def run_case(case: Case, root: Path, capsys, monkeypatch) -> tuple[int, str, str
     guard_work(monkeypatch)
     monkeypatch.chdir(root)
     capsys.readouterr()
-    code = main(list(case.argv))
+    saved = {name: os.environ.get(name) for name, _ in case.env}
+    os.environ.update(case.env)
+    try:
+        code = main(list(case.argv))
+    finally:  # the catalogue runs every case in one test: nothing may leak into the next
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -162,7 +171,8 @@ def catalogue_text(tmp_root: Path, capsys, monkeypatch) -> str:
         assert code == 2, case
         message = err.strip().replace("|", "\\|")
         command = " ".join(("auv-formation", *case.argv))
-        given = "".join(f" (with `{name}` present)" for name, _ in case.files)
+        given = "".join(f" (with `{name}` present)" for name, _ in case.files) + "".join(
+            f" (with `{name}={value}`)" for name, value in case.env)
         lines.append(f"| {case.what}{given} | `{command}` | `{message}` |")
     return "\n".join(lines) + "\n"
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.backend import resolve_backend
+from ..kernels.backend import resolve_backend, threads
 from ..task.observation import ObservationLayout
 from ..task.scenario import Scenario, scenario_to_dict
 from ..validation import InputError
@@ -114,6 +114,7 @@ class BatchedWorld:
         self.scenario = scenario
         self.batch = batch
         self.backend = resolve_backend(backend)
+        threads()  # $AUV_FORMATION_THREADS is checked whatever the model (a bad value is input)
         self.conditions = self._check_conditions(scenario, batch, conditions)
         per_world = max(world_bytes(v) for v in {id(v): v for v in self.conditions}.values())
         limit = batch_memory_limit()

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from ...validation import InputError
-from .common import CliError
+from .common import CliError, check_environment
 from .parser import build_parser
 
 
@@ -22,6 +22,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     keep_freed_memory()
     try:
         args = build_parser().parse_args(argv)
+        check_environment(args)
         return int(args.func(args) or 0)
     except CliError as exc:
         print(str(exc), file=sys.stderr)

@@ -26,6 +26,16 @@ class _Parser(argparse.ArgumentParser):
         raise CliError(f"{self.prog}: error: {message}")
 
 
+def check_environment(args: argparse.Namespace) -> None:
+    """The package's environment variables are input too: checked before any command runs
+    (``evaluate --simulator`` replaces ``$AUV_FORMATION_BACKEND``, so it is not read then)."""
+    from ...kernels.backend import resolve_backend, threads
+
+    if not getattr(args, "simulator", None):
+        resolve_backend()
+    threads()
+
+
 def finite_float(text: str) -> float:
     try:
         value = float(text)
