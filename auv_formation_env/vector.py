@@ -119,7 +119,11 @@ class AUVFormationVecEnv(OneObjectVecEnv):
     # -- stepping ------------------------------------------------------------------------------
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=float).reshape(self.n_worlds, self.n_agents, 3)
+        actions = np.asarray(actions, dtype=float)
+        if actions.shape not in ((self.num_envs, 3), (self.n_worlds, self.n_agents, 3)):
+            raise InputError(f"actions: got shape {actions.shape}; allowed: ({self.num_envs}, "
+                             "3), one row per sub-environment (or worlds x agents x 3)")
+        self._actions = actions.reshape(self.n_worlds, self.n_agents, 3)
 
     def step_wait(self):
         if self._actions is None:
