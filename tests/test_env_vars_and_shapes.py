@@ -46,3 +46,11 @@ def test_the_vec_env_refuses_actions_of_any_other_shape():
             env.step_async(np.zeros(shape))
     env.step_async(np.zeros((n, 3)))
     env.step_wait()
+
+
+def test_get_scenario_can_override_the_name():
+    from auv_formation_env.task.scenario import get_scenario
+
+    renamed = get_scenario("paper-homogeneous", name="mine", description="my copy")
+    assert renamed.name == "mine" and renamed.description == "my copy"
+    assert renamed.n_followers == get_scenario("paper-homogeneous").n_followers

@@ -75,7 +75,8 @@ def test_every_graph_shape_and_path_satisfies_its_protocol():
         assert isinstance(generator, generators.GraphGenerator), kind
         n = 13 if kind == "hybrid" else 5
         topology, positions = generator(n, rng, k=2, p=0.6, comm_range=2000.0, area=1000.0,
-                                        clusters=3, cluster_size=4, member_links="all")
+                                        clusters=3, cluster_size=4, member_links="all",
+                                        adjacency=generators.ring(n).adjacency)
         assert topology.n == n and len(positions) == n, kind
     for name, process in switching.SWITCHING.items():
         assert isinstance(process, switching.LinkProcess), name

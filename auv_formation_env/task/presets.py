@@ -159,8 +159,9 @@ PRESETS: dict[str, Scenario] = {
 }
 
 
-def get_scenario(name: str | Scenario, **overrides: Any) -> Scenario:
-    """A preset by name (or a Scenario as is), with overrides applied."""
+def get_scenario(name: str | Scenario, /, **overrides: Any) -> Scenario:
+    """A preset by name (or a Scenario as is), with overrides applied (``name=`` among them
+    renames the scenario: the preset's name is positional only)."""
     if isinstance(name, Scenario):
         base = name
     else:

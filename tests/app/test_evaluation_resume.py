@@ -291,7 +291,7 @@ def test_fewer_cells_than_workers_are_cut_into_parts_of_one_cell():
 # --- bad input: one line, exit status 2, nothing written ------------------------------------
 
 @pytest.mark.parametrize("extra, fragment", [
-    (["--seed-list", "-1", "2"], "seeds: got [-1]; allowed: integers >= 0"),
+    (["--seed-list", "-1", "2"], "seeds: got [-1]; allowed: integers in 0..2**63 - 1"),
     (["--seed-list", "1", "2", "1"], "seeds: got 1 more than once"),
     (["--policies", "zero", "zero"], "policies: got zero more than once"),
     (["--delays", "0.1234567", "0.1234568"], "delays: got 0.1234568 more than once"),
