@@ -8,9 +8,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and those below it.
-LAYERS = [{"util", "validation", "registry", "kernels"}, {"dynamics", "comms"},
+LAYERS = [{"util", "validation", "registry", "kernels", "extras"}, {"dynamics", "comms"},
           {"task", "analysis"}, {"core"}, {"visual"},
-          {"environment", "vector", "subproc_vector", "envs"}, {"learning"}, {"app", "__main__"}]
+          {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"}, {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
 BASELINES_FORBIDDEN = ("core", "environment", "vector", "subproc_vector", "app", "learning")
 
