@@ -186,5 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true")
     bench.add_argument("--peers", action="store_true",
                        help="MPE2 simple_spread and our cases, interleaved, with ratios")
+    bench.add_argument("--torchrl", action="store_true",
+                       help="the native TorchRL env against the VecEnv and PettingZooWrapper "
+                            "(needs the torchrl extra)")
     bench.set_defaults(func=cmd_bench)
     return parser

@@ -51,6 +51,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import os
     import platform
 
+    if args.torchrl:
+        from ..benchmarks.torchrl_bench import print_torchrl, run_torchrl
+
+        try:
+            import auv_formation_env.torchrl  # noqa: F401
+        except ImportError as error:
+            raise InputError(f"--torchrl: {error}") from None
+        result = run_torchrl(quick=args.quick)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            print_torchrl(result)
+        return 0
     if args.peers:
         from ..benchmarks.peers import print_peers, run_peers
 
