@@ -49,7 +49,7 @@ from ..validation import InputError
 
 #: The one agent group's name (TorchRL's ``MarlGroupMapType.ALL_IN_ONE_GROUP`` convention).
 GROUP = "agents"
-_WORLD_INFO = ("ended_by", "end_time", "steps")
+_FLAGS = ("done", "terminated", "truncated")
 
 
 def info_names() -> tuple[str, ...]:
@@ -136,8 +136,7 @@ class AUVFormationTorchEnv(EnvBase):
             shape=(w,), device=d)
 
         def flags(shape):
-            return {k: Categorical(2, shape=shape, dtype=torch.bool, device=d)
-                    for k in ("done", "terminated", "truncated")}
+            return {k: Categorical(2, shape=shape, dtype=torch.bool, device=d) for k in _FLAGS}
 
         self.done_spec = Composite(
             {**flags((w, 1)), GROUP: Composite(flags((*agents, 1)), shape=agents, device=d)},
@@ -202,13 +201,12 @@ class AUVFormationTorchEnv(EnvBase):
               end_time) -> TensorDictBase:
         """The tensors of one reset or step (numpy arrays in, shared where they are new)."""
         w, n = self.n_worlds, self.n_agents
-        done = terminated | truncated
-        rows = torch.from_numpy(block)
-        info = dict(zip(self._info_names, rows.unbind(0), strict=True))
+        info = dict(zip(self._info_names, torch.from_numpy(block).unbind(0), strict=True))
         info["collision"] = torch.from_numpy(np.ascontiguousarray(collision))
-        flags = {"done": done, "terminated": terminated, "truncated": truncated}
-        world_flags = {k: torch.from_numpy(v.reshape(w, 1).copy()) for k, v in flags.items()}
-        agent_flags = {k: v[:, None].expand(w, n, 1).clone() for k, v in world_flags.items()}
+        flags = np.stack((terminated | truncated, terminated, truncated))[:, :, None]  # (3, w, 1)
+        world_flags = dict(zip(_FLAGS, torch.from_numpy(flags).unbind(0), strict=True))
+        agent_flags = dict(zip(_FLAGS, torch.from_numpy(
+            np.repeat(flags[:, :, None], n, axis=2)).unbind(0), strict=True))
         group = {"observation": torch.from_numpy(observation),
                  "info": TensorDict(info, batch_size=(w, n)), **agent_flags}
         if reward is not None:

@@ -71,7 +71,7 @@ def _wrapper_case(scenario: str) -> tuple[Callable[[int], None], int]:
     return _torch_loop(env, (group, "action")), len(env.group_map[group])
 
 
-def run_torchrl(quick: bool = False, rounds: int = 3) -> dict:
+def run_torchrl(quick: bool = False, rounds: int = 5) -> dict:
     """Time the three cases of each scenario; agent-steps/s and the native env's ratios."""
     import torch
 
@@ -80,11 +80,11 @@ def run_torchrl(quick: bool = False, rounds: int = 3) -> dict:
     out = []
     for scenario in SCENARIOS:
         heavy = scenario == "paper-remus"
-        table = {"vec_env": (_vec_case(scenario, worlds), 2 if heavy else 5),
-                 "torchrl_native": (_native_case(scenario, worlds), 2 if heavy else 5),
+        table = {"vec_env": (_vec_case(scenario, worlds), 5 if heavy else 20),
+                 "torchrl_native": (_native_case(scenario, worlds), 5 if heavy else 20),
                  "pettingzoo_wrapper": (_wrapper_case(scenario), 20 if heavy else 100)}
         best = {}
-        for name, ((fn, _), steps) in table.items():
+        for name, ((fn, _), _steps) in table.items():
             fn(1)  # compiles (or loads) the kernels and warms the caches
             best[name] = float("inf")
         for _ in range(1 if quick else rounds):
