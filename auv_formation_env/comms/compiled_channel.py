@@ -21,6 +21,12 @@ class CompiledChannel(Channel):
     _flags: tuple | None = None
     _view: ChannelView | None = None
 
+    def __setstate__(self, state: dict) -> None:
+        """Loaded (pickle, deepcopy): the view's read-only views of the history came back as
+        copies, so the next view is made again."""
+        self.__dict__.update(state)
+        self._view = None
+
     def _links_allocated(self, capacity):
         super()._links_allocated(capacity)
         self._view = None  # the per-link arrays were replaced

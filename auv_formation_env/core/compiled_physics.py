@@ -25,6 +25,12 @@ class CompiledPhysics(Physics):
         self._out: tuple | None = None  # the assembly's output buffers
         self._view = None  # the snapshot over them, with the channel view it was made with
 
+    def __setstate__(self, state: dict) -> None:
+        """Loaded (pickle, deepcopy): the snapshot's views of the buffers came back as copies,
+        so the next step makes them again."""
+        self.__dict__.update(state)
+        self._view = None
+
     def start(self, rows, setups):
         self._flags = None  # links and channel models change with the episodes
         self._view = None  # and the link arrays may grow

@@ -27,6 +27,7 @@ from ..validation import InputError
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
 from .fleet import check_actions
 from .physics import Physics, Snapshot, scenario_max_delay
+from .pickling import dumps, loads
 from .seeding import SEED_LIMIT, check_seed
 from .task import BLOCK_ROWS, TERMS, Task
 
@@ -164,6 +165,14 @@ class BatchedWorld:
                 raise InputError(f"conditions[{w}]: differs from the batch's scenario in "
                                  f"{', '.join(differ)}; allowed: only {', '.join(CONDITIONS)}")
         return conditions
+
+    # -- pickling (kernels re-bound on load, :mod:`.pickling`) ----------------------------------
+
+    def __getstate__(self) -> dict:
+        return {"world": dumps(self.__dict__)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(loads(state["world"]))
 
     # -- episodes ------------------------------------------------------------------------------
 
