@@ -55,7 +55,11 @@ class AUVFormationEnv(ParallelEnv):
     horizon, collision or left_region), ``end_time`` (s; -1 while running) and
     ``collision_pair`` (the two agents' indices, -1 for the virtual leader or while none). The
     keys are the same at reset and at every step, and every value is a number, so clients that
-    tensorize infos (TorchRL) carry them all.
+    tensorize infos (TorchRL) carry them all. Because of that, a client that merges the reset's
+    infos over the last step's (SuperSuit's vector wrappers) loses the last step's values; the
+    ``final_ended_by``, ``final_end_time``, ``final_steps`` and ``final_formation_error``
+    entries survive it: they hold the most recent episode end of this environment (from its
+    last step on, through the reset after it; 0, -1, 0, -1 before the first end).
     """
 
     metadata: ClassVar[dict] = {
@@ -98,6 +102,7 @@ class AUVFormationEnv(ParallelEnv):
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
         self.state_space = spaces.Box(-bound, bound, (self.world.state_size,), np.float64)
         self._seeds = SeedStream()
+        self._final = _no_final(len(self.possible_agents))
         self._history: list[dict] = []
         self._started = False
 
@@ -124,7 +129,7 @@ class AUVFormationEnv(ParallelEnv):
         columns = [terms[k][0].tolist() for k in TERMS] + [metrics.formation_error[0].tolist(),
                                                             metrics.min_separation[0].tolist()]
         collision = (metrics.min_separation[0] < s.collision_distance).tolist()
-        return observations, _infos(self.agents, columns, collision, self._steps)
+        return observations, _infos(self.agents, columns, collision, self._steps, self._final)
 
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
@@ -143,9 +148,12 @@ class AUVFormationEnv(ParallelEnv):
         truncations = dict.fromkeys(names, truncated)
         self._steps = steps = int(self.world.ticks[0])
         columns = result.block[INFO_ROWS, 0].tolist()
-        infos = _infos(names, columns, result.collision[0].tolist(), steps)
+        end = None
         if terminated or truncated:
             end = self.end_info(result.ended_by[0])
+            self._final = _final(end, columns[len(TERMS)])
+        infos = _infos(names, columns, result.collision[0].tolist(), steps, self._final)
+        if end is not None:
             for info in infos.values():
                 info.update(end)
             self.agents = []
@@ -274,12 +282,24 @@ def env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any):
     return parallel_to_aec(AUVFormationEnv(scenario, **kwargs))
 
 
-def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int) -> dict:
+def _no_final(agents: int) -> tuple:
+    """The ``final_*`` info entries before any episode has ended."""
+    return 0, -1.0, 0, [-1.0] * agents
+
+
+def _final(end: dict, formation_error: list[float]) -> tuple:
+    """The ``final_*`` info entries of an episode end (``end_info`` and each agent's error)."""
+    return end["ended_by"], end["end_time"], end["steps"], formation_error
+
+
+def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int,
+           final: tuple) -> dict:
     """One info per agent from per-field lists (the reward terms in :data:`TERMS` order, the
     formation error and the nearest distance): the same keys at reset and at every step, all
     numbers, so that clients that build their info specs from reset (TorchRL) carry every one
     of them. A dict display with constant keys is the cheapest dict CPython builds, so the keys
     are spelled out (tests/test_env.py checks them against the terms)."""
+    final_by, final_time, final_steps, _ = final
     return dict(zip(names, [
         {"reward_formation_leader": t0, "reward_formation_neighbours": t1,
          "reward_velocity_consensus": t2, "reward_control_effort": t3, "reward_near_miss": t4,
@@ -287,6 +307,9 @@ def _infos(names: list[str], columns: list[list], collision: list[bool], steps: 
          "min_separation": separation, "collision": hit, "steps": steps,
          "ended_by": 0,  # an index into ENDINGS: still running
          "end_time": -1.0,  # s; -1 while the episode runs
-         "collision_pair": [-1, -1]}
-        for t0, t1, t2, t3, t4, t5, t6, error, separation, hit
-        in zip(*columns, collision, strict=True)], strict=True))
+         "collision_pair": [-1, -1],
+         # the most recent episode end (they survive SuperSuit's merge of the reset's infos)
+         "final_ended_by": final_by, "final_end_time": final_time, "final_steps": final_steps,
+         "final_formation_error": final_error}
+        for t0, t1, t2, t3, t4, t5, t6, error, separation, hit, final_error
+        in zip(*columns, collision, final[3], strict=True)], strict=True))

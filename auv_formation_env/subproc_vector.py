@@ -20,7 +20,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
-from .vector import AUVFormationVecEnv
+from .vector import AUVFormationVecEnv, render_fps
 
 
 def _worker(remote, scenario: Scenario, worlds: int, first_world: int,
@@ -42,8 +42,8 @@ def _worker(remote, scenario: Scenario, worlds: int, first_world: int,
             elif command == "seed":
                 remote.send(venv.seed(None if data is None else data + first_world))
             elif command == "call":
-                name, args = data
-                remote.send(getattr(venv, name)(*args))
+                name, args, kwargs = data
+                remote.send(getattr(venv, name)(*args, **kwargs))
             elif command == "attr":
                 remote.send(getattr(venv, data))
             elif command == "close":
@@ -57,7 +57,9 @@ def _worker(remote, scenario: Scenario, worlds: int, first_world: int,
 
 class SubprocBatchedVecEnv(VecEnv):
     """See the module docstring. Sub-environment ``w * N + i`` is agent i of world w, as in
-    :class:`~.vector.AUVFormationVecEnv`."""
+    :class:`~.vector.AUVFormationVecEnv`. ``get_attr`` and ``env_method`` go to the processes
+    that hold the sub-environments named, once each, and each index gets its own process's
+    answer."""
 
     def __init__(self, scenario: str | Scenario, n_procs: int = 2, worlds_per_proc: int = 64,
                  seed: int | None = None, start_method: str = "spawn",
@@ -83,6 +85,7 @@ class SubprocBatchedVecEnv(VecEnv):
             self._processes.append(process)
         self.closed = False
         super().__init__(n_procs * self.per_proc, probe.observation_space, probe.action_space)
+        self.metadata = {**self.metadata, "render_fps": render_fps(self.scenario)}
 
     def reset(self) -> np.ndarray:
         for remote in self._remotes:
@@ -110,7 +113,7 @@ class SubprocBatchedVecEnv(VecEnv):
     def episode_conditions(self) -> list[dict]:
         """One dict per world, across the processes."""
         for remote in self._remotes:
-            remote.send(("call", ("episode_conditions", ())))
+            remote.send(("call", ("episode_conditions", (), {})))
         return [c for remote in self._remotes for c in remote.recv()]
 
     def close(self) -> None:
@@ -128,26 +131,36 @@ class SubprocBatchedVecEnv(VecEnv):
             return list(range(self.num_envs))
         return [indices] if isinstance(indices, int) else list(indices)
 
+    def _ask(self, message: tuple, indices) -> list[Any]:
+        """Send ``message`` once to each process holding a sub-environment named, and answer
+        each index with its own process's reply (a process's VecEnv answers for its worlds)."""
+        wanted = self._indices(indices)
+        for k in wanted:
+            if not (isinstance(k, (int, np.integer)) and 0 <= k < self.num_envs):
+                raise InputError(f"indices: got {k!r}; allowed: integers in [0, {self.num_envs})")
+        procs = sorted({int(k) // self.per_proc for k in wanted})
+        for p in procs:
+            self._remotes[p].send(message)
+        replies = {p: self._remotes[p].recv() for p in procs}
+        return [replies[int(k) // self.per_proc] for k in wanted]
+
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        self._remotes[0].send(("attr", attr_name))
-        value = self._remotes[0].recv()
-        return [value for _ in self._indices(indices)]
+        return self._ask(("attr", attr_name), indices)
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         raise InputError(f"set_attr: {attr_name!r} cannot be set across processes; allowed: "
                          "build the environment with the value instead")
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        self._remotes[0].send(("call", (method_name, method_args)))
-        value = self._remotes[0].recv()
-        return [value for _ in self._indices(indices)]
+        """Runs once in each process that holds a sub-environment named."""
+        return self._ask(("call", (method_name, method_args, method_kwargs)), indices)
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._indices(indices)]
 
     def get_images(self):
         for remote in self._remotes:
-            remote.send(("call", ("get_images", ())))
+            remote.send(("call", ("get_images", (), {})))
         return [image for remote in self._remotes for image in remote.recv()]
 
 

@@ -10,7 +10,8 @@ Sub-environment ``w * N + i`` is agent ``i`` of world ``w``. Semantics, followin
 - **Worlds are independent**: each has its own clock, conditions and graph, and when a world's
   episode ends only that world resets. Its sub-environments' infos carry ``terminal_observation``,
   ``TimeLimit.truncated`` (true only for a real time limit), ``episode`` (return and length) and
-  ``ended_by``, ``end_time``, ``steps``; the other worlds go on untouched.
+  ``ended_by`` (an int, the index into :data:`~.environment.ENDINGS`, as in the ParallelEnv's
+  and the TorchRL env's infos), ``end_time``, ``steps``; the other worlds go on untouched.
 - ``reset()`` returns observations only and fills ``reset_infos``; ``seed(s)`` applies at the next
   ``reset()``.
 - Observations are written in float32 by the world (clipped to float32's range, see
@@ -33,13 +34,20 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .core.seeding import SeedStream, check_seed
 from .core.world import BatchedWorld
+from .environment import ENDINGS
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
 
 
+def render_fps(scenario: Scenario) -> float:
+    """Frames per second that play a recording (one frame a control step) at simulation speed."""
+    return 1.0 / scenario.dt
+
+
 class OneObjectVecEnv(VecEnv):
     """SB3's per-sub-environment attribute calls for a VecEnv that is one object (all its
-    sub-environments share it): the answer is repeated per index."""
+    sub-environments share it): a method runs once per call, whatever the indices name, and
+    its answer (as an attribute's value) is repeated per index."""
 
     def _indices(self, indices) -> list[int]:
         if indices is None:
@@ -56,8 +64,8 @@ class OneObjectVecEnv(VecEnv):
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+        value = getattr(self, method_name)(*method_args, **method_kwargs)
+        return [value for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._indices(indices)]
@@ -78,6 +86,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
         action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         super().__init__(n_envs * self.n_agents, observation_space, action_space)
+        self.metadata = {**self.metadata, "render_fps": render_fps(self.scenario)}
         self._seed = check_seed(seed)
         self._streams: list[SeedStream] | None = None
         self._actions: np.ndarray | None = None
@@ -141,7 +150,8 @@ class AUVFormationVecEnv(OneObjectVecEnv):
             worlds = np.nonzero(ended)[0]
             snapshot = self.world.snapshot
             for w in worlds:
-                end = {"ended_by": str(result.ended_by[w]), "end_time": float(snapshot.time[w]),
+                end = {"ended_by": ENDINGS.index(str(result.ended_by[w])),
+                       "end_time": float(snapshot.time[w]),
                        "steps": int(snapshot.ticks[w])}
                 for k in range(w * self.n_agents, (w + 1) * self.n_agents):
                     info = infos[k] = {}

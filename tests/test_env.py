@@ -231,7 +231,8 @@ def test_info_keys_are_every_term_then_the_metrics_at_reset_and_at_every_step():
 
     expected = [f"reward_{t}" for t in TERMS] + [
         "formation_error", "min_separation", "collision", "steps", "ended_by", "end_time",
-        "collision_pair"]
+        "collision_pair", "final_ended_by", "final_end_time", "final_steps",
+        "final_formation_error"]
     env = afe.parallel_env("paper-homogeneous", duration=0.2)
     _, infos = env.reset(seed=0)
     seen = [infos]

@@ -10,7 +10,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and those below it.
 LAYERS = [{"util", "validation", "registry", "kernels", "extras"}, {"dynamics", "comms"},
           {"task", "analysis"}, {"core"}, {"visual"},
-          {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"}, {"app", "__main__"}]
+          {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"},
+          {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
 BASELINES_FORBIDDEN = ("core", "environment", "vector", "subproc_vector", "app", "learning")
 

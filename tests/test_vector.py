@@ -9,6 +9,7 @@ torch = pytest.importorskip("torch")
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
+from auv_formation_env.environment import ENDINGS  # noqa: E402
 from auv_formation_env.vector import make_vec_env  # noqa: E402
 
 
@@ -72,7 +73,8 @@ def test_termination_is_not_reported_as_truncation_and_only_that_world_resets():
     assert ended.any() and not ended.all()
     for k, info in enumerate(infos):
         if dones[k]:
-            assert info["TimeLimit.truncated"] is False and info["ended_by"] == "left_region"
+            assert info["TimeLimit.truncated"] is False
+            assert ENDINGS[info["ended_by"]] == "left_region" and type(info["ended_by"]) is int
         else:
             assert info == {}
     ticks = venv.episode_steps()

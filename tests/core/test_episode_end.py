@@ -71,7 +71,8 @@ def test_vec_env_terminal_infos_say_how_each_world_ended():
     for _ in range(10):
         _, _, dones, infos = venv.step(np.zeros((32, 3)))
         for k in np.nonzero(dones)[0]:
-            seen.add(infos[k]["ended_by"])
+            assert type(infos[k]["ended_by"]) is int  # one type everywhere: the ParallelEnv's
+            seen.add(ENDINGS[infos[k]["ended_by"]])
             assert infos[k]["steps"] >= 1 and infos[k]["end_time"] > 0
     assert seen == {"left_region", "horizon"}
 

@@ -6,7 +6,6 @@ import pytest
 
 import auv_formation_env as afe
 from auv_formation_env.core.world import BatchedWorld
-from auv_formation_env.environment import ENDINGS
 from auv_formation_env.task.observation import as_float32
 from auv_formation_env.task.scenario import PRESETS, get_scenario
 
@@ -55,7 +54,7 @@ def test_vec_world_w_is_the_parallel_env_seeded_s_plus_w_over_two_episodes(prese
                 np.testing.assert_array_equal(
                     infos[k]["terminal_observation"],
                     obs[env.possible_agents[0]].astype(np.float32))
-                assert infos[k]["ended_by"] == ENDINGS[info[env.possible_agents[0]]["ended_by"]]
+                assert infos[k]["ended_by"] == info[env.possible_agents[0]]["ended_by"]
                 obs, _ = env.reset()  # unseeded: the stream's next episode
             observations[w] = obs
     conditions = venv.episode_conditions()
