@@ -52,6 +52,7 @@ def test_bad_action_dicts_are_refused_naming_what_was_passed(actions, fragment):
 
 
 def test_the_vector_module_is_an_attribute_of_the_package():
+    pytest.importorskip("stable_baselines3", reason="the VecEnv is SB3's (the train extra)")
     assert afe.vector.make_vec_env is not None
 
 

@@ -21,6 +21,7 @@ from baselines import (
     register_policy,
 )
 
+from ..extras import missing_extra
 from ..validation import InputError
 
 #: The trained policies shipped with the package (meta.json in each folder: the command that made
@@ -45,8 +46,8 @@ class PPOPolicy:
         try:
             from stable_baselines3 import PPO
         except ImportError:
-            raise InputError("policy: PPO models need the train extra "
-                             "(pip install -e '.[train]')") from None
+            raise InputError("policy: PPO models need stable-baselines3; "
+                             f"{missing_extra('loading them', 'train')}") from None
         try:
             self.model = PPO.load(str(path), device="cpu")
         except Exception as exc:  # a truncated or foreign file

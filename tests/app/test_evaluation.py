@@ -141,6 +141,7 @@ def test_batched_cells_give_the_csv_bytes_of_one_episode_at_a_time(tmp_path, mon
     """A policy's cells run as the worlds of one batch; the CSV equals, byte for byte, the one
     written running every episode alone, for a stateful law, a random policy and a trained model,
     under drawn conditions, with episodes that end early among them."""
+    pytest.importorskip("stable_baselines3", reason="ppo-paper needs the train extra")
     from auv_formation_env.app import evaluation
     from auv_formation_env.app.evaluation import Sweep, evaluate, runner
 

@@ -182,6 +182,8 @@ def test_the_manifest_records_overrides_and_model_digests(tmp_path, capsys):
 
     from auv_formation_env.app.policies import SHIPPED
 
+    pytest.importorskip("stable_baselines3", reason="ppo-paper needs the train extra")
+
     out = tmp_path / "velocity"
     assert main(["evaluate", "--policies", "ppo-paper", "--delays", "0", "--topologies", "paper",
                  "--seeds", "1", "--duration", "1", "--no-progress", "--workers", "1",

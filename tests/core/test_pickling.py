@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import auv_formation_env as afe
-from auv_formation_env.vector import make_vec_env
 
 SHORT = {"duration": 2.0}  # 40 steps an episode
 CASES = [("paper-homogeneous", "numpy"), ("paper-homogeneous", "numba"),
@@ -74,6 +73,9 @@ def test_a_pickled_numba_env_plays_on_in_another_process():
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_the_vec_env_pickles_and_deep_copies(backend):
+    pytest.importorskip("stable_baselines3", reason="the VecEnv is SB3's (the train extra)")
+    from auv_formation_env.vector import make_vec_env
+
     venv = make_vec_env("paper-homogeneous", n_envs=3, seed=2, backend=backend, **SHORT)
     venv.reset()
     acts = np.random.default_rng(1).uniform(-1, 1, (45, venv.num_envs, 3))

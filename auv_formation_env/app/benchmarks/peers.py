@@ -21,15 +21,28 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ...extras import install_command
 from .env import _scenario
 
 
+def simple_spread():
+    """MPE2's ``simple_spread`` module, whichever version it ships (``_v3`` in mpe2 1.1,
+    ``_v4`` in 1.2), or None without mpe2."""
+    import importlib
+
+    for version in (4, 3):
+        try:
+            return importlib.import_module(f"mpe2.simple_spread_v{version}")
+        except ImportError:
+            continue
+    return None
+
+
 def _mpe2_case(n: int) -> Callable[[int], None] | None:
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+    module = simple_spread()
+    if module is None:
         return None
-    env = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+    env = module.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = {a: rng.uniform(0, 1, env.action_space(a).shape).astype(np.float32)
@@ -162,7 +175,7 @@ def run_peers(quick: bool = False, rounds: int = 5) -> dict:
         return row["steps"] * row["agents"] / row["best"] if row["fn"] is not None else None
 
     mpe, vmas = rate(table[0]), rate(table[1])
-    missing = ["mpe2 not installed (pip install auv-formation-env[bench])",
+    missing = [f"mpe2 not installed ({install_command('bench')})",
                "vmas not installed (pip install vmas gym)"]
     result = []
     for k, row in enumerate(table):

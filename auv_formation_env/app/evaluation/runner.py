@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...extras import missing_extra
 from ...util.atomic import atomic_write_text
 from ...validation import InputError
 from .report import write_report
@@ -151,7 +152,7 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise InputError("backend: 'ray' needs Ray (pip install -e '.[ray]')") from None
+            raise InputError(f"backend: 'ray' needs Ray; {missing_extra('it', 'ray')}") from None
     validate(sweep, out, resume)
     manifest = sweep_manifest(sweep)
     rows = prior_rows(sweep, out, manifest) if resume else {}
