@@ -2,8 +2,6 @@
 where BenchMARL is not installed; it pins an older torchrl than the torchrl extra, so it lives in
 an environment of its own, e.g. ``pip install benchmarl`` into a second venv)."""
 
-import json
-
 import pytest
 
 pytest.importorskip("benchmarl", reason="BenchMARL is not installed (it pins its own torchrl)")
@@ -29,7 +27,7 @@ def tiny_config(folder) -> ExperimentConfig:
     config.evaluation = False
     config.render = False
     config.loggers = ["csv"]
-    config.create_json = True
+    config.create_json = False
     config.save_folder = str(folder)
     config.checkpoint_at_end = False
     return config
@@ -48,9 +46,14 @@ def test_an_experiment_runs_a_few_iterations(algorithm, tmp_path):
     env = experiment.test_env if hasattr(experiment, "test_env") else None
     if env is not None:
         assert env.group_map == {GROUP: [f"follower_{i}" for i in range(4)]}
-    logged = list(tmp_path.rglob("*.json"))
-    assert logged, "BenchMARL wrote no json log"
-    json.loads(logged[0].read_text())
+    # the task's log_info and the env's infos reach BenchMARL's logs, one row an iteration
+    scalars = {p.name: p for p in tmp_path.rglob("scalars/*.csv")}
+    for name in ("formation_error_at_end.csv", "collection_info_ended_by.csv",
+                 "collection_agents_info_formation_error.csv"):
+        assert name in scalars, name
+    rows = [line.split(",") for line in
+            scalars["formation_error_at_end.csv"].read_text().split()]
+    assert [int(step) for step, _ in rows] == [0, 1] and all(float(v) > 0 for _, v in rows)
 
 
 def test_the_task_refuses_unknown_config_keys_and_discrete_actions():
