@@ -44,6 +44,8 @@ class AUVFormationEnv(ParallelEnv):
             None keeps the scenario's horizon).
         backend: "numpy" or "numba" (compiled per-step kernels); None reads
             ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
+        observation_dtype: "float64" (the reference) or "float32" (for torch clients: the world
+            writes the observations in float32, clipped to its range, as the VecEnv's).
         **overrides: scenario fields to replace (sections as dicts).
 
     Observations follow :class:`~auv_formation_env.task.observation.ObservationLayout`
@@ -72,7 +74,8 @@ class AUVFormationEnv(ParallelEnv):
     def __init__(self, scenario: str | Scenario = "paper-homogeneous",
                  render_mode: str | None = None, render_view: str = "top",
                  record: bool = False, max_cycles: int | None = None,
-                 backend: str | None = None, **overrides: Any):
+                 backend: str | None = None, observation_dtype: Any = "float64",
+                 **overrides: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise InputError(f"render_mode: got {render_mode!r}; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
@@ -90,13 +93,15 @@ class AUVFormationEnv(ParallelEnv):
         self.record = bool(record) or render_mode is not None
         self.scenario = get_scenario(scenario, **overrides)
         self.metadata = {**self.metadata, "name": _env_name(self.scenario)}
-        self.world = BatchedWorld(self.scenario, batch=1, backend=backend)
+        dtype = _observation_dtype(observation_dtype)
+        self.world = BatchedWorld(self.scenario, batch=1, backend=backend,
+                                  observation_dtype=dtype)
         self.layout = self.world.layout
         followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
         self.possible_agents = (["leader"] if self.world.lead_agent else []) + followers
         self.agents: list[str] = []
         bound = np.inf
-        self._observation_space = spaces.Box(-bound, bound, (self.layout.size,), np.float64)
+        self._observation_space = spaces.Box(-bound, bound, (self.layout.size,), dtype)
         self._action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
@@ -280,6 +285,16 @@ def parallel_env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any) 
 def env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any):
     """The AEC form, converted from the ParallelEnv by PettingZoo's own wrapper."""
     return parallel_to_aec(AUVFormationEnv(scenario, **kwargs))
+
+
+def _observation_dtype(value: Any) -> np.dtype:
+    try:
+        dtype = np.dtype(value)
+    except TypeError:
+        dtype = None
+    if dtype not in (np.float64, np.float32):
+        raise InputError(f"observation_dtype: got {value!r}; allowed: float64 or float32")
+    return dtype
 
 
 def _no_final(agents: int) -> tuple:

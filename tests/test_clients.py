@@ -106,3 +106,29 @@ def test_subprocess_get_attr_and_env_method_answer_from_the_worlds_process():
         assert venv.metadata["render_fps"] == 20.0
     finally:
         venv.close()
+
+
+def test_a_float32_parallel_env_plays_the_float64_episode_cast():
+    from pettingzoo.test import parallel_api_test
+
+    from auv_formation_env.task.observation import as_float32
+    from auv_formation_env.validation import InputError
+
+    wide = afe.parallel_env("paper-homogeneous", **SHORT)
+    narrow = afe.parallel_env("paper-homogeneous", observation_dtype="float32", **SHORT)
+    assert narrow.observation_space("follower_0").dtype == np.float32
+    a, _ = wide.reset(seed=2)
+    b, _ = narrow.reset(seed=2)
+    actions = np.random.default_rng(3).uniform(-1, 1, (5, 4, 3))
+    for t in range(6):
+        for agent in wide.possible_agents:
+            assert b[agent].dtype == np.float32
+            np.testing.assert_array_equal(b[agent], as_float32(a[agent]))
+        if t < 5:
+            step = dict(zip(wide.agents, actions[t], strict=True))
+            a, b = wide.step(step)[0], narrow.step(step)[0]
+    parallel_api_test(afe.parallel_env("paper-homogeneous", observation_dtype=np.float32,
+                                       **SHORT), num_cycles=30)
+    with pytest.raises(InputError, match=r"^observation_dtype: got 'int8'; allowed: float64 "
+                                         r"or float32$"):
+        afe.parallel_env("paper-homogeneous", observation_dtype="int8")
