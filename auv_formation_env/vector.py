@@ -182,17 +182,17 @@ class AUVFormationVecEnv(OneObjectVecEnv):
         return None
 
     def get_images(self):
-        """One RGB frame per sub-environment (agents of a world share their world's frame), for
-        SB3's ``render()`` and ``VecVideoRecorder``; needs ``render_mode="rgb_array"``."""
+        """One RGB frame per world (not per sub-environment: a world's agents would repeat it),
+        which SB3's ``render()`` and ``VecVideoRecorder`` tile into one frame of every world;
+        needs ``render_mode="rgb_array"``."""
         if self.render_mode != "rgb_array":
             raise InputError(f"render_mode: got {self.render_mode!r}; allowed: 'rgb_array' for "
                              "get_images()")
         from .visual.render import world_frame
 
         snapshot = self.world.snapshot
-        frames = [world_frame(snapshot, w, self.world.episodes[w].plan.size,
-                              self.scenario.name) for w in range(self.n_worlds)]
-        return [frames[k // self.n_agents] for k in range(self.num_envs)]
+        return [world_frame(snapshot, w, self.world.episodes[w].plan.size, self.scenario.name)
+                for w in range(self.n_worlds)]
 
 
 def make_vec_env(scenario: str | Scenario = "paper-homogeneous", n_envs: int = 8,

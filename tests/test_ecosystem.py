@@ -63,9 +63,10 @@ def test_vec_env_frames_for_sb3_render():
     venv.reset()
     venv.step(np.zeros((8, 3)))
     images = venv.get_images()
-    assert len(images) == 8 and images[0].ndim == 3 and images[0].shape[2] == 3
-    assert images[0] is images[3] and images[0].std() > 0
-    assert venv.render().ndim == 3  # SB3 tiles the frames
+    assert len(images) == 2 and images[0].ndim == 3 and images[0].shape[2] == 3  # per world
+    assert images[0].std() > 0
+    height, width, _ = images[0].shape
+    assert venv.render().shape == (2 * height, width, 3)  # SB3 tiles them: one tile a world
 
 
 def test_infos_have_one_schema_of_numbers_from_reset_to_the_last_step():
