@@ -44,6 +44,8 @@ class AUVFormationEnv(ParallelEnv):
             None keeps the scenario's horizon).
         backend: "numpy" or "numba" (compiled per-step kernels); None reads
             ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
+        observation_dtype: "float64" (the reference) or "float32" (for torch clients: the world
+            writes the observations in float32, clipped to its range, as the VecEnv's).
         **overrides: scenario fields to replace (sections as dicts).
 
     Observations follow :class:`~auv_formation_env.task.observation.ObservationLayout`
@@ -55,7 +57,11 @@ class AUVFormationEnv(ParallelEnv):
     horizon, collision or left_region), ``end_time`` (s; -1 while running) and
     ``collision_pair`` (the two agents' indices, -1 for the virtual leader or while none). The
     keys are the same at reset and at every step, and every value is a number, so clients that
-    tensorize infos (TorchRL) carry them all.
+    tensorize infos (TorchRL) carry them all. Because of that, a client that merges the reset's
+    infos over the last step's (SuperSuit's vector wrappers) loses the last step's values; the
+    ``final_ended_by``, ``final_end_time``, ``final_steps`` and ``final_formation_error``
+    entries survive it: they hold the most recent episode end of this environment (from its
+    last step on, through the reset after it; 0, -1, 0, -1 before the first end).
     """
 
     metadata: ClassVar[dict] = {
@@ -68,7 +74,8 @@ class AUVFormationEnv(ParallelEnv):
     def __init__(self, scenario: str | Scenario = "paper-homogeneous",
                  render_mode: str | None = None, render_view: str = "top",
                  record: bool = False, max_cycles: int | None = None,
-                 backend: str | None = None, **overrides: Any):
+                 backend: str | None = None, observation_dtype: Any = "float64",
+                 **overrides: Any):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise InputError(f"render_mode: got {render_mode!r}; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
@@ -86,18 +93,21 @@ class AUVFormationEnv(ParallelEnv):
         self.record = bool(record) or render_mode is not None
         self.scenario = get_scenario(scenario, **overrides)
         self.metadata = {**self.metadata, "name": env_name(self.scenario)}
-        self.world = BatchedWorld(self.scenario, batch=1, backend=backend)
+        dtype = _observation_dtype(observation_dtype)
+        self.world = BatchedWorld(self.scenario, batch=1, backend=backend,
+                                  observation_dtype=dtype)
         self.layout = self.world.layout
         followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
         self.possible_agents = (["leader"] if self.world.lead_agent else []) + followers
         self.agents: list[str] = []
         bound = np.inf
-        self._observation_space = spaces.Box(-bound, bound, (self.layout.size,), np.float64)
+        self._observation_space = spaces.Box(-bound, bound, (self.layout.size,), dtype)
         self._action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
         self.state_space = spaces.Box(-bound, bound, (self.world.state_size,), np.float64)
         self._seeds = SeedStream()
+        self._final = _no_final(len(self.possible_agents))
         self._history: list[dict] = []
         self._started = False
 
@@ -124,7 +134,7 @@ class AUVFormationEnv(ParallelEnv):
         columns = [terms[k][0].tolist() for k in TERMS] + [metrics.formation_error[0].tolist(),
                                                             metrics.min_separation[0].tolist()]
         collision = (metrics.min_separation[0] < s.collision_distance).tolist()
-        return observations, _infos(self.agents, columns, collision, self._steps)
+        return observations, _infos(self.agents, columns, collision, self._steps, self._final)
 
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
@@ -143,9 +153,12 @@ class AUVFormationEnv(ParallelEnv):
         truncations = dict.fromkeys(names, truncated)
         self._steps = steps = int(self.world.ticks[0])
         columns = result.block[INFO_ROWS, 0].tolist()
-        infos = _infos(names, columns, result.collision[0].tolist(), steps)
+        end = None
         if terminated or truncated:
             end = self.end_info(result.ended_by[0])
+            self._final = _final(end, columns[len(TERMS)])
+        infos = _infos(names, columns, result.collision[0].tolist(), steps, self._final)
+        if end is not None:
             for info in infos.values():
                 info.update(end)
             self.agents = []
@@ -275,12 +288,34 @@ def env(scenario: str | Scenario = "paper-homogeneous", **kwargs: Any):
     return parallel_to_aec(AUVFormationEnv(scenario, **kwargs))
 
 
-def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int) -> dict:
+def _observation_dtype(value: Any) -> np.dtype:
+    try:
+        dtype = np.dtype(value)
+    except TypeError:
+        dtype = None
+    if dtype not in (np.float64, np.float32):
+        raise InputError(f"observation_dtype: got {value!r}; allowed: float64 or float32")
+    return dtype
+
+
+def _no_final(agents: int) -> tuple:
+    """The ``final_*`` info entries before any episode has ended."""
+    return 0, -1.0, 0, [-1.0] * agents
+
+
+def _final(end: dict, formation_error: list[float]) -> tuple:
+    """The ``final_*`` info entries of an episode end (``end_info`` and each agent's error)."""
+    return end["ended_by"], end["end_time"], end["steps"], formation_error
+
+
+def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int,
+           final: tuple) -> dict:
     """One info per agent from per-field lists (the reward terms in :data:`TERMS` order, the
     formation error and the nearest distance): the same keys at reset and at every step, all
     numbers, so that clients that build their info specs from reset (TorchRL) carry every one
     of them. A dict display with constant keys is the cheapest dict CPython builds, so the keys
     are spelled out (tests/test_env.py checks them against the terms)."""
+    final_by, final_time, final_steps, _ = final
     return dict(zip(names, [
         {"reward_formation_leader": t0, "reward_formation_neighbours": t1,
          "reward_velocity_consensus": t2, "reward_control_effort": t3, "reward_near_miss": t4,
@@ -289,6 +324,9 @@ def _infos(names: list[str], columns: list[list], collision: list[bool], steps: 
          "min_separation": separation, "collision": hit, "steps": steps,
          "ended_by": 0,  # an index into ENDINGS: still running
          "end_time": -1.0,  # s; -1 while the episode runs
-         "collision_pair": [-1, -1]}
-        for t0, t1, t2, t3, t4, t5, t6, t7, t8, error, separation, hit
-        in zip(*columns, collision, strict=True)], strict=True))
+         "collision_pair": [-1, -1],
+         # the most recent episode end (they survive SuperSuit's merge of the reset's infos)
+         "final_ended_by": final_by, "final_end_time": final_time, "final_steps": final_steps,
+         "final_formation_error": final_error}
+        for t0, t1, t2, t3, t4, t5, t6, t7, t8, error, separation, hit, final_error
+        in zip(*columns, collision, final[3], strict=True)], strict=True))

@@ -9,6 +9,7 @@ torch = pytest.importorskip("torch")
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
+from auv_formation_env.environment import ENDINGS  # noqa: E402
 from auv_formation_env.vector import make_vec_env  # noqa: E402
 
 
@@ -72,7 +73,8 @@ def test_termination_is_not_reported_as_truncation_and_only_that_world_resets():
     assert ended.any() and not ended.all()
     for k, info in enumerate(infos):
         if dones[k]:
-            assert info["TimeLimit.truncated"] is False and info["ended_by"] == "left_region"
+            assert info["TimeLimit.truncated"] is False
+            assert ENDINGS[info["ended_by"]] == "left_region" and type(info["ended_by"]) is int
         else:
             assert info == {}
     ticks = venv.episode_steps()
@@ -128,6 +130,8 @@ def test_stagger_spreads_the_first_episodes_and_keeps_their_steps():
     """With stagger, the first episodes end at different, seed-determined steps, truncated at
     their horizon; the steps they run are those of the unstaggered VecEnv; later episodes run
     full length."""
+    from auv_formation_env.environment import ENDINGS
+
     kwargs = dict(n_envs=6, seed=3, duration=1.0)
     staggered = make_vec_env("paper-homogeneous", stagger=True, **kwargs)
     plain = make_vec_env("paper-homogeneous", **kwargs)
@@ -143,7 +147,7 @@ def test_stagger_spreads_the_first_episodes_and_keeps_their_steps():
         worlds = done_a.reshape(6, agents)[:, 0]
         for w in np.nonzero(worlds)[0]:
             info = infos[w * agents]
-            assert info["TimeLimit.truncated"] and info["ended_by"] == "horizon"
+            assert info["TimeLimit.truncated"] and info["ended_by"] == ENDINGS.index("horizon")
             if first_end[w] < 0:
                 first_end[w] = t + 1
             else:
