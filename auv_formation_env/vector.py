@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .core.seeding import SeedStream, check_seed
+from .core.seeding import SeedStream, check_seed, world_streams
 from .core.world import BatchedWorld
 from .environment import ENDINGS
 from .task.scenario import Scenario, get_scenario
@@ -115,9 +115,7 @@ class AUVFormationVecEnv(OneObjectVecEnv):
 
     def reset(self) -> np.ndarray:
         if self._streams is None or self._seed is not None:
-            base = self._seed
-            self._streams = [SeedStream(None if base is None else base + w)
-                             for w in range(self.n_worlds)]
+            self._streams = world_streams(self._seed, self.n_worlds)
             self._seed = None
         observation = self.world.reset([stream.next() for stream in self._streams])
         if self.stagger:

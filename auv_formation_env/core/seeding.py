@@ -40,3 +40,9 @@ class SeedStream:
             seed, self._first = self._first, None
             return seed
         return int(self._rng.integers(0, SEED_LIMIT))
+
+
+def world_streams(seed: int | None, worlds: int) -> list[SeedStream]:
+    """One stream per world of a batch: world w's first episode is seed + w (SB3's
+    ``make_vec_env`` convention), or fresh entropy for each when ``seed`` is None."""
+    return [SeedStream(None if seed is None else seed + w) for w in range(worlds)]

@@ -39,7 +39,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from ..core.seeding import SeedStream, check_seed
+from ..core.seeding import SeedStream, check_seed, world_streams
 from ..core.task import BLOCK_ROWS
 from ..core.world import BatchedWorld
 from ..environment import ENDINGS
@@ -165,9 +165,7 @@ class AUVFormationTorchEnv(EnvBase):
         mask = self._reset_mask(tensordict)
         if mask is None or self._streams is None:
             if self._streams is None or self._seed is not None:
-                base = self._seed
-                self._streams = [SeedStream(None if base is None else base + w)
-                                 for w in range(self.n_worlds)]
+                self._streams = world_streams(self._seed, self.n_worlds)
                 self._seed = None
             observation = self.world.reset([stream.next() for stream in self._streams])
         else:  # only the worlds that ended; one seed each, from its own stream
