@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import itertools
 import json
 import time
 from dataclasses import dataclass
@@ -68,24 +67,16 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    import ast
-    import inspect
+    from auv_formation_env.util.dataclass_cli import parse_dataclass
 
-    body = ast.parse(inspect.getsource(Args)).body[0].body
-    docs = {a.target.id: b.value.value for a, b in itertools.pairwise(body)
-            if isinstance(a, ast.AnnAssign) and isinstance(b, ast.Expr)}
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        default = getattr(Args(), f.name)
-        parser.add_argument("--" + f.name.replace("_", "-"), type=type(default),
-                            default=default, help=docs.get(f.name))
-    args = Args(**vars(parser.parse_args(argv)))
+    description = __doc__.splitlines()[0]
+    args = parse_dataclass(Args, argv, description)
+    fail = argparse.ArgumentParser(description=description).error
     if args.algorithm not in ("mappo", "ippo"):
-        parser.error(f"--algorithm: got {args.algorithm!r}; allowed: mappo, ippo")
+        fail(f"--algorithm: got {args.algorithm!r}; allowed: mappo, ippo")
     if args.frames_per_batch % args.num_envs or args.frames_per_batch % args.minibatch_size:
-        parser.error(f"--frames-per-batch: got {args.frames_per_batch}; allowed: a multiple of "
-                     f"--num-envs ({args.num_envs}) and of --minibatch-size "
-                     f"({args.minibatch_size})")
+        fail(f"--frames-per-batch: got {args.frames_per_batch}; allowed: a multiple of "
+             f"--num-envs ({args.num_envs}) and of --minibatch-size ({args.minibatch_size})")
     return args
 
 

@@ -42,6 +42,7 @@ _FORMATION_ERROR = BLOCK_ROWS.index("formation_error")
 #: The compiled outcome's rows: the stateless terms, then the metrics (the stateful terms
 #: between them are added by the task, in TERMS order).
 _STATELESS = len(TERMS) - len(STATEFUL_TERMS)
+assert TERMS[_STATELESS:] == STATEFUL_TERMS  # the kernel writes the leading, stateless rows
 _PROGRESS, _ACTION_RATE = (TERMS.index(t) for t in STATEFUL_TERMS)
 _METRICS = slice(len(TERMS), len(BLOCK_ROWS) - 1)
 
@@ -99,9 +100,12 @@ class Task:
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
         agents = len(agent_nodes)
-        self._previous_error = np.zeros((worlds, agents))
-        self._previous_actions = np.zeros((worlds, agents, 3))
-        self._has_previous = np.zeros(worlds, dtype=bool)
+        # The stateful terms' memory, kept only for a term of nonzero weight (v2's; v1 keeps
+        # nothing). An episode's first step has no previous action: its tick is then 1.
+        self._progress = s.rewards.formation_progress != 0.0
+        self._rate = s.rewards.action_rate != 0.0
+        self._previous_error = np.zeros((worlds, agents)) if self._progress else None
+        self._previous_actions = np.zeros((worlds, agents, 3)) if self._rate else None
         # While no world has ended, every step's ended_by is this one read-only array.
         self._running = np.full(worlds, "", dtype=object)
         self._running.flags.writeable = False
@@ -112,16 +116,16 @@ class Task:
         for world, setup in zip(rows, setups, strict=True):
             self.slots.fill(int(world), setup.plan.receivers, setup.plan.senders,
                             self.agent_nodes)
-        self._previous_error = self._previous_error.copy()
-        self._previous_error[rows] = formation_errors(snapshot)[rows]
-        self._has_previous[rows] = False
+        if self._progress:
+            self._previous_error[rows] = formation_errors(snapshot)[rows]
 
     def _remember(self, formation_error: np.ndarray, actions: np.ndarray) -> None:
-        """The step's formation error and action, for the next step's stateful terms (new
-        arrays: a block or action handed out may be changed by its holder)."""
-        self._previous_error = np.array(formation_error, dtype=float)
-        self._previous_actions = np.array(actions, dtype=float)
-        self._has_previous[:] = True
+        """The step's formation error (a copy: the block it is a row of is handed out) and
+        action (the world's own clipped array, new each step), for the next step's terms."""
+        if self._progress:
+            self._previous_error = formation_error.copy()
+        if self._rate:
+            self._previous_actions = actions
 
     def observe(self, snapshot) -> np.ndarray:
         """Observations ``(worlds, agents, size)`` in ``observation_dtype`` (float32 ones are
@@ -140,7 +144,7 @@ class Task:
         reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
                                      s.near_miss_distance, s.success_threshold,
                                      self._previous_error, self._previous_actions,
-                                     self._has_previous)
+                                     snapshot.ticks > 1)
         self._remember(metrics.formation_error, actions)
         collision = metrics.min_separation < s.collision_distance
         lost, collided = self._lost_and_collided(metrics.distance_to_leader, collision)
@@ -156,7 +160,7 @@ class Task:
         """:meth:`outcome` in one compiled call (:func:`~..kernels.metrics.outcome`); the
         arrays are new each step (a step's result may be kept), the constants are not."""
         worlds, agents = self.worlds, len(self.agent_nodes)
-        block = np.zeros((len(BLOCK_ROWS), worlds, agents))
+        block = np.empty((len(BLOCK_ROWS), worlds, agents))
         collision = np.empty((worlds, agents), dtype=bool)
         terminated, truncated = np.empty(worlds, dtype=bool), np.empty(worlds, dtype=bool)
         ended = self._kernel(
@@ -166,25 +170,27 @@ class Task:
             snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions, self._weights,
             self._settings, block[:_STATELESS], block[_METRICS], block[-1], collision,
             terminated, truncated)
-        self._add_stateful_terms(block, actions)
+        self._add_stateful_terms(block, actions, snapshot.ticks)
         ended_by = self._running
         if ended:
             ended_by = self._ended_by(terminated, truncated, *self._lost_and_collided(
                 block[_DISTANCE_TO_LEADER], collision))
         return Outcome(block[-1], collision, terminated, truncated, ended_by, block)
 
-    def _add_stateful_terms(self, block: np.ndarray, actions: np.ndarray) -> None:
+    def _add_stateful_terms(self, block: np.ndarray, actions: np.ndarray,
+                            ticks: np.ndarray) -> None:
         """The stateful terms into ``block`` and its total, after the compiled stateless ones
         and in the reference's order (so the sums are the reference's bit for bit); a term of
         weight 0 is left at 0 (adding it would not change the total)."""
         rewards = self.scenario.rewards
         error = block[_FORMATION_ERROR]
-        if rewards.formation_progress != 0.0:
-            block[_PROGRESS] = progress_term(rewards, self._previous_error, error)
+        block[_PROGRESS] = progress_term(rewards, self._previous_error, error) \
+            if self._progress else 0.0
+        block[_ACTION_RATE] = action_rate_term(rewards, self._previous_actions, actions,
+                                               ticks > 1) if self._rate else 0.0
+        if self._progress:
             block[-1] += block[_PROGRESS]
-        if rewards.action_rate != 0.0:
-            block[_ACTION_RATE] = action_rate_term(rewards, self._previous_actions, actions,
-                                                   self._has_previous)
+        if self._rate:
             block[-1] += block[_ACTION_RATE]
         self._remember(error, actions)
 

@@ -60,8 +60,9 @@ def evaluate(model, args) -> dict:
     ``--heldout-scenario`` over its graphs and delays on seeds 50_000, ...
     (``heldout_<graph>_<tau>`` and their mean ``heldout_mean``, m), at the run's control
     period. Checkpoints are chosen on these; the acceptance seeds (1000-1019) are never used."""
+    from ..task.scenario import get_scenario
     from ..vector import make_vec_env
-    from .recipe import shape_names, training_overrides
+    from .recipe import control_period_overrides, shape_names, training_overrides
 
     team = args.teams[0] if args.teams else None
     shapes = shape_names(args.shapes)
@@ -69,13 +70,8 @@ def evaluate(model, args) -> dict:
                        **training_overrides(args, team, shapes[0] if shapes else None))
     row = {"formation_error_rms": float(np.mean(episode_errors(model, env, 10_000)))}
     if args.heldout_curve and (args.policy == "set" or env.world.layout.slots == 4):
-        period = {}
-        if args.control_period:
-            from ..task.scenario import get_scenario
-
-            base = get_scenario(args.heldout_scenario)
-            ratio = round(args.control_period / base.dt)
-            period = {"dt": base.dt * ratio, "substeps": base.substeps * ratio}
+        period = control_period_overrides(get_scenario(args.heldout_scenario),
+                                          args.control_period)
         cells = []
         for graph in args.heldout_graphs.split(","):
             for tau in (float(t) for t in args.heldout_delays.split(",")):

@@ -43,6 +43,15 @@ def random_offsets(n: int, spacing: float, rng: np.random.Generator) -> list[lis
     return [[float(v) for v in p] for p in chosen]
 
 
+def control_period_overrides(scenario, period: float) -> dict:
+    """``dt`` and ``substeps`` acting every ``period`` s with the scenario's physics step (0:
+    the scenario's own, no overrides)."""
+    if not period:
+        return {}
+    ratio = round(period / scenario.dt)
+    return {"dt": scenario.dt * ratio, "substeps": scenario.substeps * ratio}
+
+
 def training_overrides(args, team: int | None = None, shape: str | None = None,
                        part: int = 0) -> dict:
     """Scenario overrides of one training part: duration, team size (with K = the team size,
@@ -71,9 +80,7 @@ def training_overrides(args, team: int | None = None, shape: str | None = None,
             "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
             "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),
             "topology_kinds": tuple(args.graphs.split(","))}
-    if args.control_period:
-        ratio = round(args.control_period / base.dt)
-        overrides.update(dt=base.dt * ratio, substeps=base.substeps * ratio)
+    overrides.update(control_period_overrides(base, args.control_period))
     rewards = {}
     if args.reward_version >= 2 and args.gamma != LEARNABLE_REWARDS["progress_discount"]:
         rewards = {"progress_discount": args.gamma,
@@ -173,15 +180,12 @@ def check_args(args) -> None:
                              "object of scenario overrides")
     if not 0 <= args.loss_max < 1:
         raise ValueError(f"loss_max: got {args.loss_max}; allowed: 0 <= loss < 1")
-    from .extractor import ACTIVATIONS
+    from .extractor import ACTIVATIONS, POOLS
 
     if args.activation not in ACTIVATIONS:
         raise ValueError(f"activation: got {args.activation!r}; allowed: "
                          f"{', '.join(ACTIVATIONS)}")
-    for name in ("pooling",):
-        from .extractor import POOLS
-
-        pools = [p for p in getattr(args, name).split(",") if p]
-        if not pools or any(p not in POOLS for p in pools):
-            raise ValueError(f"{name}: got {getattr(args, name)!r}; allowed: comma-separated "
-                             f"names of {', '.join(POOLS)}")
+    pools = [p for p in args.pooling.split(",") if p]
+    if not pools or any(p not in POOLS for p in pools):
+        raise ValueError(f"pooling: got {args.pooling!r}; allowed: comma-separated names of "
+                         f"{', '.join(POOLS)}")
