@@ -39,12 +39,12 @@ INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
                       BLOCK_ROWS.index("min_separation")])
 _DISTANCE_TO_LEADER = BLOCK_ROWS.index("distance_to_leader")
 _FORMATION_ERROR = BLOCK_ROWS.index("formation_error")
-#: The compiled outcome's rows: the stateless terms, then the metrics (the stateful terms
-#: between them are added by the task, in TERMS order).
+#: The compiled outcome's rows: the stateless terms, then the metrics from _METRICS_ROW (the
+#: stateful terms between them are added by the task, in TERMS order).
 _STATELESS = len(TERMS) - len(STATEFUL_TERMS)
 assert TERMS[_STATELESS:] == STATEFUL_TERMS  # the kernel writes the leading, stateless rows
 _PROGRESS, _ACTION_RATE = (TERMS.index(t) for t in STATEFUL_TERMS)
-_METRICS = slice(len(TERMS), len(BLOCK_ROWS) - 1)
+_METRICS_ROW = len(TERMS)
 
 
 @dataclass(frozen=True)
@@ -168,9 +168,11 @@ class Task:
             snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
             snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
             snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions, self._weights,
-            self._settings, block[:_STATELESS], block[_METRICS], block[-1], collision,
-            terminated, truncated)
-        self._add_stateful_terms(block, actions, snapshot.ticks)
+            self._settings, block, _METRICS_ROW, collision, terminated, truncated)
+        if self._progress or self._rate:
+            self._add_stateful_terms(block, actions, snapshot.ticks)
+        else:  # v1: the stateful rows hold 0 and the total is the stateless sum
+            block[_STATELESS:len(TERMS)] = 0.0
         ended_by = self._running
         if ended:
             ended_by = self._ended_by(terminated, truncated, *self._lost_and_collided(

@@ -186,13 +186,14 @@ def nearest_grid(node_position, agent_nodes, out):
 @njit(cache=True, error_model="numpy")
 def outcome(node_position, node_offset, agent_position, agent_velocity, agent_offset,
             reference_position, reference_velocity, receivers, senders, link_weights,
-            agent_nodes, ticks, actions, weights, settings, terms, metrics, total, collision,
+            agent_nodes, ticks, actions, weights, settings, block, metrics_row, collision,
             terminated, truncated):
-    """The task's whole reading of a step in one call: ``terms`` ``(7, worlds, agents)`` gets
-    the seven stateless reward terms (:func:`reward_terms`' order), ``metrics``
-    ``(5, worlds, agents)`` the five metrics (:func:`step_metrics`' order) and ``total`` their
-    sum; then each agent's collision flag and
-    each world's termination and truncation. ``settings``: collision distance, near-miss
+    """The task's whole reading of a step in one call, into ``block`` (rows
+    :data:`~auv_formation_env.core.task.BLOCK_ROWS`): its first rows get the stateless reward
+    terms (:func:`reward_terms`' order, one per entry of ``weights``), the five rows from
+    ``metrics_row`` the metrics (:func:`step_metrics`' order) and the last row their sum (the
+    task adds the stateful terms, whose rows lie between); then each agent's collision flag
+    and each world's termination and truncation. ``settings``: collision distance, near-miss
     distance, success threshold, region radius, terminate on collision (0 or 1), max steps,
     the pairwise limit. Returns True if some world's episode ended."""
     worlds, agents = agent_position.shape[0], agent_position.shape[1]
@@ -200,6 +201,8 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
     collision_distance, near_miss, success = settings[0], settings[1], settings[2]
     radius, stop_on_collision, max_steps = settings[3], settings[4] > 0, settings[5]
     pairwise = nodes <= settings[6]
+    terms, total = block[0:weights.shape[0]], block[block.shape[0] - 1]
+    metrics = block[metrics_row:metrics_row + 5]
     step_metrics(node_position, node_offset, agent_position, agent_velocity, agent_offset,
                  reference_position, reference_velocity, receivers, senders, link_weights,
                  agent_nodes, pairwise, metrics)
