@@ -19,17 +19,16 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
 from .core.seeding import SeedStream
-from .core.task import INFO_ROWS, collision_pair
+from .core.task import ENDINGS, collision_pair
 from .core.world import BatchedWorld
-from .task.reward import TERMS, reward_terms, step_metrics
+from .task.reward import step_metrics
+from .task.terms import reward_terms
 from .task.scenario import Scenario, get_scenario
 from .validation import InputError
 
 #: An action the dict did not hold (``dict.get``'s default in the action check).
 _MISSING = object()
 
-#: Values of ``infos[agent]["ended_by"]``: an index into this tuple (0 while the episode runs).
-ENDINGS = ("running", "horizon", "collision", "left_region")
 
 
 class AUVFormationEnv(ParallelEnv):
@@ -43,7 +42,7 @@ class AUVFormationEnv(ParallelEnv):
         max_cycles: end episodes by truncation after this many steps (PettingZoo's convention;
             None keeps the scenario's horizon).
         backend: "numpy" or "numba" (compiled per-step kernels); None reads
-            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
+            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.backend`).
         observation_dtype: "float64" (the reference) or "float32" (for torch clients: the world
             writes the observations in float32, clipped to its range, as the VecEnv's).
         **overrides: scenario fields to replace (sections as dicts).
@@ -128,13 +127,12 @@ class AUVFormationEnv(ParallelEnv):
         snapshot = self.world.snapshot
         metrics = step_metrics(snapshot, self.world.agent_nodes)
         s = self.scenario
-        _, terms = reward_terms(metrics, np.zeros((1, len(self.agents), 3)), s.rewards,
-                                s.collision_distance, s.near_miss_distance, s.success_threshold)
+        _, terms = reward_terms(metrics, np.zeros((1, len(self.agents), 3)), s)
         self._steps = int(self.world.snapshot.ticks[0])
-        columns = [terms[k][0].tolist() for k in TERMS] + [metrics.formation_error[0].tolist(),
-                                                            metrics.min_separation[0].tolist()]
+        columns = [terms[k][0].tolist() for k in self.world.task.terms] + [
+            metrics.formation_error[0].tolist(), metrics.min_separation[0].tolist()]
         collision = (metrics.min_separation[0] < s.collision_distance).tolist()
-        return observations, _infos(self.agents, columns, collision, self._steps, self._final)
+        return observations, self._infos(columns, collision)
 
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
@@ -152,17 +150,26 @@ class AUVFormationEnv(ParallelEnv):
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
         self._steps = steps = int(self.world.ticks[0])
-        columns = result.block[INFO_ROWS, 0].tolist()
+        task = self.world.task
+        columns = result.block[task.info_rows, 0].tolist()
         end = None
         if terminated or truncated:
             end = self.end_info(result.ended_by[0])
-            self._final = _final(end, columns[len(TERMS)])
-        infos = _infos(names, columns, result.collision[0].tolist(), steps, self._final)
+            self._final = _final(end, columns[len(task.terms)])
+        infos = self._infos(columns, result.collision[0].tolist())
         if end is not None:
             for info in infos.values():
                 info.update(end)
             self.agents = []
         return observations, rewards, terminations, truncations, infos
+
+    def _infos(self, columns: list[list], collision: list[bool]) -> dict:
+        """The agents' infos (:func:`_infos`, or :func:`_named_infos` where terms beyond the
+        built-in ones are registered)."""
+        terms = self.world.task.terms
+        if terms == _INFO_TERMS:
+            return _infos(self.agents, columns, collision, self._steps, self._final)
+        return _named_infos(self.agents, terms, columns, collision, self._steps, self._final)
 
     def end_info(self, ended_by: str) -> dict:
         """How and when the current episode ended, as the last step's info entries."""
@@ -310,7 +317,7 @@ def _final(end: dict, formation_error: list[float]) -> tuple:
 
 def _infos(names: list[str], columns: list[list], collision: list[bool], steps: int,
            final: tuple) -> dict:
-    """One info per agent from per-field lists (the reward terms in :data:`TERMS` order, the
+    """One info per agent from per-field lists (the reward terms in :data:`_INFO_TERMS` order, the
     formation error and the nearest distance): the same keys at reset and at every step, all
     numbers, so that clients that build their info specs from reset (TorchRL) carry every one
     of them. A dict display with constant keys is the cheapest dict CPython builds, so the keys
@@ -330,3 +337,28 @@ def _infos(names: list[str], columns: list[list], collision: list[bool], steps: 
          "final_formation_error": final_error}
         for t0, t1, t2, t3, t4, t5, t6, t7, t8, error, separation, hit, final_error
         in zip(*columns, collision, final[3], strict=True)], strict=True))
+
+
+
+#: The reward terms :func:`_infos` spells out (the built-in ones, in the registry's order).
+_INFO_TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus",
+               "control_effort", "near_miss", "collision", "success", "formation_progress",
+               "action_rate")
+
+
+def _named_infos(names: list[str], terms: tuple[str, ...], columns: list[list],
+                 collision: list[bool], steps: int, final: tuple) -> dict:
+    """:func:`_infos` for any registered terms: the same keys, ``reward_<term>`` for each of
+    ``terms``, built by name (slower; only where terms beyond the built-in ones exist)."""
+    final_by, final_time, final_steps, final_errors = final
+    k = len(terms)
+    out = {}
+    for a, name in enumerate(names):
+        info = {f"reward_{t}": columns[i][a] for i, t in enumerate(terms)}
+        info.update({"formation_error": columns[k][a], "min_separation": columns[k + 1][a],
+                     "collision": collision[a], "steps": steps, "ended_by": 0,
+                     "end_time": -1.0, "collision_pair": [-1, -1],
+                     "final_ended_by": final_by, "final_end_time": final_time,
+                     "final_steps": final_steps, "final_formation_error": final_errors[a]})
+        out[name] = info
+    return out

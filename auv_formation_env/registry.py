@@ -2,7 +2,10 @@
 
 A new delay model, vehicle model or baseline is one class plus one ``register`` line; the
 scenario's checks, the CLI's choices and the error messages all read the registry, so no list of
-names is copied anywhere. Bottom layer: imports nothing from the package.
+names is copied anywhere. A part with a compiled twin registers both forms here, in its one
+``register`` line (``compiled=``); :meth:`Registry.resolve` picks the form a backend runs through
+the one seam, :func:`~auv_formation_env.backend.pick`. Bottom layer: imports only
+:mod:`.validation` and :mod:`.backend` (which imports no kernel).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Generic, TypeVar
 
+from .backend import Forms, pick
 from .validation import InputError
 
 T = TypeVar("T")
@@ -26,22 +30,36 @@ class Registry(Generic[T]):
         self.what = what
         self.protocol = protocol
         self._entries: dict[str, T] = {}
+        self._compiled: dict[str, object] = {}
 
-    def register(self, name: str, factory: T) -> T:
-        """Add ``factory`` under ``name``; a name already taken is an error (no silent shadowing:
-        unregister it first to replace it)."""
+    def register(self, name: str, factory: T, compiled: T | str | None = None) -> T:
+        """Add ``factory`` under ``name``, with its compiled twin ``compiled`` (the object or a
+        ``"module:attribute"`` path, imported only on the numba backend; None: the numpy form
+        runs on both). A name already taken is an error (no silent shadowing: unregister it
+        first to replace it)."""
         if not isinstance(name, str) or not name:
             raise InputError(f"{self.what}: got name {name!r}; allowed: a non-empty string")
         if name in self._entries:
             raise InputError(f"{self.what}: {name!r} is registered already; allowed: a new name "
                              f"(registered: {', '.join(self._entries)})")
         self._entries[name] = factory
+        if compiled is not None:
+            self._compiled[name] = compiled
         return factory
 
     def unregister(self, name: str) -> None:
         """Remove ``name`` (tests and plug-ins that replace an entry)."""
         self.get(name)
         del self._entries[name]
+        self._compiled.pop(name, None)
+
+    def forms(self, name: str) -> Forms[T]:
+        """Both forms of the entry ``name`` (its compiled one None where it has none)."""
+        return Forms(self.get(name), self._compiled.get(name))
+
+    def resolve(self, name: str, backend: str) -> T:
+        """The form of ``name`` that ``backend`` runs (:func:`~.backend.pick`)."""
+        return pick(self.forms(name), backend, f"{self.what} {name!r}")
 
     def get(self, name: str) -> T:
         """The factory called ``name``; ``ValueError`` listing the registered names otherwise."""

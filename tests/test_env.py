@@ -179,7 +179,9 @@ def test_each_reward_info_is_its_own_term(backend):
     """Every reward_<term> and metric in the infos is that term of that agent, computed apart
     by the reference's functions from the snapshot (a swap of two terms goes red)."""
     pytest.importorskip("numba")
-    from auv_formation_env.task.reward import TERMS, reward_terms, step_metrics
+    from auv_formation_env.core.task import TERMS
+    from auv_formation_env.task.reward import step_metrics
+    from auv_formation_env.task.terms import reward_terms
 
     env = afe.parallel_env("paper-homogeneous", backend=backend, collision_distance=6.0,
                            terminate_on_collision=False)
@@ -190,8 +192,7 @@ def test_each_reward_info_is_its_own_term(backend):
         actions = rng.uniform(-1, 1, (len(env.agents), 3))
         infos = env.step(dict(zip(env.agents, actions, strict=True)))[-1]
         metrics = step_metrics(env.snapshot, env.world.agent_nodes)
-        _, terms = reward_terms(metrics, actions[None], s.rewards, s.collision_distance,
-                                s.near_miss_distance, s.success_threshold)
+        _, terms = reward_terms(metrics, actions[None], s)
         for i, agent in enumerate(env.agents):
             for t in TERMS:
                 assert infos[agent][f"reward_{t}"] == terms[t][0, i], (agent, t)
@@ -227,7 +228,7 @@ def test_a_copied_snapshot_is_kept_while_the_live_one_moves_on(backend):
 
 
 def test_info_keys_are_every_term_then_the_metrics_at_reset_and_at_every_step():
-    from auv_formation_env.task.reward import TERMS
+    from auv_formation_env.core.task import TERMS
 
     expected = [f"reward_{t}" for t in TERMS] + [
         "formation_error", "min_separation", "collision", "steps", "ended_by", "end_time",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auv_formation_env.kernels.backend import resolve_backend, threads
+from auv_formation_env.backend import resolve_backend, threads
 from auv_formation_env.validation import InputError
 from auv_formation_env.vector import AUVFormationVecEnv
 

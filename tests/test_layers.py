@@ -8,8 +8,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and those below it.
-LAYERS = [{"util", "validation", "registry", "kernels", "extras"}, {"dynamics", "comms"},
-          {"task", "analysis"}, {"core"}, {"visual"},
+LAYERS = [{"util", "validation", "registry", "backend", "extras"}, {"dynamics", "comms"},
+          {"task", "analysis"}, {"kernels"}, {"core"}, {"visual"},
           {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"},
           {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}

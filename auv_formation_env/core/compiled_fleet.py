@@ -12,9 +12,34 @@ import numpy as np
 
 from ..dynamics import double_integrator, fossen6dof, kinematic
 from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
-from ..kernels.backend import threads
+from ..backend import threads
 from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
-from .fleet import DelayedNonlinearFleet, DoubleIntegratorFleet, Fossen6DofFleet, KinematicFleet
+from .fleet import (
+    DelayedNonlinearFleet,
+    DoubleIntegratorFleet,
+    Fossen6DofFleet,
+    KinematicFleet,
+    raise_not_finite,
+)
+
+
+def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
+    """:func:`~.fleet.check_actions` in one compiled pass over ``(worlds, agents, 3)``
+    actions (other shapes take the reference's path)."""
+    if np.ndim(actions) != 3:
+        from .fleet import check_actions as reference
+
+        return reference(actions, agent_names)
+    from ..kernels.actions import clip_finite
+
+    actions = np.ascontiguousarray(actions, dtype=float)
+    clipped = np.empty_like(actions)
+    bad = clip_finite(actions, clipped)
+    if bad < 0:
+        return clipped
+    finite = np.ones(actions.shape[:2], dtype=bool)
+    finite.flat[bad] = False
+    raise_not_finite(actions, finite, agent_names)
 
 
 class _CompiledOutputs:
@@ -155,9 +180,3 @@ class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
         self._bounds = np.full(self.state_dim, SPEED_BOUND)  # as delayed_nonlinear.step's
         self._bounds[0:3] = POSITION_BOUND
         self._setup()
-
-
-COMPILED_FLEETS = {"delayed_nonlinear": CompiledDelayedNonlinearFleet,
-                   "fossen6dof": CompiledFossen6DofFleet,
-                   "double_integrator": CompiledDoubleIntegratorFleet,
-                   "kinematic": CompiledKinematicFleet}

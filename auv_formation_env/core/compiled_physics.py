@@ -20,7 +20,7 @@ class CompiledPhysics(Physics):
     """See the module docstring."""
 
     def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs, backend="numba")
+        super().__init__(*args, **kwargs)
         self._flags: tuple | None = None
         self._out: tuple | None = None  # the assembly's output buffers
         self._view = None  # the snapshot over them, with the channel view it was made with

@@ -15,6 +15,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from ..backend import Forms
 from ..dynamics import delayed_nonlinear, double_integrator, fossen6dof, kinematic
 from ..dynamics.autopilot import INTEGRATORS, AutopilotGains, autopilot_command, steady_rpm
 from ..dynamics.frames import quaternion_heading, quaternion_pitch, quaternion_to_rotation
@@ -66,30 +67,27 @@ def velocity_setpoint(actions: np.ndarray, scenario: Scenario) -> np.ndarray:
                                       scenario.max_heave_rate)
 
 
-def check_actions(actions: np.ndarray, agent_names: list[str] | None = None,
-                  backend: str = "numpy") -> np.ndarray:
-    """Raise ``ValueError`` naming the agent with a NaN or infinite action; clip to [-1, 1].
-    ``backend="numba"`` does it in one compiled pass over ``(worlds, agents, 3)`` actions."""
+def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
+    """Raise ``InputError`` naming the agent with a NaN or infinite action; clip to [-1, 1]."""
     actions = np.asarray(actions, dtype=float)
-    if backend == "numba" and actions.ndim == 3:
-        from ..kernels.actions import clip_finite
-
-        actions = np.ascontiguousarray(actions)
-        clipped = np.empty_like(actions)
-        bad = clip_finite(actions, clipped)
-        if bad < 0:
-            return clipped
-        finite = np.ones(actions.shape[:2], dtype=bool)
-        finite.flat[bad] = False
-    else:
-        finite = np.isfinite(actions).all(axis=-1)
+    finite = np.isfinite(actions).all(axis=-1)
     if not finite.all():
-        world, agent = (int(v) for v in np.argwhere(~finite)[0][-2:])
-        name = agent_names[agent] if agent_names else f"agent {agent}"
-        raise InputError(f"action of {name} (world {world}): got "
-                         f"{actions[..., agent, :].reshape(-1, 3)[world].tolist()}; allowed: "
-                         "finite numbers (out-of-range values are clipped to [-1, 1])")
+        raise_not_finite(actions, finite, agent_names)
     return np.clip(actions, -1.0, 1.0)
+
+
+def raise_not_finite(actions: np.ndarray, finite: np.ndarray,
+                     agent_names: list[str] | None) -> None:
+    """The error for the first agent whose action is not finite (``finite`` per agent)."""
+    world, agent = (int(v) for v in np.argwhere(~finite)[0][-2:])
+    name = agent_names[agent] if agent_names else f"agent {agent}"
+    raise InputError(f"action of {name} (world {world}): got "
+                     f"{actions[..., agent, :].reshape(-1, 3)[world].tolist()}; allowed: "
+                     "finite numbers (out-of-range values are clipped to [-1, 1])")
+
+
+#: The action check's two forms (the compiled one: one pass over the batch).
+CHECK_ACTIONS = Forms(check_actions, "auv_formation_env.core.compiled_fleet:check_actions")
 
 
 class Fleet(ABC):
@@ -294,27 +292,28 @@ FLEETS: Registry[type] = Registry("scenario.model", Fleet)
 
 
 def register_fleet(name: str, cls: type, action_levels=("acceleration", "velocity"),
-                   parameters: type | None = None, steered: bool = False) -> type:
+                   parameters: type | None = None, steered: bool = False,
+                   compiled: type | str | None = None) -> type:
     """Register a vehicle model: its name, the action levels it takes, its parameter section
     (``[vehicle]``; None: none), whether it steers by heading (composed baselines then map a
-    point law onto its heading, speed and depth) and its fleet."""
+    point law onto its heading, speed and depth), its fleet and, optionally, the fleet's
+    compiled twin (a class or a ``"module:Class"`` path; without one the fleet runs as it is on
+    the numba backend)."""
     if name not in MODELS:
         register_model(name, action_levels, parameters or DoubleIntegratorParameters,
                        steered=steered)
-    return FLEETS.register(name, cls)
+    return FLEETS.register(name, cls, compiled=compiled)
 
 
-register_fleet("double_integrator", DoubleIntegratorFleet)
-register_fleet("delayed_nonlinear", DelayedNonlinearFleet)
-register_fleet("kinematic", KinematicFleet)
-register_fleet("fossen6dof", Fossen6DofFleet)
+_COMPILED = "auv_formation_env.core.compiled_fleet:"
+register_fleet("double_integrator", DoubleIntegratorFleet,
+               compiled=_COMPILED + "CompiledDoubleIntegratorFleet")
+register_fleet("delayed_nonlinear", DelayedNonlinearFleet,
+               compiled=_COMPILED + "CompiledDelayedNonlinearFleet")
+register_fleet("kinematic", KinematicFleet, compiled=_COMPILED + "CompiledKinematicFleet")
+register_fleet("fossen6dof", Fossen6DofFleet, compiled=_COMPILED + "CompiledFossen6DofFleet")
 
 
 def make_fleet(scenario: Scenario, batch: int, backend: str = "numpy") -> Fleet:
-    """The scenario's fleet; ``backend="numba"`` picks its compiled twin where one exists."""
-    if backend == "numba":
-        from .compiled_fleet import COMPILED_FLEETS
-
-        if scenario.model in COMPILED_FLEETS:
-            return COMPILED_FLEETS[scenario.model](scenario, batch)
-    return FLEETS.get(scenario.model)(scenario, batch)
+    """The scenario's fleet in the form ``backend`` runs (:meth:`Registry.resolve`)."""
+    return FLEETS.resolve(scenario.model, backend)(scenario, batch)

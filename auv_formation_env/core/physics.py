@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..backend import Forms, pick
 from ..comms.channel import Channel, ChannelConfig, ChannelView, ring_ticks
 from ..comms.links import LinkTable
 from ..dynamics.layout import Layout
@@ -114,8 +115,14 @@ def scenario_max_delay(scenario: Scenario) -> float:
     return bound
 
 
+#: The channel's two forms (:mod:`.compiled_channel`: the tick and the view compiled).
+CHANNEL = Forms(Channel, "auv_formation_env.core.compiled_channel:CompiledChannel")
+
+
 class Physics:
-    """Fleet, reference, links and channel of ``worlds`` worlds; see the module docstring."""
+    """Fleet, reference, links and channel of ``worlds`` worlds; see the module docstring.
+    ``backend`` picks the fleet's and the channel's forms; the compiled assembly of a step is
+    the subclass :class:`~.compiled_physics.CompiledPhysics` (:data:`PHYSICS`)."""
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
                  lead_agent: bool, max_delay: float | None = None, backend: str = "numpy"):
@@ -127,10 +134,7 @@ class Physics:
             scenario.n_followers)
         self.links = LinkTable(worlds, scenario.n_nodes)
         config = ChannelConfig(dt=scenario.dt, period=scenario.period, phase=scenario.phase)
-        channel = Channel
-        if backend == "numba":
-            from ..comms.compiled_channel import CompiledChannel as channel
-        self.channel = channel(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
+        self.channel = pick(CHANNEL, backend, "the channel")(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
                                ring_ticks(scenario_max_delay(scenario) if max_delay is None
                                           else max_delay, scenario.dt, scenario.max_steps),
                                scenario.max_steps)
@@ -210,3 +214,7 @@ class Physics:
             reference_acceleration=reference_acceleration, link_receivers=links.receivers,
             link_senders=links.senders, link_weights=weights, channel=view)
         return self.snapshot
+
+
+#: The physics' two forms (:mod:`.compiled_physics`: the per-tick assembly compiled).
+PHYSICS = Forms(Physics, "auv_formation_env.core.compiled_physics:CompiledPhysics")

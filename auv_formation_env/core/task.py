@@ -2,78 +2,62 @@
 all read from the physics' :class:`~.physics.Snapshot` (dm_control's physics/task split).
 
 Pure with respect to the physics: the task never changes the physics' state; its own state is the
-slot map of each world's episode.
+slot map of each world's episode and the stateful reward terms' memories.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..backend import Forms
 from ..task.observation import ObservationLayout, SlotMap, as_float32, build_observation
-from ..task.reward import (
-    PAIRWISE_LIMIT,
-    STATEFUL_TERMS,
-    TERMS,
-    StepMetrics,
-    action_rate_term,
-    formation_errors,
-    progress_term,
-    reward_terms,
-    step_metrics,
-)
+from ..task.reward import StepMetrics, step_metrics
 from ..task.scenario import Scenario
+from ..task.terms import REWARD_TERMS, TermStep
 from ..validation import InputError
 from .episode import EpisodeSetup
 
-#: How an episode ended ('' while it runs).
-ENDINGS = ("horizon", "collision", "left_region")
-#: Rows of :attr:`Outcome.block`: the reward terms (:data:`~..task.reward.TERMS`), the metrics
-#: (:class:`~..task.reward.StepMetrics`' fields) and the total reward.
-BLOCK_ROWS = (*TERMS, "formation_error", "neighbour_error", "velocity_error", "min_separation",
-              "distance_to_leader", "reward")
-#: The rows an agent's info carries, in the info's order: every term, the formation error and
-#: the nearest distance (one gather and one ``tolist`` give the API layer all of them).
-INFO_ROWS = np.array([*range(len(TERMS)), BLOCK_ROWS.index("formation_error"),
-                      BLOCK_ROWS.index("min_separation")])
-_DISTANCE_TO_LEADER = BLOCK_ROWS.index("distance_to_leader")
-_FORMATION_ERROR = BLOCK_ROWS.index("formation_error")
-#: The compiled outcome's rows: the stateless terms, then the metrics from _METRICS_ROW (the
-#: stateful terms between them are added by the task, in TERMS order).
-_STATELESS = len(TERMS) - len(STATEFUL_TERMS)
-assert TERMS[_STATELESS:] == STATEFUL_TERMS  # the kernel writes the leading, stateless rows
-_PROGRESS, _ACTION_RATE = (TERMS.index(t) for t in STATEFUL_TERMS)
-_METRICS_ROW = len(TERMS)
+#: How an episode ended: ``infos[agent]["ended_by"]`` is an index into it (0 while it runs), the
+#: evaluation's CSV one of its names after "running".
+ENDINGS = ("running", "horizon", "collision", "left_region")
+#: The metric rows of a block (:class:`~..task.reward.StepMetrics`' fields), after the terms.
+METRIC_ROWS = tuple(f.name for f in fields(StepMetrics))
+
+
+def block_rows(terms: tuple[str, ...]) -> tuple[str, ...]:
+    """Rows of :attr:`Outcome.block`: the reward terms, the metrics and the total reward."""
+    return (*terms, *METRIC_ROWS, "reward")
+
+
+#: The reward terms registered when the package was imported (the built-in ones, and any a
+#: module of the package adds); a task reads the registry when it is made (:attr:`Task.terms`).
+TERMS = REWARD_TERMS.names()
+#: :func:`block_rows` of :data:`TERMS`.
+BLOCK_ROWS = block_rows(TERMS)
 
 
 @dataclass(frozen=True)
 class Outcome:
     """The task's reading of one step, per world ``(worlds,)`` or per agent
-    ``(worlds, agents)``; the terms and metrics are rows of :attr:`block`, named on demand
-    (the per-step path reads the block)."""
+    ``(worlds, agents)``; the terms and metrics are rows of :attr:`block` (the task's
+    :attr:`Task.block_rows`)."""
 
     reward: np.ndarray
     collision: np.ndarray  # (worlds, agents)
     terminated: np.ndarray  # (worlds,)
     truncated: np.ndarray  # (worlds,)
     ended_by: np.ndarray  # (worlds,) str: '' (running), horizon, collision or left_region
-    block: np.ndarray  # (len(BLOCK_ROWS), worlds, agents), rows BLOCK_ROWS
-
-    @property
-    def terms(self) -> dict[str, np.ndarray]:
-        return dict(zip(TERMS, self.block[:len(TERMS)], strict=True))
-
-    @property
-    def metrics(self) -> StepMetrics:
-        return StepMetrics(*self.block[len(TERMS):-1])
+    block: np.ndarray  # (len(block_rows), worlds, agents)
 
 
 class Task:
     """Slots, observation, reward and termination of ``worlds`` worlds.
 
-    Its state is each world's slot map and, for the stateful reward terms
-    (:data:`~..task.reward.STATEFUL_TERMS`), the last step's formation error and action.
+    Its reward is the registered terms (:data:`~..task.terms.REWARD_TERMS`, read once, here);
+    its state is each world's slot map and, for a stateful term of nonzero weight, that term's
+    memory (the previous step's formation error, action, ...), one row per world.
     """
 
     def __init__(self, scenario: Scenario, worlds: int, agent_nodes: np.ndarray,
@@ -84,117 +68,77 @@ class Task:
         if self.observation_dtype not in (np.float64, np.float32):
             raise InputError(f"observation_dtype: got {self.observation_dtype}; allowed: "
                              "float64 or float32")
-        s = scenario
-        if backend == "numba":
-            from ..kernels import metrics
-            from ..task import compiled
-
-            self._compiled, self._kernel = compiled, metrics.outcome
-            self._weights = np.array([getattr(s.rewards, t) for t in TERMS[:_STATELESS]],
-                                     dtype=float)
-            self._settings = np.array([s.collision_distance, s.near_miss_distance,
-                                       s.success_threshold, s.region_radius,
-                                       float(s.terminate_on_collision), s.max_steps,
-                                       PAIRWISE_LIMIT], dtype=float)
-            self._agent_nodes = np.ascontiguousarray(agent_nodes, dtype=np.int64)
         self.layout = ObservationLayout(scenario.neighbour_slots)
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
-        agents = len(agent_nodes)
-        # The stateful terms' memory, kept only for a term of nonzero weight (v2's; v1 keeps
-        # nothing). An episode's first step has no previous action: its tick is then 1.
-        self._progress = s.rewards.formation_progress != 0.0
-        self._rate = s.rewards.action_rate != 0.0
-        self._previous_error = np.zeros((worlds, agents)) if self._progress else None
-        self._previous_actions = np.zeros((worlds, agents, 3)) if self._rate else None
+        #: The reward terms of this task, in the order they are summed, and the block's rows.
+        self.terms = REWARD_TERMS.names()
+        self.block_rows = block_rows(self.terms)
+        #: Rows an agent's info carries, in the info's order: every term, the formation error
+        #: and the nearest distance (one gather and one ``tolist`` give the API all of them).
+        self.info_rows = np.array([*range(len(self.terms)), self.row("formation_error"),
+                                   self.row("min_separation")])
+        weights = scenario.rewards
+        #: ``(row, term)`` of each term, built with its weight.
+        self._terms = [(k, REWARD_TERMS.get(name)(weights.weight(name)))
+                       for k, name in enumerate(self.terms)]
+        # Memory only for a stateful term of nonzero weight (v2's; v1 keeps none).
+        self._memory = {t.name: None for _, t in self._terms if t.stateful and t.weight != 0.0}
         # While no world has ended, every step's ended_by is this one read-only array.
         self._running = np.full(worlds, "", dtype=object)
         self._running.flags.writeable = False
 
+    def row(self, name: str) -> int:
+        """The block row called ``name`` (a term, a metric or "reward")."""
+        return self.block_rows.index(name)
+
     def start(self, rows: np.ndarray, setups: list[EpisodeSetup], snapshot) -> None:
-        """New episodes in ``rows``: their slot maps, and the stateful terms' memory from the
+        """New episodes in ``rows``: their slot maps, and the stateful terms' memories from the
         reset state (the progress term's first step measures from the initial error)."""
         for world, setup in zip(rows, setups, strict=True):
             self.slots.fill(int(world), setup.plan.receivers, setup.plan.senders,
                             self.agent_nodes)
-        if self._progress:
-            self._previous_error[rows] = formation_errors(snapshot)[rows]
-
-    def _remember(self, formation_error: np.ndarray, actions: np.ndarray) -> None:
-        """The step's formation error (a copy: the block it is a row of is handed out) and
-        action (the world's own clipped array, new each step), for the next step's terms."""
-        if self._progress:
-            self._previous_error = formation_error.copy()
-        if self._rate:
-            self._previous_actions = actions
+        for k, term in self._terms:
+            if term.name in self._memory:
+                fresh, kept = term.initial(snapshot), self._memory[term.name]
+                if kept is None:
+                    self._memory[term.name] = np.array(fresh)
+                else:  # a copy: the kept array may be one a step handed out
+                    kept = kept.copy()
+                    kept[rows] = fresh[rows]
+                    self._memory[term.name] = kept
 
     def observe(self, snapshot) -> np.ndarray:
         """Observations ``(worlds, agents, size)`` in ``observation_dtype`` (float32 ones are
         clipped to float32's range: :func:`~auv_formation_env.task.observation.as_float32`)."""
-        if self.backend == "numba":
-            return self._compiled.build_observation(self.layout, snapshot, self.slots,
-                                                    self.observation_dtype)
         observation = build_observation(self.layout, snapshot, self.slots)
         return as_float32(observation) if self.observation_dtype == np.float32 else observation
 
+    def _term_values(self, step: TermStep, terms) -> list[np.ndarray]:
+        """Each of ``terms`` (``(row, term)``) at ``step``, then every stateful term's memory
+        moved on; a stateful term of weight 0 is 0 (it keeps no memory)."""
+        memory = self._memory
+        values = [term(step, memory.get(term.name)) if term.name in memory or not term.stateful
+                  else np.zeros(step.metrics.formation_error.shape) for _, term in terms]
+        for _, term in terms:
+            if term.name in memory:
+                memory[term.name] = term.keep(step)
+        return values
+
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
-        if self.backend == "numba":
-            return self._compiled_outcome(snapshot, actions)
         s = self.scenario
         metrics = step_metrics(snapshot, self.agent_nodes)
-        reward, terms = reward_terms(metrics, actions, s.rewards, s.collision_distance,
-                                     s.near_miss_distance, s.success_threshold,
-                                     self._previous_error, self._previous_actions,
-                                     snapshot.ticks > 1)
-        self._remember(metrics.formation_error, actions)
+        terms = self._term_values(TermStep(metrics, actions, s, snapshot.ticks <= 1),
+                                  self._terms)
+        reward = sum(terms)
         collision = metrics.min_separation < s.collision_distance
         lost, collided = self._lost_and_collided(metrics.distance_to_leader, collision)
         terminated = lost | collided
         truncated = (snapshot.ticks >= s.max_steps) & ~terminated
         ended_by = self._ended_by(terminated, truncated, lost, collided)
-        block = np.stack((*terms.values(), metrics.formation_error, metrics.neighbour_error,
+        block = np.stack((*terms, metrics.formation_error, metrics.neighbour_error,
                           metrics.velocity_error, metrics.min_separation,
                           metrics.distance_to_leader, reward))
         return Outcome(reward, collision, terminated, truncated, ended_by, block)
-
-    def _compiled_outcome(self, snapshot, actions: np.ndarray) -> Outcome:
-        """:meth:`outcome` in one compiled call (:func:`~..kernels.metrics.outcome`); the
-        arrays are new each step (a step's result may be kept), the constants are not."""
-        worlds, agents = self.worlds, len(self.agent_nodes)
-        block = np.empty((len(BLOCK_ROWS), worlds, agents))
-        collision = np.empty((worlds, agents), dtype=bool)
-        terminated, truncated = np.empty(worlds, dtype=bool), np.empty(worlds, dtype=bool)
-        ended = self._kernel(
-            snapshot.node_position, snapshot.node_offset, snapshot.agent_position,
-            snapshot.agent_velocity, snapshot.agent_offset, snapshot.reference_position,
-            snapshot.reference_velocity, snapshot.link_receivers, snapshot.link_senders,
-            snapshot.link_weights, self._agent_nodes, snapshot.ticks, actions, self._weights,
-            self._settings, block, _METRICS_ROW, collision, terminated, truncated)
-        if self._progress or self._rate:
-            self._add_stateful_terms(block, actions, snapshot.ticks)
-        else:  # v1: the stateful rows hold 0 and the total is the stateless sum
-            block[_STATELESS:len(TERMS)] = 0.0
-        ended_by = self._running
-        if ended:
-            ended_by = self._ended_by(terminated, truncated, *self._lost_and_collided(
-                block[_DISTANCE_TO_LEADER], collision))
-        return Outcome(block[-1], collision, terminated, truncated, ended_by, block)
-
-    def _add_stateful_terms(self, block: np.ndarray, actions: np.ndarray,
-                            ticks: np.ndarray) -> None:
-        """The stateful terms into ``block`` and its total, after the compiled stateless ones
-        and in the reference's order (so the sums are the reference's bit for bit); a term of
-        weight 0 is left at 0 (adding it would not change the total)."""
-        rewards = self.scenario.rewards
-        error = block[_FORMATION_ERROR]
-        block[_PROGRESS] = progress_term(rewards, self._previous_error, error) \
-            if self._progress else 0.0
-        block[_ACTION_RATE] = action_rate_term(rewards, self._previous_actions, actions,
-                                               ticks > 1) if self._rate else 0.0
-        if self._progress:
-            block[-1] += block[_PROGRESS]
-        if self._rate:
-            block[-1] += block[_ACTION_RATE]
-        self._remember(error, actions)
 
     def _lost_and_collided(self, distance_to_leader, collision) -> tuple:
         """Per world: a vehicle left the region; a collision ends the episode (the compiled
@@ -239,3 +183,7 @@ def collision_pair(snapshot, world: int, agent_nodes: np.ndarray,
     block = distance[np.ix_(rows, range(len(positions)))]
     a, b = np.unravel_index(np.argmin(block), block.shape)
     return sorted([label[int(rows[a])], label.get(int(b), "virtual_leader")])
+
+
+#: The task's two forms (:mod:`.compiled_task`: the observation and the outcome compiled).
+TASK = Forms(Task, "auv_formation_env.core.compiled_task:CompiledTask")

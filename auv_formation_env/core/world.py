@@ -20,19 +20,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.backend import resolve_backend, threads
+from ..backend import pick, resolve_backend, threads
 from ..task.observation import ObservationLayout
 from ..task.scenario import Scenario, scenario_to_dict
 from ..validation import InputError
 from .episode import EpisodeSetup, check_slots_for_every_draw, setup_episode
-from .fleet import check_actions
-from .physics import Physics, Snapshot, scenario_max_delay
+from .fleet import CHECK_ACTIONS
+from .physics import PHYSICS, Snapshot, scenario_max_delay
 from .pickling import dumps, loads
 from .seeding import SEED_LIMIT, check_seed
-from .task import BLOCK_ROWS, TERMS, Task
+from .task import TASK
 
-_FORMATION_ERROR, _MIN_SEPARATION = (BLOCK_ROWS.index(r) for r in ("formation_error",
-                                                                  "min_separation"))
 
 
 @dataclass(frozen=True)
@@ -47,14 +45,18 @@ class StepResult:
     min_separation: np.ndarray
     collision: np.ndarray
     ended_by: np.ndarray  # (batch,) '' while running, else horizon, collision or left_region
-    #: ``(len(BLOCK_ROWS), batch, agents)``: the reward terms, metrics and total reward as rows
-    #: (:data:`~.task.BLOCK_ROWS`), so that per-agent numbers leave in one conversion.
+    #: ``(rows, batch, agents)``: the reward terms, metrics and total reward as rows
+    #: (:attr:`rows`), so that per-agent numbers leave in one conversion.
     block: np.ndarray
+    #: The block's row names (:attr:`~.task.Task.block_rows`; the terms come first).
+    rows: tuple[str, ...]
+    #: How many of the leading rows are reward terms.
+    n_terms: int
 
     @property
     def terms(self) -> dict[str, np.ndarray]:
         """Each weighted reward term ``(batch, agents)`` by name (they sum to the reward)."""
-        return dict(zip(TERMS, self.block[:len(TERMS)], strict=True))
+        return dict(zip(self.rows[:self.n_terms], self.block[:self.n_terms], strict=True))
 
 
 #: Most memory the worlds of one batch may hold together (bytes, estimated by
@@ -102,7 +104,7 @@ class BatchedWorld:
             conditions (:data:`CONDITIONS`: delay and loss models, graph, randomisation), so that
             one batch can run several delays and graphs at once (the evaluation does).
         backend: "numpy" (the reference) or "numba" (compiled per-step kernels); None reads
-            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.kernels.backend`).
+            ``$AUV_FORMATION_BACKEND`` (:mod:`auv_formation_env.backend`).
         observation_dtype: float64, or float32 for a policy network (the SB3 VecEnv's): the
             observations are then written in float32 directly, clipped to its range.
     """
@@ -133,15 +135,15 @@ class BatchedWorld:
         for variant in {id(v): v for v in self.conditions}.values():
             check_slots_for_every_draw(variant, self.agent_nodes)
         max_delay = max(map(scenario_max_delay, self.conditions))
-        if self.backend == "numba":
-            from .compiled_physics import CompiledPhysics
-
-            self.physics = CompiledPhysics(scenario, batch, self.agent_nodes, self.lead_agent,
-                                           max_delay=max_delay)
-        else:
-            self.physics = Physics(scenario, batch, self.agent_nodes, self.lead_agent,
-                                   max_delay=max_delay)
-        self.task = Task(scenario, batch, self.agent_nodes, self.backend, observation_dtype)
+        # The backend is resolved once, here: each part's form is picked (backend.pick).
+        self.physics = pick(PHYSICS, self.backend, "the physics")(
+            scenario, batch, self.agent_nodes, self.lead_agent, max_delay=max_delay,
+            backend=self.backend)
+        self.task = pick(TASK, self.backend, "the task")(
+            scenario, batch, self.agent_nodes, self.backend, observation_dtype)
+        self._check_actions = pick(CHECK_ACTIONS, self.backend, "the action check")
+        self._formation_error = self.task.row("formation_error")
+        self._min_separation = self.task.row("min_separation")
         self.layout = self.task.layout
         self.episodes: list[EpisodeSetup | None] = [None] * batch
         self._observation: np.ndarray | None = None
@@ -229,14 +231,15 @@ class BatchedWorld:
             raise InputError(f"actions: got shape {actions.shape}; allowed: {expected}")
         if actions.dtype.kind not in "biuf":
             raise InputError(f"actions: got dtype {actions.dtype}; allowed: real numbers")
-        actions = check_actions(actions, agent_names, self.backend)
+        actions = self._check_actions(actions, agent_names)
         snapshot = self.physics.step(actions)
         outcome = self.task.outcome(snapshot, actions)
         self._observation = self.task.observe(snapshot)
-        block = outcome.block
+        block, task = outcome.block, self.task
         return StepResult(self._observation, outcome.reward, outcome.terminated,
-                          outcome.truncated, block[_FORMATION_ERROR], block[_MIN_SEPARATION],
-                          outcome.collision, outcome.ended_by, block)
+                          outcome.truncated, block[self._formation_error],
+                          block[self._min_separation], outcome.collision, outcome.ended_by,
+                          block, task.block_rows, len(task.terms))
 
     # -- what users read -----------------------------------------------------------------------
 

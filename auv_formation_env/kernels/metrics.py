@@ -11,8 +11,30 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import fields
+
 import numpy as np
 from numba import njit
+
+from ..task.reward import StepMetrics
+
+#: The metric rows, named from the reference's :class:`~auv_formation_env.task.reward.
+#: StepMetrics` (compile-time constants of the kernels below).
+_METRICS = tuple(f.name for f in fields(StepMetrics))
+FORMATION, NEIGHBOUR, VELOCITY, SEPARATION, TO_LEADER = (_METRICS.index(m) for m in (
+    "formation_error", "neighbour_error", "velocity_error", "min_separation",
+    "distance_to_leader"))
+N_METRICS = len(_METRICS)
+#: The reward terms this kernel computes, in the order of its rows: their compiled form
+#: (:data:`auv_formation_env.task.terms.OUTCOME_KERNEL`).
+TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus", "control_effort",
+         "near_miss", "collision", "success")
+LEADER, NEIGHBOURS, CONSENSUS, EFFORT, NEAR_MISS, COLLISION, SUCCESS = range(len(TERMS))
+#: Entries of :func:`outcome`'s ``settings`` array, in order.
+SETTINGS = ("collision_distance", "near_miss_distance", "success_threshold", "region_radius",
+            "terminate_on_collision", "max_steps", "pairwise_limit")
+(_COLLISION_DISTANCE, _NEAR_MISS_DISTANCE, _SUCCESS_THRESHOLD, _REGION_RADIUS, _TERMINATE,
+ _MAX_STEPS, _PAIRWISE_LIMIT) = range(len(SETTINGS))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -33,14 +55,14 @@ def step_metrics(node_position, node_offset, agent_position, agent_velocity, age
     nearest = np.empty(nodes)
     for b in range(worlds):
         for a in range(agents):
-            out[0, b, a] = _norm3(
+            out[FORMATION, b, a] = _norm3(
                 agent_position[b, a, 0] - (reference_position[b, 0] + agent_offset[b, a, 0]),
                 agent_position[b, a, 1] - (reference_position[b, 1] + agent_offset[b, a, 1]),
                 agent_position[b, a, 2] - (reference_position[b, 2] + agent_offset[b, a, 2]))
-            out[2, b, a] = _norm3(agent_velocity[b, a, 0] - reference_velocity[b, 0],
+            out[VELOCITY, b, a] = _norm3(agent_velocity[b, a, 0] - reference_velocity[b, 0],
                                   agent_velocity[b, a, 1] - reference_velocity[b, 1],
                                   agent_velocity[b, a, 2] - reference_velocity[b, 2])
-            out[4, b, a] = _norm3(agent_position[b, a, 0] - reference_position[b, 0],
+            out[TO_LEADER, b, a] = _norm3(agent_position[b, a, 0] - reference_position[b, 0],
                                   agent_position[b, a, 1] - reference_position[b, 1],
                                   agent_position[b, a, 2] - reference_position[b, 2])
         total[:] = 0.0
@@ -58,7 +80,7 @@ def step_metrics(node_position, node_offset, agent_position, agent_velocity, age
             count[i] += up
         for a in range(agents):
             node = agent_nodes[a]
-            out[1, b, a] = total[node] / max(count[node], 1.0)
+            out[NEIGHBOUR, b, a] = total[node] / max(count[node], 1.0)
         if not pairwise:
             continue
         for i in range(nodes):
@@ -71,28 +93,28 @@ def step_metrics(node_position, node_offset, agent_position, agent_velocity, age
                     best = min(best, d)
             nearest[i] = best
         for a in range(agents):
-            out[3, b, a] = nearest[agent_nodes[a]]
+            out[SEPARATION, b, a] = nearest[agent_nodes[a]]
 
 
 @njit(cache=True, error_model="numpy")
 def reward_terms(metrics, actions, weights, collision_distance, near_miss_distance,
                  success_threshold, terms, total):
-    """``terms`` ``(7, worlds, agents)``: the reference's seven stateless terms in its order
-    (:data:`~auv_formation_env.task.reward.TERMS`), and their sum ``total`` (the task adds the
-    stateful terms after, in the same order)."""
+    """``terms`` ``(7, worlds, agents)``: the seven stateless terms in :data:`TERMS` order (the
+    reference's, :mod:`auv_formation_env.task.terms`), and their sum ``total`` (the task adds
+    the terms without a compiled form after, in the registry's order)."""
     worlds, agents = actions.shape[0], actions.shape[1]
     for b in range(worlds):
         for a in range(agents):
-            sep = metrics[3, b, a]
+            sep = metrics[SEPARATION, b, a]
             effort = actions[b, a, 0] * actions[b, a, 0] + actions[b, a, 1] * actions[
                 b, a, 1] + actions[b, a, 2] * actions[b, a, 2]
-            terms[0, b, a] = -weights[0] * metrics[0, b, a]
-            terms[1, b, a] = -weights[1] * metrics[1, b, a]
-            terms[2, b, a] = -weights[2] * metrics[2, b, a]
-            terms[3, b, a] = -weights[3] * effort
-            terms[4, b, a] = -weights[4] * (1.0 if sep < near_miss_distance else 0.0)
-            terms[5, b, a] = -weights[5] * (1.0 if sep < collision_distance else 0.0)
-            terms[6, b, a] = weights[6] * (1.0 if metrics[0, b, a] < success_threshold else 0.0)
+            terms[LEADER, b, a] = -weights[LEADER] * metrics[FORMATION, b, a]
+            terms[NEIGHBOURS, b, a] = -weights[NEIGHBOURS] * metrics[NEIGHBOUR, b, a]
+            terms[CONSENSUS, b, a] = -weights[CONSENSUS] * metrics[VELOCITY, b, a]
+            terms[EFFORT, b, a] = -weights[EFFORT] * effort
+            terms[NEAR_MISS, b, a] = -weights[NEAR_MISS] * (1.0 if sep < near_miss_distance else 0.0)
+            terms[COLLISION, b, a] = -weights[COLLISION] * (1.0 if sep < collision_distance else 0.0)
+            terms[SUCCESS, b, a] = weights[SUCCESS] * (1.0 if metrics[FORMATION, b, a] < success_threshold else 0.0)
             acc = 0.0
             for t in range(terms.shape[0]):
                 acc = acc + terms[t, b, a]
@@ -195,30 +217,31 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
     task adds the stateful terms, whose rows lie between); then each agent's collision flag
     and each world's termination and truncation. ``settings``: collision distance, near-miss
     distance, success threshold, region radius, terminate on collision (0 or 1), max steps,
-    the pairwise limit. Returns True if some world's episode ended."""
+    the pairwise limit (:data:`SETTINGS`). Returns True if some world's episode ended."""
     worlds, agents = agent_position.shape[0], agent_position.shape[1]
     nodes = node_position.shape[1]
-    collision_distance, near_miss, success = settings[0], settings[1], settings[2]
-    radius, stop_on_collision, max_steps = settings[3], settings[4] > 0, settings[5]
-    pairwise = nodes <= settings[6]
+    collision_distance = settings[_COLLISION_DISTANCE]
+    near_miss, success = settings[_NEAR_MISS_DISTANCE], settings[_SUCCESS_THRESHOLD]
+    radius, stop_on_collision = settings[_REGION_RADIUS], settings[_TERMINATE] > 0
+    max_steps, pairwise = settings[_MAX_STEPS], nodes <= settings[_PAIRWISE_LIMIT]
     terms, total = block[0:weights.shape[0]], block[block.shape[0] - 1]
-    metrics = block[metrics_row:metrics_row + 5]
+    metrics = block[metrics_row:metrics_row + N_METRICS]
     step_metrics(node_position, node_offset, agent_position, agent_velocity, agent_offset,
                  reference_position, reference_velocity, receivers, senders, link_weights,
                  agent_nodes, pairwise, metrics)
     if nodes < 2:
-        metrics[3] = np.inf
+        metrics[SEPARATION] = np.inf
     elif not pairwise:
-        nearest_grid(node_position, agent_nodes, metrics[3])
+        nearest_grid(node_position, agent_nodes, metrics[SEPARATION])
     reward_terms(metrics, actions, weights, collision_distance, near_miss, success, terms, total)
     ended = False
     for b in range(worlds):
         lost, collided = False, False
         for a in range(agents):
-            hit = metrics[3, b, a] < collision_distance
+            hit = metrics[SEPARATION, b, a] < collision_distance
             collision[b, a] = hit
             collided = collided or hit
-            lost = lost or metrics[4, b, a] > radius
+            lost = lost or metrics[TO_LEADER, b, a] > radius
         collided = collided and stop_on_collision
         terminated[b] = lost or collided
         truncated[b] = ticks[b] >= max_steps and not terminated[b]

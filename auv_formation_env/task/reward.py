@@ -1,6 +1,7 @@
-"""Rewards, true formation metrics and termination, from the true state (never the observation).
+"""True formation metrics, from the true state (never the observation): what the reward terms
+(:mod:`.terms`) and the reports read. Termination is the task's (``core/task.py``).
 
-Pure functions: they compute, return named terms, and keep nothing between calls.
+Pure functions: they compute and keep nothing between calls.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import RewardWeights
 
 
 @dataclass(frozen=True)
@@ -120,64 +120,3 @@ def nearest_distance(positions: np.ndarray) -> np.ndarray:
     flat = positions.reshape(-1, 3)
     diff = flat - flat[index[:, 1]]
     return np.sqrt(np.sum(diff * diff, axis=-1)).reshape(batch, n)
-
-
-#: The reward's terms, in :func:`reward_terms`' order (and the infos' ``reward_<name>`` keys').
-#: The last two read the previous step (:data:`STATEFUL_TERMS`); the rest read this step only.
-TERMS = ("formation_leader", "formation_neighbours", "velocity_consensus", "control_effort",
-         "near_miss", "collision", "success", "formation_progress", "action_rate")
-#: Terms that need the previous step's formation error or action (kept by the task).
-STATEFUL_TERMS = ("formation_progress", "action_rate")
-
-
-def progress_term(weights: RewardWeights, previous_error: np.ndarray | None,
-                  formation_error: np.ndarray) -> np.ndarray:
-    """``gamma Phi(s') - Phi(s)`` with ``Phi = -c e``: ``c (e - gamma e')``, ``(batch, agents)``;
-    zero on a reset (no previous error). Summed with discount over an episode it telescopes
-    to ``gamma^T Phi(s_T) - Phi(s_0)`` (a termination is not zeroed: its potential stays that of
-    the state reached, so ending an episode never escapes the error's cost)."""
-    c, gamma = weights.formation_progress, weights.progress_discount
-    if previous_error is None or c == 0.0:
-        return np.zeros_like(formation_error)
-    return c * (previous_error - gamma * formation_error)
-
-
-def action_rate_term(weights: RewardWeights, previous_actions: np.ndarray | None,
-                     actions: np.ndarray, has_previous: np.ndarray | None = None) -> np.ndarray:
-    """``-w |a - a_prev|^2``, ``(batch, agents)``; zero where there is no previous action (an
-    episode's first step: ``has_previous`` False, per world)."""
-    w = weights.action_rate
-    if previous_actions is None or w == 0.0:
-        return np.zeros(actions.shape[:-1])
-    change = actions - previous_actions
-    rate = -w * np.sum(change * change, axis=-1)
-    return rate if has_previous is None else np.where(has_previous[:, None], rate, 0.0)
-
-
-def reward_terms(
-    metrics: StepMetrics,
-    actions: np.ndarray,
-    weights: RewardWeights,
-    collision_distance: float,
-    near_miss_distance: float,
-    success_threshold: float,
-    previous_error: np.ndarray | None = None,
-    previous_actions: np.ndarray | None = None,
-    has_previous: np.ndarray | None = None,
-) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Total reward ``(batch, agents)`` and each weighted term by name (they sum to the total,
-    in :data:`TERMS` order). ``previous_error`` and ``previous_actions`` are the last step's
-    (None on a reset: the stateful terms are then 0)."""
-    terms = {
-        "formation_leader": -weights.formation_leader * metrics.formation_error,
-        "formation_neighbours": -weights.formation_neighbours * metrics.neighbour_error,
-        "velocity_consensus": -weights.velocity_consensus * metrics.velocity_error,
-        "control_effort": -weights.control_effort * np.sum(actions * actions, axis=-1),
-        "near_miss": -weights.near_miss * (metrics.min_separation < near_miss_distance),
-        "collision": -weights.collision * (metrics.min_separation < collision_distance),
-        "success": weights.success * (metrics.formation_error < success_threshold),
-        "formation_progress": progress_term(weights, previous_error, metrics.formation_error),
-        "action_rate": action_rate_term(weights, previous_actions, actions, has_previous),
-    }
-    total = sum(terms.values())
-    return total, terms

@@ -143,6 +143,10 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     data["vehicle"] = dataclasses.asdict(scenario.vehicle)
     for key in _REGISTERED:
         data[key] = section_dict(getattr(scenario, key))
+    if not data["rewards"]["extra"]:
+        del data["rewards"]["extra"]  # no registered extra terms: the table as it always was
+    else:
+        data["rewards"]["extra"] = dict(data["rewards"]["extra"])
     return data
 
 

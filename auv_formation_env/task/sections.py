@@ -130,6 +130,9 @@ class RewardWeights:
             charge on an episode's first step), so a progress reward does not buy chatter.
         progress_discount: gamma of ``formation_progress``; the pair (c, gamma) goes with the
             learner's discount (PPO's ``gamma``), which it must equal for the property to hold.
+        extra: the weights of reward terms registered beyond these (``register_term``), a
+            table ``{name: weight}``; a registered term not named here has weight 0. Kept as
+            sorted ``(name, weight)`` pairs, so that the weights stay hashable.
     """
 
     formation_leader: float = 1.0
@@ -142,13 +145,44 @@ class RewardWeights:
     formation_progress: float = 0.0
     action_rate: float = 0.0
     progress_discount: float = 0.99
+    extra: tuple = ()
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            nonneg("rewards", f.name, getattr(self, f.name))
+            if f.name != "extra":
+                nonneg("rewards", f.name, getattr(self, f.name))
+        object.__setattr__(self, "extra", self._check_extra(self.extra))
         if not 0.0 < self.progress_discount <= 1.0:
             raise InputError(f"rewards.progress_discount: got {self.progress_discount!r}; "
                              "allowed: a discount in (0, 1]")
+
+    def weight(self, term: str) -> float:
+        """The weight of the reward term ``term`` (a field, else :attr:`extra`, else 0)."""
+        if term in _WEIGHT_FIELDS:
+            return getattr(self, term)
+        return dict(self.extra).get(term, 0.0)
+
+    @staticmethod
+    def _check_extra(extra) -> tuple:
+        from .terms import REWARD_TERMS
+
+        if isinstance(extra, dict):
+            extra = tuple(extra.items())
+        if not isinstance(extra, (tuple, list)) or not all(
+                isinstance(p, (tuple, list)) and len(p) == 2 for p in extra):
+            raise InputError(f"rewards.extra: got {extra!r}; allowed: a table of registered "
+                             "reward terms and their weights")
+        for name, value in extra:
+            if name in _WEIGHT_FIELDS or name not in REWARD_TERMS:
+                others = [t for t in REWARD_TERMS.names() if t not in _WEIGHT_FIELDS]
+                raise InputError(f"rewards.extra: got term {name!r}; allowed: a registered term "
+                                 f"without its own field ({', '.join(others) or 'none yet'})")
+            nonneg("rewards.extra", name, value)
+        return tuple(sorted((str(n), float(v)) for n, v in extra))
+
+
+#: The weights that are fields of :class:`RewardWeights` (the built-in terms' and the discount).
+_WEIGHT_FIELDS = frozenset(f.name for f in fields(RewardWeights)) - {"extra"}
 
 
 @dataclass(frozen=True)

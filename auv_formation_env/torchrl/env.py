@@ -40,10 +40,8 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from ..core.seeding import SeedStream, check_seed, world_streams
-from ..core.task import BLOCK_ROWS
+from ..core.task import BLOCK_ROWS, ENDINGS, TERMS
 from ..core.world import BatchedWorld
-from ..environment import ENDINGS
-from ..task.reward import TERMS
 from ..task.scenario import Scenario, get_scenario
 from ..validation import InputError
 
@@ -52,12 +50,14 @@ GROUP = "agents"
 _FLAGS = ("done", "terminated", "truncated")
 
 
-def info_names() -> tuple[str, ...]:
+def info_names(task=None) -> tuple[str, ...]:
     """Float entries of ``("agents", "info")``, in the world's block order: each reward term as
-    ``reward_<term>``, then every metric (read from the task, so new terms appear by
-    themselves)."""
-    metrics = BLOCK_ROWS[len(TERMS):-1]  # the last row is the total reward
-    return (*(f"reward_{t}" for t in TERMS), *metrics)
+    ``reward_<term>``, then every metric (read from ``task``, a world's
+    :class:`~auv_formation_env.core.task.Task`, so registered terms appear by themselves; None:
+    the terms registered at import)."""
+    terms, rows = (TERMS, BLOCK_ROWS) if task is None else (task.terms, task.block_rows)
+    metrics = rows[len(terms):-1]  # the last row is the total reward
+    return (*(f"reward_{t}" for t in terms), *metrics)
 
 
 class AUVFormationTorchEnv(EnvBase):
@@ -89,7 +89,7 @@ class AUVFormationTorchEnv(EnvBase):
         names = [f"follower_{i}" for i in range(self.scenario.n_followers)]
         self.agent_names = (["leader"] if self.world.lead_agent else []) + names
         self.return_state = state
-        self._info_names = info_names()
+        self._info_names = info_names(self.world.task)
         self._seed = check_seed(seed)
         self._streams: list[SeedStream] | None = None
         self._make_specs()

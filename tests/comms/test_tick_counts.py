@@ -13,7 +13,7 @@ import pytest
 from auv_formation_env.comms import Channel, ChannelConfig, delay_ticks
 from auv_formation_env.comms import generators as gen
 from auv_formation_env.comms.channel import MAX_TICKS, TICK_CAP
-from auv_formation_env.comms.compiled_channel import CompiledChannel
+from auv_formation_env.core.compiled_channel import CompiledChannel
 from auv_formation_env.comms.delay import DELAYS, DelayForm, LossForm
 from auv_formation_env.comms.random import episode_keys
 from auv_formation_env.comms.switching import switching_schedule

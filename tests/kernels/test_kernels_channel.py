@@ -23,7 +23,7 @@ from auv_formation_env.comms import (
 from auv_formation_env.comms.random import episode_keys
 
 pytest.importorskip("numba")
-from auv_formation_env.comms.compiled_channel import CompiledChannel
+from auv_formation_env.core.compiled_channel import CompiledChannel
 
 DELAYS = (NoDelay(), ConstantDelay(0.3), UniformDelay(0.0, 0.7), PerLinkDelay(0.1, 0.9),
           AcousticDelay(max_range=150.0))

@@ -16,7 +16,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.environment import AUVFormationEnv
-from auv_formation_env.kernels.backend import resolve_backend
+from auv_formation_env.backend import resolve_backend
 from auv_formation_env.task.scenario import get_scenario
 
 pytest.importorskip("numba")

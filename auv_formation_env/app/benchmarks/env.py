@@ -102,7 +102,7 @@ def run_all(quick: bool = False) -> dict:
     parallel += [{"model": "fossen6dof", "followers": 10,
                   "env_steps_per_s": parallel_env_rate("fossen6dof", 10,
                                                        steps=20 if quick else 200)}]
-    from ...kernels.backend import resolve_backend
+    from ...backend import resolve_backend
 
     result = {"backend": resolve_backend(), "parallel_env": parallel}
     try:

@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 def check_environment(args: argparse.Namespace) -> None:
     """The package's environment variables are input too: checked before any command runs
     (``evaluate --simulator`` replaces ``$AUV_FORMATION_BACKEND``, so it is not read then)."""
-    from ...kernels.backend import resolve_backend, threads
+    from ...backend import resolve_backend, threads
 
     if not getattr(args, "simulator", None):
         resolve_backend()

@@ -90,7 +90,7 @@ def aggregate(rows: dict[str, dict]) -> list[dict]:
         entry = {"policy": policy, "scenario": scenario, "topology": topology, "delay": delay,
                  "episodes": len(members)}
         full = [r for r in members if r["ended_by"] == "horizon"]
-        for ending in ENDINGS[1:]:
+        for ending in ENDINGS[2:]:  # after "running" and "horizon"
             entry[ending] = sum(r["ended_by"] == ending for r in members)
         entry["full"] = len(full)
         for metric in ("formation_error", "final_formation_error", "settling_time",

@@ -75,8 +75,8 @@ def _row_problem(row: dict, jobs: dict[str, dict]) -> str | None:
         return f"not a number ({exc})"
     if row["success"] not in ("0", "1"):
         return f"success {row['success']!r} is not 0 or 1"
-    if row["ended_by"] not in ENDINGS:
-        return f"ended_by {row['ended_by']!r} is not one of {', '.join(ENDINGS)}"
+    if row["ended_by"] not in ENDINGS[1:]:
+        return f"ended_by {row['ended_by']!r} is not one of {', '.join(ENDINGS[1:])}"
     if not row["graph"] or not row["delay_kind"]:
         return "graph or delay_kind is empty"
     return None
@@ -145,7 +145,7 @@ def sweep_manifest(sweep: Sweep) -> dict:
     never resumed on the other one). Workers and the executor (processes or Ray) are left out:
     they do not change a row."""
     from ... import __version__
-    from ...kernels.backend import resolve_backend
+    from ...backend import resolve_backend
     from ...task.scenario import get_scenario, scenario_to_dict
 
     data = {

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import observation as observation_kernel
-from .observation import FLOAT32_MAX, ObservationLayout, SlotMap
+from ..task.observation import FLOAT32_MAX, ObservationLayout, SlotMap
 
 
 def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap,

@@ -1,6 +1,6 @@
 """The channel on the ``numba`` backend: :class:`~.channel.Channel` with its tick and view done
 by one compiled call each (:mod:`auv_formation_env.kernels.channel`); same state, same results,
-bit for bit (tests/test_kernels_channel.py).
+bit for bit (tests/kernels/test_kernels_channel.py).
 
 The view's arrays are buffers made once per link capacity and the :class:`ChannelView` over them
 is one object (a view is valid until the next step, so nothing keeps an old one), which spares
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import channel as kernel
-from .channel import Channel, ChannelView, _read_only
+from ..comms.channel import Channel, ChannelView, _read_only
 
 
 class CompiledChannel(Channel):
