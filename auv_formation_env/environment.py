@@ -22,8 +22,8 @@ from .core.seeding import SeedStream
 from .core.task import ENDINGS, collision_pair
 from .core.world import BatchedWorld
 from .task.reward import step_metrics
-from .task.terms import reward_terms
 from .task.scenario import Scenario, get_scenario
+from .task.terms import reward_terms
 from .validation import InputError
 
 #: An action the dict did not hold (``dict.get``'s default in the action check).
@@ -149,7 +149,7 @@ class AUVFormationEnv(ParallelEnv):
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         terminations = dict.fromkeys(names, terminated)
         truncations = dict.fromkeys(names, truncated)
-        self._steps = steps = int(self.world.ticks[0])
+        self._steps = int(self.world.ticks[0])
         task = self.world.task
         columns = result.block[task.info_rows, 0].tolist()
         end = None

@@ -31,12 +31,15 @@ class Registry(Generic[T]):
         self.protocol = protocol
         self._entries: dict[str, T] = {}
         self._compiled: dict[str, object] = {}
+        self._examples: dict[str, dict] = {}
 
-    def register(self, name: str, factory: T, compiled: T | str | None = None) -> T:
+    def register(self, name: str, factory: T, compiled: T | str | None = None,
+                 example: dict | None = None) -> T:
         """Add ``factory`` under ``name``, with its compiled twin ``compiled`` (the object or a
         ``"module:attribute"`` path, imported only on the numba backend; None: the numpy form
-        runs on both). A name already taken is an error (no silent shadowing: unregister it
-        first to replace it)."""
+        runs on both) and, for an entry that needs settings its defaults lack, the ``example``
+        settings it runs with (the agreement tests run every entry with them). A name already
+        taken is an error (no silent shadowing: unregister it first to replace it)."""
         if not isinstance(name, str) or not name:
             raise InputError(f"{self.what}: got name {name!r}; allowed: a non-empty string")
         if name in self._entries:
@@ -45,6 +48,8 @@ class Registry(Generic[T]):
         self._entries[name] = factory
         if compiled is not None:
             self._compiled[name] = compiled
+        if example is not None:
+            self._examples[name] = dict(example)
         return factory
 
     def unregister(self, name: str) -> None:
@@ -52,6 +57,12 @@ class Registry(Generic[T]):
         self.get(name)
         del self._entries[name]
         self._compiled.pop(name, None)
+        self._examples.pop(name, None)
+
+    def example(self, name: str) -> dict:
+        """The settings ``name`` was registered to run with (empty: its defaults do)."""
+        self.get(name)
+        return dict(self._examples.get(name, {}))
 
     def forms(self, name: str) -> Forms[T]:
         """Both forms of the entry ``name`` (its compiled one None where it has none)."""

@@ -19,9 +19,9 @@ from tensordict import TensorDict  # noqa: E402
 from torchrl.envs.utils import check_env_specs  # noqa: E402
 
 import auv_formation_env as afe  # noqa: E402
+from auv_formation_env.core.task import TERMS  # noqa: E402
 from auv_formation_env.environment import ENDINGS  # noqa: E402
 from auv_formation_env.task.observation import as_float32  # noqa: E402
-from auv_formation_env.core.task import TERMS  # noqa: E402
 from auv_formation_env.torchrl import GROUP, info_names, make_env  # noqa: E402
 from auv_formation_env.validation import InputError  # noqa: E402
 

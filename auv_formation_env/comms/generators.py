@@ -282,9 +282,12 @@ class GraphKind:
 KINDS: Registry[GraphKind] = Registry("kind", GraphGenerator)
 
 
-def register_graph(name: str, build: Callable, draws: bool = False) -> GraphKind:
-    """Register a graph generator ``build(n, rng, **options) -> (Topology, positions)``."""
-    return KINDS.register(name, GraphKind(build, draws))
+def register_graph(name: str, build: Callable, draws: bool = False,
+                   example: dict | None = None) -> GraphKind:
+    """Register a graph generator ``build(n, rng, **options) -> (Topology, positions)``;
+    ``example``: the ``[topology]`` settings it runs with where its defaults do not suffice
+    (``n_followers`` among them if it needs a particular team)."""
+    return KINDS.register(name, GraphKind(build, draws), example=example)
 
 
 def _hybrid(n, rng, *, comm_range, area, clusters, cluster_size, member_links, **_):
@@ -352,8 +355,12 @@ register_graph("knn", _placed("knn"), draws=True)
 register_graph("random", lambda n, rng, *, p, **_: (random_connected(n, p, rng),
                                                     circle_layout(n)), draws=True)
 register_graph("proximity", _placed("proximity"), draws=True)
-register_graph("hybrid", _hybrid)
-register_graph("adjacency", _given)
+register_graph("hybrid", _hybrid, example={"clusters": 2, "cluster_size": 2})
+#: A weighted, directed 5-node graph (leader 0 and 4 followers): the example the adjacency kind
+#: runs with in the agreement tests (weights other than 1, so a law that ignores them shows).
+_WEIGHTED = [[0, 0, 0, 0, 0], [2.0, 0, 0.5, 0, 0], [0, 1.5, 0, 0.75, 0], [0, 0, 3.0, 0, 1.25],
+             [0.5, 0, 0, 2.5, 0]]
+register_graph("adjacency", _given, example={"adjacency": _WEIGHTED})
 
 
 def from_kind(

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import channel as kernel
 from ..comms.channel import Channel, ChannelView, _read_only
+from ..kernels import channel as kernel
 
 
 class CompiledChannel(Channel):

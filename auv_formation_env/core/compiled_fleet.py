@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backend import threads
 from ..dynamics import double_integrator, fossen6dof, kinematic
 from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
-from ..backend import threads
 from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
 from .fleet import (
     DelayedNonlinearFleet,
@@ -47,6 +47,9 @@ class _CompiledOutputs:
     attitude) beside the new state, and they are kept for exactly that state."""
 
     _cache: tuple | None = None
+    #: How closely a whole episode agrees with the reference fleet's (relative and absolute;
+    #: 0: bit for bit). The agreement tests hold every compiled fleet to its own figure.
+    agreement: float = 0.0
 
     def initial_state(self, positions, heading, speed):
         self._cache = None
@@ -77,7 +80,11 @@ class _CompiledOutputs:
 
 
 class CompiledFossen6DofFleet(_CompiledOutputs, Fossen6DofFleet):
-    """:class:`~auv_formation_env.core.fleet.Fossen6DofFleet` through ``kernels.torpedo_step``."""
+    """:class:`~auv_formation_env.core.fleet.Fossen6DofFleet` through ``kernels.torpedo_step``;
+    within 1e-9 of it over an episode (its atan2, exp and asin are the kernels' own,
+    ``kernels/vmath.py``, and differ from numpy's SIMD loops in the last bit of a few values)."""
+
+    agreement = 1e-9
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
@@ -173,7 +180,11 @@ class CompiledKinematicFleet(_CompiledPointFleet, KinematicFleet):
 
 
 class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
+    """Eq. 29 through ``kernels.point``; within 1e-9 of the reference over an episode (its
+    tanh is libm's, numpy's its own SIMD loop)."""
+
     _model = 2
+    agreement = 1e-9
 
     def __init__(self, scenario, batch):
         DelayedNonlinearFleet.__init__(self, scenario, batch)

@@ -134,10 +134,10 @@ class Physics:
             scenario.n_followers)
         self.links = LinkTable(worlds, scenario.n_nodes)
         config = ChannelConfig(dt=scenario.dt, period=scenario.period, phase=scenario.phase)
-        self.channel = pick(CHANNEL, backend, "the channel")(config, worlds, scenario.n_nodes, PAYLOAD_DIM,
-                               ring_ticks(scenario_max_delay(scenario) if max_delay is None
-                                          else max_delay, scenario.dt, scenario.max_steps),
-                               scenario.max_steps)
+        ring = ring_ticks(scenario_max_delay(scenario) if max_delay is None else max_delay,
+                          scenario.dt, scenario.max_steps)
+        self.channel = pick(CHANNEL, backend, "the channel")(
+            config, worlds, scenario.n_nodes, PAYLOAD_DIM, ring, scenario.max_steps)
         self.ticks = np.zeros(worlds, dtype=np.int64)
         self.leader_start = np.zeros((worlds, 3))
         self.state: np.ndarray | None = None

@@ -97,7 +97,7 @@ class Task:
         for world, setup in zip(rows, setups, strict=True):
             self.slots.fill(int(world), setup.plan.receivers, setup.plan.senders,
                             self.agent_nodes)
-        for k, term in self._terms:
+        for _, term in self._terms:
             if term.name in self._memory:
                 fresh, kept = term.initial(snapshot), self._memory[term.name]
                 if kept is None:

@@ -32,7 +32,6 @@ from .seeding import SEED_LIMIT, check_seed
 from .task import TASK
 
 
-
 @dataclass(frozen=True)
 class StepResult:
     """Arrays of one batched step; per-agent arrays are ``(batch, agents)``."""

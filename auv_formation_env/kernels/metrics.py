@@ -10,7 +10,6 @@ order, the reward's terms in their listed order), so the results are the referen
 from __future__ import annotations
 
 import math
-
 from dataclasses import fields
 
 import numpy as np
@@ -112,9 +111,12 @@ def reward_terms(metrics, actions, weights, collision_distance, near_miss_distan
             terms[NEIGHBOURS, b, a] = -weights[NEIGHBOURS] * metrics[NEIGHBOUR, b, a]
             terms[CONSENSUS, b, a] = -weights[CONSENSUS] * metrics[VELOCITY, b, a]
             terms[EFFORT, b, a] = -weights[EFFORT] * effort
-            terms[NEAR_MISS, b, a] = -weights[NEAR_MISS] * (1.0 if sep < near_miss_distance else 0.0)
-            terms[COLLISION, b, a] = -weights[COLLISION] * (1.0 if sep < collision_distance else 0.0)
-            terms[SUCCESS, b, a] = weights[SUCCESS] * (1.0 if metrics[FORMATION, b, a] < success_threshold else 0.0)
+            near = 1.0 if sep < near_miss_distance else 0.0
+            hit = 1.0 if sep < collision_distance else 0.0
+            good = 1.0 if metrics[FORMATION, b, a] < success_threshold else 0.0
+            terms[NEAR_MISS, b, a] = -weights[NEAR_MISS] * near
+            terms[COLLISION, b, a] = -weights[COLLISION] * hit
+            terms[SUCCESS, b, a] = weights[SUCCESS] * good
             acc = 0.0
             for t in range(terms.shape[0]):
                 acc = acc + terms[t, b, a]

@@ -29,9 +29,10 @@ class PathShape(Protocol):
 KINDS: Registry[PathShape] = Registry("reference.kind", PathShape)
 
 
-def register_path(name: str, shape: PathShape) -> PathShape:
-    """Register a path kind ``shape(path, t) -> (displacement, velocity, acceleration)``."""
-    return KINDS.register(name, shape)
+def register_path(name: str, shape: PathShape, example: dict | None = None) -> PathShape:
+    """Register a path kind ``shape(path, t) -> (displacement, velocity, acceleration)``;
+    ``example``: the ``[reference]`` settings it runs with where its defaults do not suffice."""
+    return KINDS.register(name, shape, example=example)
 
 
 @dataclass(frozen=True)
@@ -148,4 +149,5 @@ class ReferencePath:
 register_path("straight", ReferencePath._straight)
 register_path("circle", ReferencePath._circle)
 register_path("lawnmower", ReferencePath._lawnmower)
-register_path("waypoints", ReferencePath._waypoints)
+register_path("waypoints", ReferencePath._waypoints,
+              example={"waypoints": ((40.0, 0.0, 0.0), (40.0, 40.0, 5.0))})

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-
 @dataclass(frozen=True)
 class StepMetrics:
     """True per-agent quantities of one step, ``(batch, agents)`` unless stated."""

@@ -13,10 +13,10 @@ import pytest
 from auv_formation_env.comms import Channel, ChannelConfig, delay_ticks
 from auv_formation_env.comms import generators as gen
 from auv_formation_env.comms.channel import MAX_TICKS, TICK_CAP
-from auv_formation_env.core.compiled_channel import CompiledChannel
 from auv_formation_env.comms.delay import DELAYS, DelayForm, LossForm
 from auv_formation_env.comms.random import episode_keys
 from auv_formation_env.comms.switching import switching_schedule
+from auv_formation_env.core.compiled_channel import CompiledChannel
 from auv_formation_env.environment import AUVFormationEnv
 from auv_formation_env.kernels import channel as kernel
 from auv_formation_env.task.scenario import get_scenario

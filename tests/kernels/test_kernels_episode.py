@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
+from auv_formation_env.backend import resolve_backend
 from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.environment import AUVFormationEnv
-from auv_formation_env.backend import resolve_backend
 from auv_formation_env.task.scenario import get_scenario
 
 pytest.importorskip("numba")

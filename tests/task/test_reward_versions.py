@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from auv_formation_env import envs
-from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.core.task import TERMS
+from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.task.scenario import get_scenario
 from auv_formation_env.task.versions import LEARNABLE_REWARDS, VERSIONS, versioned
 from auv_formation_env.vector import make_vec_env

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ...core.task import ENDINGS
 from ...validation import InputError
 
 COLUMNS = (
