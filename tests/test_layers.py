@@ -80,3 +80,18 @@ def test_every_import_of_the_package_names_a_module_that_exists(path):
         if not found and not (parent and importlib.util.find_spec(parent) is not None):
             missing.append(name)  # neither a module nor a name inside one
     assert not missing, f"{path} imports what does not exist: {missing}"
+
+
+#: Pairs of one layer that must not import each other (vehicles know nothing of links, and the
+#: channel nothing of vehicles).
+APART = (("dynamics", "comms"),)
+
+
+@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=Path.as_posix)
+def test_dynamics_and_comms_do_not_import_each_other(path):
+    own = layer(".".join(path.with_suffix("").parts))
+    for a, b in APART:
+        other = {a: b, b: a}.get(own)
+        if other is not None:
+            bad = sorted(n for n in imports(path) if layer(n) == other)
+            assert not bad, f"{path} ({own}) imports {other}: {bad}"

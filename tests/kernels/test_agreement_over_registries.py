@@ -40,7 +40,7 @@ from auv_formation_env.task.sections import _WEIGHT_FIELDS
 from auv_formation_env.task.terms import REWARD_TERMS
 
 pytest.importorskip("numba")
-import auv_formation_env  # noqa: E402
+import auv_formation_env
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples" / "extending").glob("*.py"))
 #: The registries the per-step path reads.

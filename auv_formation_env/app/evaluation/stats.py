@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from .sweep import ENDINGS, SCENARIO_DELAY, delay_label
+from ...core.task import ENDINGS
+from .sweep import SCENARIO_DELAY, delay_label
 
 
 def nan_last(value: float) -> float:

@@ -10,11 +10,11 @@ import io
 import json
 from pathlib import Path
 
+from ...core.task import ENDINGS
 from ...util.atomic import atomic_write_text
 from ...validation import InputError
 from .sweep import (
     COLUMNS,
-    ENDINGS,
     EPISODES,
     MANIFEST,
     MANIFEST_FORMAT,
