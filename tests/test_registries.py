@@ -260,3 +260,32 @@ def test_a_manifest_recorded_in_the_old_form_still_matches():
     given = json.loads(json.dumps(scenario_to_dict(load_toml(path))))
     assert recorded != given and _current_form(recorded) == given
     assert _current_form({"model": "nope"}) == {"model": "nope"}  # kept as recorded
+
+
+def test_a_registered_delay_without_max_range_over_the_channel_limit_names_its_field():
+    """Issue 22's bug: a user's delay model with no ``max_range`` field, past the channel's
+    memory limit, raised AttributeError from an if-chain over the built-in kinds; the refusal
+    now reads the model's own bound and names its field."""
+    from dataclasses import dataclass
+
+    from auv_formation_env.comms.delay import DelayForm
+
+    @dataclass(frozen=True)
+    class LongFixedDelay:
+        tau: float = 5000.0  # s
+        kind = "long_fixed"
+
+        @property
+        def max_delay(self) -> float:
+            return self.tau
+
+        def form(self) -> DelayForm:
+            return DelayForm(fixed=self.tau)
+
+    comms_delay.register_delay(LongFixedDelay)
+    try:
+        with pytest.raises(ValueError, match=r"^delay\.tau: got 5000 s: .* GiB per world"):
+            get_scenario("paper-homogeneous", delay={"kind": "long_fixed"}, duration=40000.0,
+                         n_followers=200, topology={"kind": "complete"}, neighbour_slots=199)
+    finally:
+        comms_delay.DELAYS.unregister("long_fixed")

@@ -18,8 +18,7 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap,
     :func:`~.observation.as_float32` of it, written in one pass."""
     kernel = observation_kernel
     worlds, agents = snapshot.agent_position.shape[:2]
-    out = np.empty((worlds, agents, kernel.OWN_SIZE + kernel.SLOT_SIZE * layout.slots),
-                   dtype=dtype)
+    out = np.empty((worlds, agents, layout.size), dtype=dtype)
     limit = FLOAT32_MAX if out.dtype == np.float32 else np.inf
     view = snapshot.channel
     c = np.ascontiguousarray  # one layout whatever the batch size: one compiled signature

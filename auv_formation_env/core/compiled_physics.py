@@ -10,9 +10,7 @@ the link arrays. The snapshot's contract allows it: its arrays are valid until t
 
 from __future__ import annotations
 
-import numpy as np
-
-from ..kernels.physics import advance
+from ..kernels.physics import PV_POSITION, PV_VELOCITY, Assembly, advance
 from .physics import Physics, Snapshot
 
 
@@ -22,7 +20,7 @@ class CompiledPhysics(Physics):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._flags: tuple | None = None
-        self._out: tuple | None = None  # the assembly's output buffers
+        self._out = None  # the assembly's output buffers (kernels.physics.Assembly)
         self._view = None  # the snapshot over them, with the channel view it was made with
 
     def __setstate__(self, state: dict) -> None:
@@ -39,12 +37,8 @@ class CompiledPhysics(Physics):
     def _buffers(self) -> tuple:
         w, links = self.worlds, self.links
         nodes, agents = self.scenario.n_nodes, len(self.agent_nodes)
-        if self._out is None or self._out[-1].shape[1] != links.capacity:
-            self._out = (np.empty(w), np.empty(w, dtype=np.int64), np.empty((w, 3)),
-                         np.empty((w, 3)), np.empty((w, 3)), np.empty((w, nodes, 3)),
-                         np.empty((w, nodes, 6)), np.empty((w, agents, 6)),
-                         np.empty((w, nodes, 9)), np.empty((w, links.capacity)),
-                         np.empty((w, links.capacity)))
+        if self._out is None or self._out.weights.shape[1] != links.capacity:
+            self._out = Assembly.empty(w, nodes, agents, links.capacity)
             self._view = None
         return self._out
 
@@ -61,13 +55,12 @@ class CompiledPhysics(Physics):
         args = (self.leader_start, self.offsets_leader_frame, agent_pv, attitude,
                 self.lead_agent, self.ticks, self.scenario.dt, links.receivers, links.senders,
                 links.table, links.starts, links.seg_graph, links.comm_range, scheduled,
-                need_distance, range_limited, *out)
+                need_distance, range_limited, out)
         if not advance(reference.values, reference.trig, *args):
             reference.extend(self.ticks)
             advance(reference.values, reference.trig, *args)
-        payload, distance, weights = out[8], out[9], out[10]
-        view = self.channel.advance(payload, links.receivers, links.senders, weights,
-                                    distance, rows)
+        view = self.channel.advance(out.payload, links.receivers, links.senders, out.weights,
+                                    out.distance, rows)
         if self._view is None or self._view.channel is not view:
             self._view = self._snapshot(out, view)
         self.snapshot = self._view
@@ -76,15 +69,16 @@ class CompiledPhysics(Physics):
     def _snapshot(self, out, view) -> Snapshot:
         """The snapshot over the buffers (views of them; agents are the nodes from the first
         agent node on, so no gather is needed)."""
-        (time, ticks, reference_position, reference_velocity, reference_acceleration,
-         node_offset, node_pv, attitude, _, _, weights) = out
         first = int(self.agent_nodes[0])
-        links = self.links
+        links, pv = self.links, out.node_pv
+        position = slice(PV_POSITION, PV_POSITION + 3)
+        velocity = slice(PV_VELOCITY, PV_VELOCITY + 3)
         return Snapshot(
-            time=time, ticks=ticks, agent_position=node_pv[:, first:, 0:3],
-            agent_velocity=node_pv[:, first:, 3:6], agent_attitude=attitude,
-            agent_offset=node_offset[:, first:], node_position=node_pv[..., 0:3],
-            node_velocity=node_pv[..., 3:6], node_offset=node_offset,
-            reference_position=reference_position, reference_velocity=reference_velocity,
-            reference_acceleration=reference_acceleration, link_receivers=links.receivers,
-            link_senders=links.senders, link_weights=weights, channel=view)
+            time=out.time, ticks=out.ticks, agent_position=pv[:, first:, position],
+            agent_velocity=pv[:, first:, velocity], agent_attitude=out.attitude,
+            agent_offset=out.node_offset[:, first:], node_position=pv[..., position],
+            node_velocity=pv[..., velocity], node_offset=out.node_offset,
+            reference_position=out.reference_position,
+            reference_velocity=out.reference_velocity,
+            reference_acceleration=out.reference_acceleration, link_receivers=links.receivers,
+            link_senders=links.senders, link_weights=out.weights, channel=view)

@@ -15,10 +15,9 @@ import numpy as np
 from ..backend import Forms, pick
 from ..comms.channel import Channel, ChannelConfig, ChannelView, ring_ticks
 from ..comms.links import LinkTable
-from ..dynamics.layout import Layout
 from ..task.formation import offsets_in_ned
 from ..task.observation import PAYLOAD_DIM, POSITION_VELOCITY
-from ..task.reference import ReferencePath
+from ..task.reference import REFERENCE_ROW, ReferencePath
 from ..task.scenario import Scenario
 from .episode import EpisodeSetup
 from .fleet import make_fleet
@@ -56,15 +55,6 @@ class Snapshot:
 
 
 _POSITION, _VELOCITY = POSITION_VELOCITY.slice("position"), POSITION_VELOCITY.slice("velocity")
-#: One row of :class:`ReferenceTable`: the path's displacement, velocity and acceleration (NED)
-#: and its heading atan2(v_east, v_north).
-REFERENCE_ROW = Layout(
-    fields=("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "heading"),
-    groups={"displacement": ("x", "y", "z"), "velocity": ("vx", "vy", "vz"),
-            "acceleration": ("ax", "ay", "az")},
-    units={"x": "m", "vx": "m/s", "ax": "m/s^2", "heading": "rad"},
-)
-
 # Resolved once: the per-step path indexes with them.
 _DISPLACEMENT, _REFERENCE_VELOCITY, _REFERENCE_ACCELERATION = (
     REFERENCE_ROW.slice(g) for g in ("displacement", "velocity", "acceleration"))

@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from ..task.reward import StepMetrics
+from .layouts import digest, guard
 
 #: The metric rows, named from the reference's :class:`~auv_formation_env.task.reward.
 #: StepMetrics` (compile-time constants of the kernels below).
@@ -249,3 +250,15 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
         truncated[b] = ticks[b] >= max_steps and not terminated[b]
         ended = ended or terminated[b] or truncated[b]
     return ended
+
+
+#: The constants the kernels above were compiled with (:func:`.layouts.guard`).
+LAYOUT_DIGEST = digest(_METRICS, TERMS, SETTINGS)
+
+
+@njit(cache=True)
+def _compiled_digest():
+    return LAYOUT_DIGEST
+
+
+guard(_compiled_digest, LAYOUT_DIGEST, step_metrics, reward_terms, nearest_grid, outcome)

@@ -12,6 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..dynamics.layout import Layout
 from ..registry import Registry
 from ..validation import InputError
 
@@ -23,6 +24,17 @@ class PathShape(Protocol):
 
     def __call__(self, path: ReferencePath, t: float) -> tuple[np.ndarray, np.ndarray,
                                                                  np.ndarray]: ...
+
+
+#: One row of the physics' reference table (``core.physics.ReferenceTable``, and the compiled
+#: assembly's): the path's displacement, velocity and acceleration (NED) and its heading
+#: atan2(v_east, v_north).
+REFERENCE_ROW = Layout(
+    fields=("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "heading"),
+    groups={"displacement": ("x", "y", "z"), "velocity": ("vx", "vy", "vz"),
+            "acceleration": ("ax", "ay", "az")},
+    units={"x": "m", "vx": "m/s", "ax": "m/s^2", "heading": "rad"},
+)
 
 
 #: Reference path kinds (ReferencePath.kind); each reads the fields of the path it needs.

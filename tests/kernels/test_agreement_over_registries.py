@@ -210,7 +210,7 @@ def test_every_registry_of_the_package_is_covered():
     vehicle models' registry is covered through FLEETS, which shares its name)."""
     found = {}
     for info in pkgutil.walk_packages(auv_formation_env.__path__, "auv_formation_env."):
-        if info.name.startswith(("auv_formation_env.torchrl", "auv_formation_env.__main__")):
+        if info.name.startswith("auv_formation_env.torchrl") or info.name.endswith("__main__"):
             continue
         try:
             module = importlib.import_module(info.name)
