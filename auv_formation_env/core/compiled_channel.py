@@ -20,16 +20,19 @@ class CompiledChannel(Channel):
 
     _flags: tuple | None = None
     _view: ChannelView | None = None
+    _packed: tuple | None = None  # (ChannelState, ChannelModels) over the arrays
 
     def __setstate__(self, state: dict) -> None:
         """Loaded (pickle, deepcopy): the view's read-only views of the history came back as
         copies, so the next view is made again."""
         self.__dict__.update(state)
         self._view = None
+        self._packed = None
 
     def _links_allocated(self, capacity):
         super()._links_allocated(capacity)
         self._view = None  # the per-link arrays were replaced
+        self._packed = None
         self._all = np.ones(self.worlds, dtype=bool)
         self._no_distance = np.zeros((self.worlds, capacity))
 
@@ -56,23 +59,34 @@ class CompiledChannel(Channel):
                                                         self._loss_good.any()),
                            self.needs_distance)
             self._loss_state = np.ascontiguousarray(self._loss_state)
+            self._packed = None
         any_span, any_loss, needs_distance = self._flags
         if distance is None:
             if needs_distance:
                 raise ValueError("distance: this channel's delay models need link lengths; "
                                  "allowed: an array (worlds, links)")
             distance = self._no_distance
+        if self._packed is None:
+            self._packed = self._pack()
+        state, models = self._packed
         self.last_delays = np.empty((self.worlds, self.capacity))  # new each tick, as the
         kernel.step(self._all if rows is None else rows, payload, receivers,  # reference's
-                    senders, weights, distance, self.ticks, self.phase,
-                    self.config.period_ticks, self.config.dt, self.max_tick, self._history,
-                    self._weight_history, self._pending, self._held_tick, self._held_weight,
-                    self._content, self._own, self._link_uniform, self._loss_state, self._fixed,
-                    self._span, self._per_link, self._inv_speed, self._range, self._p_gb,
-                    self._p_bg, self._loss_good, self._loss_bad, self._delay_keys,
-                    self._loss_keys, self.sent, self.dropped, self.last_delays,
-                    any_span, any_loss)
+                    senders, weights, distance, self.phase, self.config.period_ticks,
+                    self.config.dt, self.max_tick, state, models, self.last_delays, any_span,
+                    any_loss)
         return self.view()
+
+    def _pack(self) -> tuple:
+        """The kernel's state and models tuples over this channel's arrays (made again only
+        when an array is replaced: a growth, a load)."""
+        state = kernel.ChannelState(
+            self.ticks, self._history, self._weight_history, self._pending, self._held_tick,
+            self._held_weight, self._content, self._own, self._link_uniform, self._loss_state,
+            self.sent, self.dropped)
+        models = kernel.ChannelModels(
+            self._fixed, self._span, self._per_link, self._inv_speed, self._range, self._p_gb,
+            self._p_bg, self._loss_good, self._loss_bad, self._delay_keys, self._loss_keys)
+        return state, models
 
     def view(self) -> ChannelView:
         v = self._view

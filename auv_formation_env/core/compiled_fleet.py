@@ -126,6 +126,8 @@ class _CompiledPointFleet(_CompiledOutputs):
     """The double integrator and kinematic fleets through ``kernels.point``."""
 
     _model: int
+    #: Which of the point kernel's models (``kernels.point.MODELS``) this fleet is.
+    kernel_model: str
     _bounds: np.ndarray
 
     def _setup(self):
@@ -134,17 +136,20 @@ class _CompiledPointFleet(_CompiledOutputs):
         s = self.scenario
         self._kernel = point
         self._level = point.ACCELERATION if s.action_level == "acceleration" else point.VELOCITY
-        self._settings = np.array([s.max_acceleration, s.max_speed,
-                                   np.radians(s.max_yaw_rate_deg), s.max_heave_rate,
-                                   VELOCITY_TIME_CONSTANT, s.dt, s.dt / s.substeps])
+        settings = {"max_acceleration": s.max_acceleration, "max_speed": s.max_speed,
+                    "max_yaw_rate": np.radians(s.max_yaw_rate_deg),
+                    "max_heave_rate": s.max_heave_rate,
+                    "velocity_time_constant": VELOCITY_TIME_CONSTANT, "dt": s.dt,
+                    "delayed_step": s.dt / s.substeps}
+        self._settings = np.array([settings[k] for k in point.SETTINGS])
+        self._model = point.model_id(self.kernel_model)
         params = getattr(self, "params", None)
         if isinstance(params, kinematic.KinematicParams):
             self._params = point.pack_kinematic(params, self.n)
         elif params is not None:  # Eq. 29: damping, A, B, lag per vehicle
             self._params = np.ascontiguousarray(np.stack(
-                (params.damping, params.gain, params.delayed_gain, params.lag), axis=1),
-                dtype=float)
-            self._settings[6] = params.step
+                [getattr(params, f) for f in point.DELAYED_FIELDS], axis=1), dtype=float)
+            self._settings[point.S_DELAYED_STEP] = params.step
         else:
             self._params = np.zeros((self.n, len(point.KINEMATIC_FIELDS)))
         self._cache = None
@@ -164,7 +169,7 @@ class _CompiledPointFleet(_CompiledOutputs):
 
 
 class CompiledDoubleIntegratorFleet(_CompiledPointFleet, DoubleIntegratorFleet):
-    _model, _bounds = 0, double_integrator.BOUNDS
+    kernel_model, _bounds = "double_integrator", double_integrator.BOUNDS
 
     def __init__(self, scenario, batch):
         DoubleIntegratorFleet.__init__(self, scenario, batch)
@@ -172,7 +177,7 @@ class CompiledDoubleIntegratorFleet(_CompiledPointFleet, DoubleIntegratorFleet):
 
 
 class CompiledKinematicFleet(_CompiledPointFleet, KinematicFleet):
-    _model, _bounds = 1, kinematic.BOUNDS
+    kernel_model, _bounds = "kinematic", kinematic.BOUNDS
 
     def __init__(self, scenario, batch):
         KinematicFleet.__init__(self, scenario, batch)
@@ -183,8 +188,8 @@ class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
     """Eq. 29 through ``kernels.point``; within 1e-9 of the reference over an episode (its
     tanh is libm's, numpy's its own SIMD loop)."""
 
-    _model = 2
     agreement = 1e-9
+    kernel_model = "delayed_nonlinear"
 
     def __init__(self, scenario, batch):
         DelayedNonlinearFleet.__init__(self, scenario, batch)

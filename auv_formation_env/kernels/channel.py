@@ -9,6 +9,7 @@ and the rest integer bookkeeping.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -21,6 +22,40 @@ _EPS = 1e-9
 #: conversion, so they never arrive instead of wrapping round to "at once".
 _TICK_CAP = float(2**62)
 DELAY_STREAM, LOSS_SWITCH_STREAM, LOSS_DROP_STREAM = 0, 2, 3
+
+
+class ChannelState(NamedTuple):
+    """What the channel keeps between ticks (the reference's arrays of the same names)."""
+
+    ticks: np.ndarray  # (worlds,)
+    history: np.ndarray  # (ring, worlds, nodes, payload)
+    weight_history: np.ndarray  # (ring, worlds, links)
+    pending: np.ndarray  # (ring, worlds, links) send tick of the newest message due
+    held_tick: np.ndarray  # (worlds, links) send tick of the message held, -1: none
+    held_weight: np.ndarray  # (worlds, links)
+    content: np.ndarray  # (worlds, links, payload) the sender's payload held
+    own: np.ndarray  # (worlds, links, payload) the receiver's own payload at the send time
+    link_uniform: np.ndarray  # (worlds, links) U of per-link delays
+    loss_state: np.ndarray  # (worlds, links) Gilbert-Elliott state, True: bad
+    sent: np.ndarray  # (worlds,)
+    dropped: np.ndarray  # (worlds,)
+
+
+class ChannelModels(NamedTuple):
+    """Each world's delay and loss forms (``comms.delay.DelayForm``, ``LossForm``) and its
+    draw keys."""
+
+    fixed: np.ndarray
+    span: np.ndarray
+    per_link: np.ndarray
+    inv_speed: np.ndarray
+    comm_range: np.ndarray
+    p_gb: np.ndarray
+    p_bg: np.ndarray
+    loss_good: np.ndarray
+    loss_bad: np.ndarray
+    delay_keys: np.ndarray
+    loss_keys: np.ndarray
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -42,13 +77,15 @@ def uniform(key, stream, tick, link):
 
 
 @njit(cache=True, error_model="numpy")
-def step(rows, payload, receivers, senders, weights, distance, ticks, phase, period_ticks, dt,
-         max_tick, history, weight_history, pending, held_tick, held_weight, content, own,
-         link_uniform, loss_state, fixed, span, per_link, inv_speed, comm_range, p_gb, p_bg,
-         loss_good, loss_bad, delay_keys, loss_keys, sent, dropped, last_delays,
-         any_span, any_loss):
+def step(rows, payload, receivers, senders, weights, distance, phase, period_ticks, dt,
+         max_tick, state, models, last_delays, any_span, any_loss):
     """Advance the worlds where ``rows`` is True by one tick, in place (the reference's order:
-    record, send with drawn delays and drops, deliver what is due)."""
+    record, send with drawn delays and drops, deliver what is due); ``state`` a
+    :class:`ChannelState`, ``models`` a :class:`ChannelModels`."""
+    (ticks, history, weight_history, pending, held_tick, held_weight, content, own,
+     link_uniform, loss_state, sent, dropped) = state
+    (fixed, span, per_link, inv_speed, comm_range, p_gb, p_bg, loss_good, loss_bad, delay_keys,
+     loss_keys) = models
     worlds, cap = weights.shape
     ring = history.shape[0]
     nodes, dim = payload.shape[1], payload.shape[2]

@@ -13,12 +13,43 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dynamics import double_integrator, kinematic
+from ..dynamics.delayed_nonlinear import SPEED_SCALE
+from ..task.observation import ATTITUDE, POSITION_VELOCITY
+from .layouts import digest, guard
+
 #: Action levels, as integers for the kernels.
 VELOCITY, ACCELERATION = 1, 2
+#: The models this kernel steps, by their registered names (``scenario.model``); a model's id
+#: is its index here (:func:`model_id`).
+MODELS = ("double_integrator", "kinematic", "delayed_nonlinear")
+DOUBLE_INTEGRATOR, KINEMATIC, DELAYED_NONLINEAR = range(len(MODELS))
 #: Kinematic parameter row per vehicle: lambda_v, lambda_r, lambda_z (s), hand distance (m),
 #: max speed, min speed (m/s), max yaw rate (rad/s), max heave rate (m/s).
 KINEMATIC_FIELDS = ("lambda_v", "lambda_r", "lambda_z", "hand_distance", "max_speed",
                     "min_speed", "max_yaw_rate", "max_heave_rate")
+(LAMBDA_V, LAMBDA_R, LAMBDA_Z, HAND, MAX_SPEED, MIN_SPEED, MAX_YAW_RATE,
+ MAX_HEAVE_RATE) = range(len(KINEMATIC_FIELDS))
+#: Eq. 29 parameter row per vehicle.
+DELAYED_FIELDS = ("damping", "gain", "delayed_gain", "lag")
+DAMPING, GAIN, DELAYED_GAIN, LAG = range(len(DELAYED_FIELDS))
+#: Entries of :func:`step`'s ``settings``, in order.
+SETTINGS = ("max_acceleration", "max_speed", "max_yaw_rate", "max_heave_rate",
+            "velocity_time_constant", "dt", "delayed_step")
+(S_MAX_ACCELERATION, S_MAX_SPEED, S_MAX_YAW_RATE, S_MAX_HEAVE_RATE, S_TIME_CONSTANT, S_DT,
+ S_DELAYED_STEP) = range(len(SETTINGS))
+# State, output and attitude entries, from the reference's layouts.
+K_X, K_Y, K_PSI, K_V, K_R, K_Z, K_VZ = (kinematic.STATE.index(f) for f in (
+    "x", "y", "psi", "v", "r", "z", "vz"))
+DI_VELOCITY = double_integrator.STATE.slice("velocity").start
+PV_X, PV_Y, PV_Z, PV_VN, PV_VE, PV_VD = range(POSITION_VELOCITY.size)
+A_COS, A_SIN, A_SURGE, A_YAW_RATE = (ATTITUDE.index(f) for f in (
+    "cos_heading", "sin_heading", "surge", "yaw_rate"))
+
+
+def model_id(name: str) -> int:
+    """The kernel's id of the registered model ``name``."""
+    return MODELS.index(name)
 
 
 def pack_kinematic(params, n: int) -> np.ndarray:
@@ -31,32 +62,32 @@ def pack_kinematic(params, n: int) -> np.ndarray:
 def _kinematic_derivative(x, u, p, level, out):
     """Eq. 11 (velocity level: ``u`` is the set-point) or Eq. 11 closed by Eq. 13-14
     (acceleration level: ``u`` is the hand-point acceleration)."""
-    psi, v, r, vz = x[2], x[3], x[4], x[6]
+    psi, v, r, vz = x[K_PSI], x[K_V], x[K_R], x[K_VZ]
     c, s = math.cos(psi), math.sin(psi)
     if level == ACCELERATION:
-        d = p[3]
+        d = p[HAND]
         bx = u[0] + v * r * s + d * r * r * c
         by = u[1] - v * r * c + d * r * r * s
         v_dot = c * bx + s * by
         r_dot = (-s * bx + c * by) / d
-        v0, r0, vz0 = v + p[0] * v_dot, r + p[1] * r_dot, vz + p[2] * u[2]
+        v0, r0, vz0 = v + p[LAMBDA_V] * v_dot, r + p[LAMBDA_R] * r_dot, vz + p[LAMBDA_Z] * u[2]
     else:
         v0, r0, vz0 = u[0], u[1], u[2]
-    v0 = min(max(v0, p[5]), p[4])
-    r0 = min(max(r0, -p[6]), p[6])
-    vz0 = min(max(vz0, -p[7]), p[7])
-    out[0] = v * c
-    out[1] = v * s
-    out[2] = r
-    out[3] = (v0 - v) / p[0]
-    out[4] = (r0 - r) / p[1]
-    out[5] = vz
-    out[6] = (vz0 - vz) / p[2]
+    v0 = min(max(v0, p[MIN_SPEED]), p[MAX_SPEED])
+    r0 = min(max(r0, -p[MAX_YAW_RATE]), p[MAX_YAW_RATE])
+    vz0 = min(max(vz0, -p[MAX_HEAVE_RATE]), p[MAX_HEAVE_RATE])
+    out[K_X] = v * c
+    out[K_Y] = v * s
+    out[K_PSI] = r
+    out[K_V] = (v0 - v) / p[LAMBDA_V]
+    out[K_R] = (r0 - r) / p[LAMBDA_R]
+    out[K_Z] = vz
+    out[K_VZ] = (vz0 - vz) / p[LAMBDA_Z]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _rk4(model, x, u, p, level, h, substeps, out, work):
-    """RK4 of ``rk4_step`` on one vehicle; model 0 is the double integrator, 1 the kinematic."""
+    """RK4 of ``rk4_step`` on one vehicle: the double integrator or the kinematic model."""
     n = x.shape[0]
     k1, k2, k3, k4, y = work[0, :n], work[1, :n], work[2, :n], work[3, :n], work[4, :n]
     for i in range(n):
@@ -72,10 +103,10 @@ def _rk4(model, x, u, p, level, h, substeps, out, work):
                 for i in range(n):
                     y[i] = out[i] + scale * prev[i]
             k = k1 if stage == 0 else (k2 if stage == 1 else (k3 if stage == 2 else k4))
-            if model == 0:
+            if model == DOUBLE_INTEGRATOR:
                 for i in range(3):
-                    k[i] = y[3 + i]
-                    k[3 + i] = u[i]
+                    k[i] = y[DI_VELOCITY + i]
+                    k[DI_VELOCITY + i] = u[i]
             else:
                 _kinematic_derivative(y, u, p, level, k)
         for i in range(n):
@@ -85,7 +116,8 @@ def _rk4(model, x, u, p, level, h, substeps, out, work):
 @njit(cache=True, error_model="numpy", inline="always")
 def _acceleration(v, delayed, u, p, i):
     """v' of Eq. 29 on axis i: ``p`` is (damping, A, B, lag)."""
-    return -p[0] * v + p[1] * math.tanh(v / 1.0) + p[2] * math.tanh(delayed / 1.0) + u[i]
+    return (-p[DAMPING] * v + p[GAIN] * math.tanh(v / SPEED_SCALE)
+            + p[DELAYED_GAIN] * math.tanh(delayed / SPEED_SCALE) + u[i])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -93,7 +125,7 @@ def _delayed_rk4(x, u, p, h, substeps, out, work):
     """``delayed_nonlinear.step`` on one vehicle: RK4 by the method of steps, the delayed
     velocity read from the history (midpoint by quadratic interpolation), history shifted."""
     n = x.shape[0]
-    lag = int(p[3])
+    lag = int(p[LAG])
     hist = work[0, : n - 3]  # v(t), then the stored history: entry L is v(t - L h)
     for i in range(n):
         out[i] = x[i]
@@ -125,7 +157,7 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
     rate (m/s), velocity time constant (s), dt (s), the Eq. 29 integration step (s). Returns
     the number of vehicles beyond their bounds or not finite."""
     worlds, agents, n = state.shape
-    h = settings[5] / substeps
+    h = settings[S_DT] / substeps
     u = np.empty(3)
     work = np.empty((5, max(n, 7)))
     bad = 0
@@ -134,17 +166,18 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
             x, act = state[b, a], actions[b, a]
             if level == ACCELERATION:
                 for i in range(3):
-                    u[i] = act[i] * settings[0]
-            elif model != 1:
+                    u[i] = act[i] * settings[S_MAX_ACCELERATION]
+            elif model != KINEMATIC:  # a point: the velocity set-point, tracked
                 for i in range(3):
-                    u[i] = (act[i] * settings[1] - x[3 + i]) / settings[4]
+                    u[i] = (act[i] * settings[S_MAX_SPEED] - x[DI_VELOCITY + i]) / settings[
+                        S_TIME_CONSTANT]
             else:
-                u[0] = (act[0] + 1) / 2 * settings[1]
-                u[1] = act[1] * settings[2]
-                u[2] = act[2] * settings[3]
+                u[0] = (act[0] + 1) / 2 * settings[S_MAX_SPEED]
+                u[1] = act[1] * settings[S_MAX_YAW_RATE]
+                u[2] = act[2] * settings[S_MAX_HEAVE_RATE]
             out = new_state[b, a]
-            if model == 2:
-                _delayed_rk4(x, u, params[a], settings[6], substeps, out, work)
+            if model == DELAYED_NONLINEAR:
+                _delayed_rk4(x, u, params[a], settings[S_DELAYED_STEP], substeps, out, work)
             else:
                 _rk4(model, x, u, params[a], level, h, substeps, out, work)
             ok = True
@@ -160,26 +193,26 @@ def step(model, state, actions, level, params, settings, substeps, bounds, new_s
 @njit(cache=True, error_model="numpy", inline="always")
 def outputs(model, x, p, pv, attitude):
     """``position_velocity`` and ``attitude`` of one state (the fleets' own)."""
-    for i in range(6):
+    for i in range(attitude.shape[0]):
         attitude[i] = 0.0
-    if model != 1:
-        for i in range(6):
+    if model != KINEMATIC:  # a point: its state starts with the position-velocity
+        for i in range(pv.shape[0]):
             pv[i] = x[i]
-        speed = math.hypot(x[3], x[4])
+        speed = math.hypot(x[PV_VN], x[PV_VE])
         moving = speed > 1e-9
-        attitude[0] = x[3] / speed if moving else 1.0
-        attitude[1] = x[4] / speed if moving else 0.0
-        attitude[3] = speed
+        attitude[A_COS] = x[PV_VN] / speed if moving else 1.0
+        attitude[A_SIN] = x[PV_VE] / speed if moving else 0.0
+        attitude[A_SURGE] = speed
         return
-    psi, v, r, d = x[2], x[3], x[4], p[3]
+    psi, v, r, d = x[K_PSI], x[K_V], x[K_R], p[HAND]
     c, s = math.cos(psi), math.sin(psi)
-    pv[0] = x[0] + d * c
-    pv[1] = x[1] + d * s
-    pv[2] = x[5]
-    pv[3] = v * c - d * r * s
-    pv[4] = v * s + d * r * c
-    pv[5] = x[6]
-    attitude[0], attitude[1], attitude[3], attitude[4] = c, s, v, r
+    pv[PV_X] = x[K_X] + d * c
+    pv[PV_Y] = x[K_Y] + d * s
+    pv[PV_Z] = x[K_Z]
+    pv[PV_VN] = v * c - d * r * s
+    pv[PV_VE] = v * s + d * r * c
+    pv[PV_VD] = x[K_VZ]
+    attitude[A_COS], attitude[A_SIN], attitude[A_SURGE], attitude[A_YAW_RATE] = c, s, v, r
 
 
 @njit(cache=True, error_model="numpy")
@@ -187,3 +220,17 @@ def outputs_all(model, state, params, pv, attitude):
     for b in range(state.shape[0]):
         for a in range(state.shape[1]):
             outputs(model, state[b, a], params[a], pv[b, a], attitude[b, a])
+
+
+#: The constants the kernels above were compiled with (:func:`.layouts.guard`).
+LAYOUT_DIGEST = digest(MODELS, KINEMATIC_FIELDS, DELAYED_FIELDS, SETTINGS, SPEED_SCALE,
+                       kinematic.STATE.fields, double_integrator.STATE.fields,
+                       POSITION_VELOCITY.fields, ATTITUDE.fields)
+
+
+@njit(cache=True)
+def _compiled_digest():
+    return LAYOUT_DIGEST
+
+
+guard(_compiled_digest, LAYOUT_DIGEST, step, outputs_all)
