@@ -20,6 +20,15 @@ def digest(*constants) -> int:
     return int.from_bytes(hashlib.sha256(text).digest()[:8], "little") >> 1
 
 
+def source_digest(*modules) -> int:
+    """A digest of the source files of ``modules``: a kernel that calls (or inlines) another
+    module's kernels puts it in its own digest, since numba's cache checks only the caller's
+    file."""
+    from pathlib import Path
+
+    return digest(*(Path(m.__file__).read_bytes() for m in modules))
+
+
 def guard(stamp, expected: int, *kernels) -> None:
     """Empty the on-disk caches of ``stamp`` and ``kernels`` where ``stamp()``, a cached
     function returning the digest its module was compiled with, differs from ``expected``."""

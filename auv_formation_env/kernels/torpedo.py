@@ -17,7 +17,16 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dynamics.fossen6dof import STATE
 from . import vmath
+from .layouts import digest, guard, source_digest
+
+#: The 6-DoF state's entries (``dynamics.fossen6dof.STATE``), as offsets within a block of
+#: lane rows.
+(S_X, S_Y, S_Z, S_QW, S_QX, S_QY, S_QZ, S_U, S_V, S_W, S_P, S_Q, S_R, S_RUDDER, S_STERN,
+ S_RPM) = (STATE.index(f) for f in ("x", "y", "z", "qw", "qx", "qy", "qz", "u", "v", "w", "p",
+                                     "q", "r", "rudder", "stern", "rpm"))
+N_STATE = STATE.size
 
 #: Per-vehicle coefficient row: names as in ``Fossen6DofParams`` (arm_* is ``restoring_arm``).
 FIELDS = (
@@ -114,10 +123,10 @@ CHUNK = 32
 #: stage input, three RK4 stages, the derivative's output, the actuator command, then the
 #: derivative's intermediate rows (current in body axes, relative velocity, angle of attack,
 #: damping fade, cross-flow forces).
-X, Y, K1, K2, K3, OUT = 0, 16, 32, 48, 64, 80
-CMD = 96
-UC, VC, WC, UR, VR, WR, ALPHA, FADE, YCF, NCF, ZCF, MCF = range(99, 111)
-ROWS = 111
+X, Y, K1, K2, K3, OUT = (N_STATE * k for k in range(6))
+CMD = 6 * N_STATE
+UC, VC, WC, UR, VR, WR, ALPHA, FADE, YCF, NCF, ZCF, MCF = range(CMD + 3, CMD + 15)
+ROWS = CMD + 15
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -173,10 +182,10 @@ def derivative_lanes(s, m, c, mrb, minv, cur):
     has_current = cur0 != 0 or cur1 != 0 or cur2 != 0
     # 1. Current in body axes and the relative velocity.
     for k in range(m):
-        u, v, w = s[at(Y + 7, k)], s[at(Y + 8, k)], s[at(Y + 9, k)]
+        u, v, w = s[at(Y + S_U, k)], s[at(Y + S_V, k)], s[at(Y + S_W, k)]
         if has_current:
             r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(
-                s[at(Y + 3, k)], s[at(Y + 4, k)], s[at(Y + 5, k)], s[at(Y + 6, k)])
+                s[at(Y + S_QW, k)], s[at(Y + S_QX, k)], s[at(Y + S_QY, k)], s[at(Y + S_QZ, k)])
             uc = r11 * cur0 + r21 * cur1 + r31 * cur2
             vvc = r12 * cur0 + r22 * cur1 + r32 * cur2
             wc = r13 * cur0 + r23 * cur1 + r33 * cur2
@@ -196,13 +205,13 @@ def derivative_lanes(s, m, c, mrb, minv, cur):
     length = c[LEN]
     if c[STRIPS] != 0:
         for k in range(m):
-            y_cf, n_cf = _cross_flow(s[at(VR, k)], s[at(Y + 12, k)], length, True)
-            z_cf, m_cf = _cross_flow(s[at(WR, k)], -s[at(Y + 11, k)], length, True)
+            y_cf, n_cf = _cross_flow(s[at(VR, k)], s[at(Y + S_R, k)], length, True)
+            z_cf, m_cf = _cross_flow(s[at(WR, k)], -s[at(Y + S_Q, k)], length, True)
             s[at(YCF, k)], s[at(NCF, k)], s[at(ZCF, k)], s[at(MCF, k)] = y_cf, n_cf, z_cf, m_cf
     else:
         for k in range(m):
-            y_cf, n_cf = _cross_flow_exact(s[at(VR, k)], s[at(Y + 12, k)], length)
-            z_cf, m_cf = _cross_flow_exact(s[at(WR, k)], -s[at(Y + 11, k)], length)
+            y_cf, n_cf = _cross_flow_exact(s[at(VR, k)], s[at(Y + S_R, k)], length)
+            z_cf, m_cf = _cross_flow_exact(s[at(WR, k)], -s[at(Y + S_Q, k)], length)
             s[at(YCF, k)], s[at(NCF, k)], s[at(ZCF, k)], s[at(MCF, k)] = y_cf, n_cf, z_cf, m_cf
     # 4. Forces, moments and M^-1: every coefficient read once, before the loop.
     rmax, smax, nmax = c[RMAX], c[SMAX], c[NMAX]
@@ -218,13 +227,14 @@ def derivative_lanes(s, m, c, mrb, minv, cur):
     rtc, stc, ntc = c[RTC], c[STC], c[NTC]
     mr, mi = _matrix(mrb), _matrix(minv)
     for k in range(m):
-        qw, qx, qy, qz = s[at(Y + 3, k)], s[at(Y + 4, k)], s[at(Y + 5, k)], s[at(Y + 6, k)]
-        u, v, w = s[at(Y + 7, k)], s[at(Y + 8, k)], s[at(Y + 9, k)]
-        p, q, r = s[at(Y + 10, k)], s[at(Y + 11, k)], s[at(Y + 12, k)]
+        qw, qx = s[at(Y + S_QW, k)], s[at(Y + S_QX, k)]
+        qy, qz = s[at(Y + S_QY, k)], s[at(Y + S_QZ, k)]
+        u, v, w = s[at(Y + S_U, k)], s[at(Y + S_V, k)], s[at(Y + S_W, k)]
+        p, q, r = s[at(Y + S_P, k)], s[at(Y + S_Q, k)], s[at(Y + S_R, k)]
         ur, vr, wr = s[at(UR, k)], s[at(VR, k)], s[at(WR, k)]
-        rudder = _clip(s[at(Y + 13, k)], -rmax, rmax)
-        stern = _clip(s[at(Y + 14, k)], -smax, smax)
-        rpm = _clip(s[at(Y + 15, k)], -nmax, nmax)
+        rudder = _clip(s[at(Y + S_RUDDER, k)], -rmax, rmax)
+        stern = _clip(s[at(Y + S_STERN, k)], -smax, smax)
+        rpm = _clip(s[at(Y + S_RPM, k)], -nmax, nmax)
         rudder_cmd = _clip(s[at(CMD, k)], -rmax, rmax)
         stern_cmd = _clip(s[at(CMD + 1, k)], -smax, smax)
         rpm_cmd = _clip(s[at(CMD + 2, k)], -nmax, nmax)
@@ -284,21 +294,21 @@ def derivative_lanes(s, m, c, mrb, minv, cur):
             (rx * y_rudder + n_cf) - c5 - (a55 - a44) * p * q - d6 * r + m2,
         )
         s[at(OUT, k)] = r11 * u + r12 * v + r13 * w
-        s[at(OUT + 1, k)] = r21 * u + r22 * v + r23 * w
-        s[at(OUT + 2, k)] = r31 * u + r32 * v + r33 * w
-        s[at(OUT + 3, k)] = 0.5 * (-qx * p - qy * q - qz * r)
-        s[at(OUT + 4, k)] = 0.5 * (qw * p - qz * q + qy * r)
-        s[at(OUT + 5, k)] = 0.5 * (qz * p + qw * q - qx * r)
-        s[at(OUT + 6, k)] = 0.5 * (-qy * p + qx * q + qw * r)
-        s[at(OUT + 7, k)] = _row(mi, 0, net) + ncd0
-        s[at(OUT + 8, k)] = _row(mi, 1, net) + ncd1
-        s[at(OUT + 9, k)] = _row(mi, 2, net) + ncd2
-        s[at(OUT + 10, k)] = _row(mi, 3, net)
-        s[at(OUT + 11, k)] = _row(mi, 4, net)
-        s[at(OUT + 12, k)] = _row(mi, 5, net)
-        s[at(OUT + 13, k)] = (rudder_cmd - rudder) / rtc
-        s[at(OUT + 14, k)] = (stern_cmd - stern) / stc
-        s[at(OUT + 15, k)] = (rpm_cmd - rpm) / ntc
+        s[at(OUT + S_Y, k)] = r21 * u + r22 * v + r23 * w
+        s[at(OUT + S_Z, k)] = r31 * u + r32 * v + r33 * w
+        s[at(OUT + S_QW, k)] = 0.5 * (-qx * p - qy * q - qz * r)
+        s[at(OUT + S_QX, k)] = 0.5 * (qw * p - qz * q + qy * r)
+        s[at(OUT + S_QY, k)] = 0.5 * (qz * p + qw * q - qx * r)
+        s[at(OUT + S_QZ, k)] = 0.5 * (-qy * p + qx * q + qw * r)
+        s[at(OUT + S_U, k)] = _row(mi, 0, net) + ncd0
+        s[at(OUT + S_V, k)] = _row(mi, 1, net) + ncd1
+        s[at(OUT + S_W, k)] = _row(mi, 2, net) + ncd2
+        s[at(OUT + S_P, k)] = _row(mi, 3, net)
+        s[at(OUT + S_Q, k)] = _row(mi, 4, net)
+        s[at(OUT + S_R, k)] = _row(mi, 5, net)
+        s[at(OUT + S_RUDDER, k)] = (rudder_cmd - rudder) / rtc
+        s[at(OUT + S_STERN, k)] = (stern_cmd - stern) / stc
+        s[at(OUT + S_RPM, k)] = (rpm_cmd - rpm) / ntc
 
 
 @njit(cache=True, error_model="numpy")
@@ -306,18 +316,30 @@ def derivative(state, command, c, mrb, minv, cur):
     """``(worlds, agents, 16)`` derivatives through :func:`derivative_lanes` (the tests compare
     it with the reference's ``derivative``)."""
     worlds, agents = state.shape[0], state.shape[1]
-    out = np.empty((worlds, agents, 16))
+    out = np.empty((worlds, agents, N_STATE))
     s = np.empty(ROWS * CHUNK)
     for a in range(agents):
         for b0 in range(0, worlds, CHUNK):
             m = min(CHUNK, worlds - b0)
             for k in range(m):
-                for i in range(16):
+                for i in range(N_STATE):
                     s[at(Y + i, k)] = state[b0 + k, a, i]
                 for i in range(3):
                     s[at(CMD + i, k)] = command[b0 + k, a, i]
             derivative_lanes(s, m, c[a], mrb[a], minv[a], cur[a])
             for k in range(m):
-                for i in range(16):
+                for i in range(N_STATE):
                     out[b0 + k, a, i] = s[at(OUT + i, k)]
     return out
+
+
+#: The constants the kernels above were compiled with (:func:`.layouts.guard`).
+LAYOUT_DIGEST = digest(STATE.fields, FIELDS, source_digest(vmath))
+
+
+@njit(cache=True)
+def _compiled_digest():
+    return LAYOUT_DIGEST
+
+
+guard(_compiled_digest, LAYOUT_DIGEST, derivative_lanes, derivative)

@@ -15,7 +15,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import vmath
+from . import torpedo, vmath
+from .layouts import digest, guard, source_digest
 from .torpedo import (
     CD0,
     CHUNK,
@@ -31,10 +32,23 @@ from .torpedo import (
     KTF,
     KTS,
     LEN,
+    N_STATE,
     NMAX,
     OUT,
     RMAX,
     ROWS,
+    S_Q,
+    S_QW,
+    S_QX,
+    S_QY,
+    S_QZ,
+    S_R,
+    S_U,
+    S_V,
+    S_W,
+    S_X,
+    S_Y,
+    S_Z,
     SMAX,
     TDED,
     WAKE,
@@ -61,6 +75,11 @@ GAINS = ("speed_kp", "speed_ki", "yaw_rate_kp", "yaw_rate_ki", "turning_gain", "
 #: Scenario settings vector: max_speed (m/s), max yaw rate (rad/s), max heave rate (m/s),
 #: max acceleration (m/s^2), lead time of the acceleration level (s), dt (s).
 SETTINGS = ("max_speed", "max_yaw_rate", "max_heave_rate", "max_acceleration", "lead_time", "dt")
+(T_MAX_SPEED, T_MAX_YAW_RATE, T_MAX_HEAVE_RATE, T_MAX_ACCELERATION, T_LEAD_TIME,
+ T_DT) = range(len(SETTINGS))
+(G_SPEED_KP, G_SPEED_KI, G_YAW_RATE_KP, G_YAW_RATE_KI, G_TURNING_GAIN, G_NOMINAL_SPEED,
+ G_MIN_SCHEDULE_SPEED, G_HEAVE_KP, G_HEAVE_KI, G_MAX_PITCH, G_SIN_MAX_PITCH, G_PITCH_KP,
+ G_PITCH_KD, G_HEADING_KP, G_MAX_YAW_RATE) = range(len(GAINS))
 
 
 def pack_gains(gains) -> np.ndarray:
@@ -91,10 +110,11 @@ def _setpoints(s, m, level, c, st, g):
     rate, heave rate) in ``SET``, or, at the actuator level, straight to ``CMD`` with the
     integrators kept."""
     rmax, smax, nmax = c[RMAX], c[SMAX], c[NMAX]
-    max_speed, max_yaw_rate, max_heave_rate = st[0], st[1], st[2]
-    reach = st[3]  # max_acceleration ...
-    lead = st[4]  # ... times the lead time: the velocity change an action asks for
-    heading_kp, max_yaw = g[13], g[14]
+    max_speed, max_yaw_rate, max_heave_rate = st[T_MAX_SPEED], st[T_MAX_YAW_RATE], st[
+        T_MAX_HEAVE_RATE]
+    reach = st[T_MAX_ACCELERATION]  # max_acceleration ...
+    lead = st[T_LEAD_TIME]  # ... times the lead time: the velocity change an action asks for
+    heading_kp, max_yaw = g[G_HEADING_KP], g[G_MAX_YAW_RATE]
     if level == ACTUATOR:
         for k in range(m):
             s[at(CMD, k)] = s[at(ACT, k)] * rmax
@@ -109,8 +129,9 @@ def _setpoints(s, m, level, c, st, g):
             s[at(SET + 2, k)] = s[at(ACT + 2, k)] * max_heave_rate
     else:
         for k in range(m):
-            qw, qx, qy, qz = s[at(X + 3, k)], s[at(X + 4, k)], s[at(X + 5, k)], s[at(X + 6, k)]
-            u, v, w = s[at(X + 7, k)], s[at(X + 8, k)], s[at(X + 9, k)]
+            qw, qx = s[at(X + S_QW, k)], s[at(X + S_QX, k)]
+            qy, qz = s[at(X + S_QY, k)], s[at(X + S_QZ, k)]
+            u, v, w = s[at(X + S_U, k)], s[at(X + S_V, k)], s[at(X + S_W, k)]
             r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation(qw, qx, qy, qz)
             vn = r11 * u + r12 * v + r13 * w
             ve = r21 * u + r22 * v + r23 * w
@@ -134,14 +155,17 @@ def _autopilot(s, m, c, st, g):
     drag_quadratic, d1, decay = c[HRLA] * c[CD0], c[D1], c[DECAY]
     scale = (1 - c[TDED]) * c[KTF]
     kt_term, wake_term, dia = scale * c[KT0], scale * c[KTS] * c[WAKE], c[DIA]
-    dt = st[5]
+    dt = st[T_DT]
     (speed_kp, speed_ki, yaw_kp, yaw_ki, turning, nominal, min_speed, heave_kp, heave_ki,
-     max_pitch, sin_max_pitch, pitch_kp, pitch_kd) = (g[0], g[1], g[2], g[3], g[4], g[5], g[6],
-                                                      g[7], g[8], g[9], g[10], g[11], g[12])
+     max_pitch, sin_max_pitch, pitch_kp, pitch_kd) = (
+        g[G_SPEED_KP], g[G_SPEED_KI], g[G_YAW_RATE_KP], g[G_YAW_RATE_KI], g[G_TURNING_GAIN],
+        g[G_NOMINAL_SPEED], g[G_MIN_SCHEDULE_SPEED], g[G_HEAVE_KP], g[G_HEAVE_KI],
+        g[G_MAX_PITCH], g[G_SIN_MAX_PITCH], g[G_PITCH_KP], g[G_PITCH_KD])
     for k in range(m):
-        qw, qx, qy, qz = s[at(X + 3, k)], s[at(X + 4, k)], s[at(X + 5, k)], s[at(X + 6, k)]
-        u, v, w = s[at(X + 7, k)], s[at(X + 8, k)], s[at(X + 9, k)]
-        q, r = s[at(X + 11, k)], s[at(X + 12, k)]
+        qw, qx = s[at(X + S_QW, k)], s[at(X + S_QX, k)]
+        qy, qz = s[at(X + S_QY, k)], s[at(X + S_QZ, k)]
+        u, v, w = s[at(X + S_U, k)], s[at(X + S_V, k)], s[at(X + S_W, k)]
+        q, r = s[at(X + S_Q, k)], s[at(X + S_R, k)]
         u_d, r_d, zdot_d = s[at(SET, k)], s[at(SET + 1, k)], s[at(SET + 2, k)]
         integ0, integ1, integ2 = s[at(INT, k)], s[at(INT + 1, k)], s[at(INT + 2, k)]
         _, _, _, _, _, _, r31, r32, r33 = rotation(qw, qx, qy, qz)
@@ -179,7 +203,7 @@ def _autopilot(s, m, c, st, g):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _copy(s, m, dst, src):
-    for i in range(16):
+    for i in range(N_STATE):
         for k in range(m):
             s[at(dst + i, k)] = s[at(src + i, k)]
 
@@ -187,7 +211,7 @@ def _copy(s, m, dst, src):
 @njit(cache=True, error_model="numpy", inline="always")
 def _stage_input(s, m, scale, stage):
     """Y = X + scale * OUT, keeping OUT as RK4 stage ``stage``."""
-    for i in range(16):
+    for i in range(N_STATE):
         for k in range(m):
             s[at(stage + i, k)] = s[at(OUT + i, k)]
             s[at(Y + i, k)] = s[at(X + i, k)] + scale * s[at(OUT + i, k)]
@@ -208,15 +232,16 @@ def _advance_lanes(s, m, c, mrb, minv, cur, h, substeps):
         _stage_input(s, m, h, K3)
         derivative_lanes(s, m, c, mrb, minv, cur)
         sixth = h / 6.0
-        for i in range(16):
+        for i in range(N_STATE):
             for k in range(m):
                 s[at(X + i, k)] = s[at(X + i, k)] + sixth * (
                     s[at(K1 + i, k)] + 2.0 * (s[at(K2 + i, k)] + s[at(K3 + i, k)])
                     + s[at(OUT + i, k)])
         for k in range(m):
-            norm = math.sqrt(s[at(X + 3, k)] * s[at(X + 3, k)] + s[at(X + 4, k)] * s[at(X + 4, k)]
-                             + s[at(X + 5, k)] * s[at(X + 5, k)]
-                             + s[at(X + 6, k)] * s[at(X + 6, k)])
+            norm = math.sqrt(s[at(X + S_QW, k)] * s[at(X + S_QW, k)]
+                             + s[at(X + S_QX, k)] * s[at(X + S_QX, k)]
+                             + s[at(X + S_QY, k)] * s[at(X + S_QY, k)]
+                             + s[at(X + S_QZ, k)] * s[at(X + S_QZ, k)])
             for i in range(3, 7):
                 s[at(X + i, k)] = s[at(X + i, k)] / norm
 
@@ -229,28 +254,28 @@ def _lanes(a, b0, m, state, actions, level, c, mrb, minv, cur, gains, settings, 
     ca = c[a]
     for k in range(m):
         x = state[b0 + k, a]
-        for i in range(16):
+        for i in range(N_STATE):
             s[at(X + i, k)] = x[i]
         for i in range(3):
-            s[at(INT + i, k)] = x[16 + i]
+            s[at(INT + i, k)] = x[N_STATE + i]
             s[at(ACT + i, k)] = actions[b0 + k, a, i]
     _setpoints(s, m, level, ca, settings, gains)
     if level != ACTUATOR:
         _autopilot(s, m, ca, settings, gains)
-    _advance_lanes(s, m, ca, mrb[a], minv[a], cur[a], settings[5] / substeps, substeps)
+    _advance_lanes(s, m, ca, mrb[a], minv[a], cur[a], settings[T_DT] / substeps, substeps)
     _outputs_lanes(s, m)
     bad = 0
     for k in range(m):
         out = new_state[b0 + k, a]
         ok = True
-        for i in range(16):
+        for i in range(N_STATE):
             out[i] = s[at(X + i, k)]
             if not abs(out[i]) <= bounds[i]:  # False for NaN and inf too
                 ok = False
         if not ok:
             bad += 1
         for i in range(3):
-            out[16 + i] = s[at(NEW_INT + i, k)]
+            out[N_STATE + i] = s[at(NEW_INT + i, k)]
         for i in range(6):
             pv[b0 + k, a, i] = s[at(PV + i, k)]
             attitude[b0 + k, a, i] = s[at(ATT + i, k)]
@@ -306,9 +331,10 @@ def _outputs_lanes(s, m):
     """The outputs of the lanes' ``X`` rows into the ``PV`` and ``ATT`` rows."""
     for k in range(m):
         values = _output_values(
-            s[at(X, k)], s[at(X + 1, k)], s[at(X + 2, k)], s[at(X + 3, k)], s[at(X + 4, k)],
-            s[at(X + 5, k)], s[at(X + 6, k)], s[at(X + 7, k)], s[at(X + 8, k)],
-            s[at(X + 9, k)], s[at(X + 11, k)], s[at(X + 12, k)])
+            s[at(X, k)], s[at(X + S_Y, k)], s[at(X + S_Z, k)], s[at(X + S_QW, k)],
+            s[at(X + S_QX, k)],
+            s[at(X + S_QY, k)], s[at(X + S_QZ, k)], s[at(X + S_U, k)], s[at(X + S_V, k)],
+            s[at(X + S_W, k)], s[at(X + S_Q, k)], s[at(X + S_R, k)])
         s[at(PV, k)], s[at(PV + 1, k)], s[at(PV + 2, k)] = values[0], values[1], values[2]
         s[at(PV + 3, k)], s[at(PV + 4, k)], s[at(PV + 5, k)] = values[3], values[4], values[5]
         s[at(ATT, k)], s[at(ATT + 1, k)], s[at(ATT + 2, k)] = values[6], values[7], values[8]
@@ -321,8 +347,22 @@ def outputs_all(state, pv, attitude):
     for b in range(state.shape[0]):
         for a in range(state.shape[1]):
             x = state[b, a]
-            values = _output_values(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9],
-                                    x[11], x[12])
+            values = _output_values(x[S_X], x[S_Y], x[S_Z], x[S_QW], x[S_QX], x[S_QY], x[S_QZ],
+                                    x[S_U], x[S_V], x[S_W], x[S_Q], x[S_R])
             for i in range(6):
                 pv[b, a, i] = values[i]
                 attitude[b, a, i] = values[6 + i]
+
+
+#: The constants the kernels above were compiled with, and the source of the kernels they
+#: inline (:func:`.layouts.guard`; numba's cache checks this file alone).
+LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, torpedo.LAYOUT_DIGEST,
+                       source_digest(torpedo, vmath))
+
+
+@njit(cache=True)
+def _compiled_digest():
+    return LAYOUT_DIGEST
+
+
+guard(_compiled_digest, LAYOUT_DIGEST, step, step_parallel, outputs_all)
