@@ -40,13 +40,13 @@ over links, vehicles or worlds in Python.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import ClassVar
 
 import numpy as np
 
 from ..validation import InputError
-from .delay import PER_LINK, DelayForm, DelayModel, LossForm, LossModel, NoDelay, NoLoss
+from .delay import PER_LINK, DelayForm, LossForm
 from .random import uniforms
 
 _EPS = 1e-9
@@ -68,8 +68,6 @@ class ChannelConfig:
 
     Attributes:
         dt: control tick (s), > 0.
-        delay: the default delay model (a world's episode may draw its own).
-        loss: the default loss model.
         period: communication period T_comm (s); None sends every tick. Must be a whole number of
             ticks (acoustic modems send seldom: several seconds is realistic).
         phase: per-vehicle send offset within the period: "none" (all send together), "tdma"
@@ -78,8 +76,6 @@ class ChannelConfig:
     """
 
     dt: float
-    delay: DelayModel = field(default_factory=NoDelay)
-    loss: LossModel = field(default_factory=NoLoss)
     period: float | None = None
     phase: str | tuple[int, ...] = "none"
 
@@ -151,19 +147,15 @@ class ChannelView:
         content: ``(worlds, links, payload)``, the sender's payload at the message's send time.
         own_at_send: ``(worlds, links, payload)``, the receiver's own payload at that send time.
         weight: ``(worlds, links)`` the link's weight at the send time (0 where nothing is held).
-        send_time: ``(worlds, links)`` send time stamp (s); -inf where nothing is held.
-        age: ``(worlds, links)`` now minus send time (s); +inf where nothing is held.
+        age: ``(worlds, links)`` now minus the send time (s); +inf where nothing is held.
         valid: ``(worlds, links)`` True once a message has arrived on the link.
-        now: ``(worlds,)`` the current time of each world (s).
     """
 
     content: np.ndarray
     own_at_send: np.ndarray
     weight: np.ndarray
-    send_time: np.ndarray
     age: np.ndarray
     valid: np.ndarray
-    now: np.ndarray
 
     def copy(self) -> ChannelView:
         """A copy that later steps leave alone (writable arrays)."""
@@ -357,12 +349,9 @@ class Channel:
 
     def view(self) -> ChannelView:
         valid = self._held_tick >= 0
-        dt = self.config.dt
-        send_time = np.where(valid, self._held_tick * dt, -np.inf)
-        age = np.where(valid, (self.ticks[:, None] - self._held_tick) * dt, np.inf)
+        age = np.where(valid, (self.ticks[:, None] - self._held_tick) * self.config.dt, np.inf)
         return ChannelView(content=_read_only(self._content), own_at_send=_read_only(self._own),
-                           weight=np.where(valid, self._held_weight, 0.0), send_time=send_time,
-                           age=age, valid=valid, now=self.now)
+                           weight=np.where(valid, self._held_weight, 0.0), age=age, valid=valid)
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

@@ -94,8 +94,7 @@ class CompiledChannel(Channel):
             shape = self._held_tick.shape
             v = self._view = ChannelView(
                 content=_read_only(self._content), own_at_send=_read_only(self._own),
-                weight=np.empty(shape), send_time=np.empty(shape), age=np.empty(shape),
-                valid=np.empty(shape, dtype=bool), now=np.empty(self.worlds))
+                weight=np.empty(shape), age=np.empty(shape), valid=np.empty(shape, dtype=bool))
         kernel.view(self.ticks, self._held_tick, self._held_weight, self.config.dt, v.weight,
-                    v.send_time, v.age, v.valid, v.now)
+                    v.age, v.valid)
         return v

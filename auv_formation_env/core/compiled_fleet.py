@@ -14,6 +14,7 @@ from ..backend import threads
 from ..dynamics import double_integrator, fossen6dof, kinematic
 from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
 from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
+from ..task.observation import ATTITUDE, POSITION_VELOCITY
 from .fleet import (
     DelayedNonlinearFleet,
     DoubleIntegratorFleet,
@@ -61,13 +62,14 @@ class _CompiledOutputs:
         state = np.ascontiguousarray(state, dtype=float)
         lead = state.shape[:-1]
         return (state, np.ascontiguousarray(actions, dtype=float), np.empty_like(state),
-                np.empty((*lead, 6)), np.empty((*lead, 6)))
+                np.empty((*lead, POSITION_VELOCITY.size)), np.empty((*lead, ATTITUDE.size)))
 
     def _outputs(self, state):
         if self._cache is None or self._cache[0] is not state:
             state = np.ascontiguousarray(state, dtype=float)
             lead = state.shape[:-1]
-            pv, attitude = np.empty((*lead, 6)), np.empty((*lead, 6))
+            pv = np.empty((*lead, POSITION_VELOCITY.size))
+            attitude = np.empty((*lead, ATTITUDE.size))
             self._compute_outputs(state, pv, attitude)
             self._cache = (state, pv, attitude)
         return self._cache
@@ -194,5 +196,5 @@ class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
     def __init__(self, scenario, batch):
         DelayedNonlinearFleet.__init__(self, scenario, batch)
         self._bounds = np.full(self.state_dim, SPEED_BOUND)  # as delayed_nonlinear.step's
-        self._bounds[0:3] = POSITION_BOUND
+        self._bounds[POSITION_VELOCITY.slice("position")] = POSITION_BOUND  # p, v lead
         self._setup()

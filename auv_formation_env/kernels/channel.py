@@ -146,15 +146,13 @@ def step(rows, payload, receivers, senders, weights, distance, phase, period_tic
 
 
 @njit(cache=True, error_model="numpy")
-def view(ticks, held_tick, held_weight, dt, weight, send_time, age, valid, now):
+def view(ticks, held_tick, held_weight, dt, weight, age, valid):
     """The reference's ``Channel.view`` arrays, written into the given ones."""
     worlds, cap = held_tick.shape
     for b in range(worlds):
-        now[b] = ticks[b] * dt
         for k in range(cap):
             held = held_tick[b, k]
             ok = held >= 0
             valid[b, k] = ok
             weight[b, k] = held_weight[b, k] if ok else 0.0
-            send_time[b, k] = held * dt if ok else -np.inf
             age[b, k] = (ticks[b] - held) * dt if ok else np.inf

@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..task.observation import PAYLOAD, POSITION_VELOCITY
+from ..task.observation import ATTITUDE, PAYLOAD, POSITION_VELOCITY
 from ..task.reference import REFERENCE_ROW
 from .layouts import digest, guard
 
@@ -47,7 +47,7 @@ class Assembly(NamedTuple):
     def empty(cls, worlds: int, nodes: int, agents: int, links: int) -> Assembly:
         return cls(np.empty(worlds), np.empty(worlds, dtype=np.int64), np.empty((worlds, 3)),
                    np.empty((worlds, 3)), np.empty((worlds, 3)), np.empty((worlds, nodes, 3)),
-                   np.empty((worlds, nodes, PV_SIZE)), np.empty((worlds, agents, 6)),
+                   np.empty((worlds, nodes, PV_SIZE)), np.empty((worlds, agents, ATTITUDE.size)),
                    np.empty((worlds, nodes, PAYLOAD.size)), np.empty((worlds, links)),
                    np.empty((worlds, links)))
 

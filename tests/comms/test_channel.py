@@ -28,6 +28,15 @@ from auv_formation_env.comms.random import episode_keys, uniforms
 from auv_formation_env.core.episode import switching_schedule
 
 
+class Setup:
+    """A channel's configuration and the delay and loss models every world of a test's batch
+    runs (``ChannelConfig`` holds what all worlds share; each world's models are configured)."""
+
+    def __init__(self, dt, delay=None, loss=None, **shared):
+        self.dt, self.delay, self.loss = dt, delay or NoDelay(), loss or NoLoss()
+        self.channel = ChannelConfig(dt=dt, **shared)
+
+
 class Harness:
     """One delay and loss model for every world of a batch, over one graph's links: the shape in
     which these properties are simplest to state. World w's keys come from seed + w."""
@@ -35,7 +44,7 @@ class Harness:
     def __init__(self, config, links, batch, payload_dim=1, seed=0, loss_seed=1,
                  max_tick=10**6):
         ring = ring_ticks(config.delay.max_delay, config.dt, max_tick)
-        self.channel = Channel(config, batch, links.n_nodes, payload_dim, ring, max_tick)
+        self.channel = Channel(config.channel, batch, links.n_nodes, payload_dim, ring, max_tick)
         self.channel.grow(links.size)
         self.links, self.batch = links, batch
         shape = (batch, links.size)
@@ -75,16 +84,20 @@ def tick_payload(k, batch, n):
 
 def run(config, topology, steps, batch=2, seed=0, loss_seed=1, positions=None):
     channel = Harness(config, topology.links(), batch, seed=seed, loss_seed=loss_seed)
-    views = [channel.reset(tick_payload(0, batch, topology.n), positions)]
-    views[0] = _snapshot(views[0])
+    views = [_snapshot(channel.reset(tick_payload(0, batch, topology.n), positions), channel)]
     for k in range(1, steps):
-        views.append(_snapshot(channel.step(tick_payload(k, batch, topology.n), positions)))
+        views.append(_snapshot(channel.step(tick_payload(k, batch, topology.n), positions),
+                               channel))
     return channel, views
 
 
-def _snapshot(view):
+def _snapshot(view, harness):
+    """The view's arrays, with the held messages' send times and the time now (s), which the
+    view does not carry (the observation needs only the ages)."""
+    c = harness.channel
+    held = np.where(view.valid, c._held_tick * c.config.dt, -np.inf)
     return {name: np.array(getattr(view, name)) for name in
-            ("content", "own_at_send", "send_time", "age", "valid")} | {"now": view.now}
+            ("content", "own_at_send", "age", "valid")} | {"send_time": held, "now": c.now}
 
 
 dts = st.sampled_from([0.05, 0.1, 0.2, 0.5, 1.0])
@@ -94,7 +107,7 @@ dts = st.sampled_from([0.05, 0.1, 0.2, 0.5, 1.0])
 @given(dt=dts, delay=st.floats(0.0, 3.0))
 def test_a_message_is_invisible_before_t_plus_d_and_visible_from_it(dt, delay):
     # One send only (at t = 0): the period is longer than the run.
-    config = ChannelConfig(dt=dt, delay=ConstantDelay(delay), period=dt * 1000)
+    config = Setup(dt=dt, delay=ConstantDelay(delay), period=dt * 1000)
     _, views = run(config, gen.line(2), steps=int(delay / dt) + 4, batch=1)
     first = next(k for k, v in enumerate(views) if v["valid"].any())
     assert first == delay_ticks(delay, dt)
@@ -108,7 +121,7 @@ def test_a_message_is_invisible_before_t_plus_d_and_visible_from_it(dt, delay):
 @given(dt=dts, delay=st.floats(0.0, 2.0), batch=st.integers(1, 3))
 def test_held_message_is_the_senders_state_d_seconds_ago(dt, delay, batch):
     topo = gen.paper()
-    config = ChannelConfig(dt=dt, delay=ConstantDelay(delay))
+    config = Setup(dt=dt, delay=ConstantDelay(delay))
     channel, views = run(config, topo, steps=30, batch=batch)
     m = delay_ticks(delay, dt)
     links = channel.links
@@ -126,7 +139,7 @@ def test_held_message_is_the_senders_state_d_seconds_ago(dt, delay, batch):
 
 
 def test_zero_delay_and_no_loss_hold_the_current_state():
-    _, views = run(ChannelConfig(dt=0.1), gen.paper(), steps=10)
+    _, views = run(Setup(dt=0.1), gen.paper(), steps=10)
     for k, view in enumerate(views):
         assert view["valid"].all()
         np.testing.assert_array_equal(view["age"], 0.0)
@@ -134,7 +147,7 @@ def test_zero_delay_and_no_loss_hold_the_current_state():
 
 
 def test_loss_probability_one_delivers_nothing():
-    config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 0.5), loss=BernoulliLoss(1.0))
+    config = Setup(dt=0.1, delay=UniformDelay(0.0, 0.5), loss=BernoulliLoss(1.0))
     channel, views = run(config, gen.complete(4), steps=50)
     assert not any(v["valid"].any() for v in views)
     assert np.isinf(views[-1]["age"]).all()
@@ -145,7 +158,7 @@ def test_loss_probability_one_delivers_nothing():
 @settings(max_examples=25, deadline=None)
 @given(tau_max=st.floats(0.1, 3.0), p=st.floats(0.0, 0.9), seed=st.integers(0, 2**16))
 def test_age_is_never_negative_and_out_of_order_never_replaces_newer(tau_max, p, seed):
-    config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, tau_max), loss=BernoulliLoss(p))
+    config = Setup(dt=0.1, delay=UniformDelay(0.0, tau_max), loss=BernoulliLoss(p))
     _, views = run(config, gen.complete(4), steps=60, seed=seed, loss_seed=seed + 1)
     last = np.full(views[0]["send_time"].shape, -np.inf)
     for view in views:
@@ -161,7 +174,7 @@ def test_age_is_never_negative_and_out_of_order_never_replaces_newer(tau_max, p,
 
 
 def test_same_seed_same_draws_different_seed_different():
-    config = ChannelConfig(dt=0.1, delay=UniformDelay(0.1, 1.5), loss=BernoulliLoss(0.3))
+    config = Setup(dt=0.1, delay=UniformDelay(0.1, 1.5), loss=BernoulliLoss(0.3))
     _, a = run(config, gen.paper(), 40, seed=5, loss_seed=6)
     _, b = run(config, gen.paper(), 40, seed=5, loss_seed=6)
     _, c = run(config, gen.paper(), 40, seed=7, loss_seed=8)
@@ -175,7 +188,7 @@ def test_same_seed_same_draws_different_seed_different():
 def test_delays_do_not_depend_on_the_loss_model():
     delays = []
     for loss in (NoLoss(), BernoulliLoss(0.5), GilbertElliottLoss(0.1, 0.3)):
-        config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 1.0), loss=loss)
+        config = Setup(dt=0.1, delay=UniformDelay(0.0, 1.0), loss=loss)
         channel = Harness(config, gen.paper().links(), 2, seed=11, loss_seed=12)
         channel.reset(tick_payload(0, 2, 5))
         draws = [channel.last_delays.copy()]
@@ -188,7 +201,7 @@ def test_delays_do_not_depend_on_the_loss_model():
 
 
 def test_per_link_delay_is_constant_within_an_episode():
-    config = ChannelConfig(dt=0.1, delay=PerLinkDelay(0.2, 1.0))
+    config = Setup(dt=0.1, delay=PerLinkDelay(0.2, 1.0))
     channel = Harness(config, gen.paper().links(), 3)
     channel.reset(tick_payload(0, 3, 5))
     first = channel.last_delays.copy()
@@ -202,7 +215,7 @@ def test_acoustic_delay_and_range():
     model = AcousticDelay(sound_speed=1500.0, message_bits=300.0, bit_rate=3000.0,
                           processing=0.05, max_range=1000.0)
     positions = np.array([[[0.0, 0, 0], [750.0, 0, 0], [0.0, 1200.0, 0]]])
-    config = ChannelConfig(dt=0.05, delay=model, period=100.0)
+    config = Setup(dt=0.05, delay=model, period=100.0)
     links = gen.complete(3).links()
     channel = Harness(config, links, 1)
     channel.reset(tick_payload(0, 1, 3), positions)
@@ -220,7 +233,7 @@ def test_acoustic_delay_and_range():
 
 
 def test_period_and_tdma_phases():
-    config = ChannelConfig(dt=0.5, period=2.0, phase="tdma")  # 4 ticks, vehicle i at tick i % 4
+    config = Setup(dt=0.5, period=2.0, phase="tdma")  # 4 ticks, vehicle i at tick i % 4
     channel, views = run(config, gen.complete(3), steps=12, batch=1)
     links = channel.links
     for k, view in enumerate(views):
@@ -236,7 +249,7 @@ def test_period_and_tdma_phases():
 def test_gilbert_elliott_loss_rate_and_bursts():
     model = GilbertElliottLoss(p_good_to_bad=0.05, p_bad_to_good=0.25)
     topo = gen.complete(46)  # 2,070 links
-    channel = Harness(ChannelConfig(dt=0.1, loss=model), topo.links(), 1)
+    channel = Harness(Setup(dt=0.1, loss=model), topo.links(), 1)
     payload = np.zeros((1, 46, 1))
     drops = [~(channel.reset(payload).age[0] == 0)]
     for _ in range(499):  # zero delay: a link's message is fresh exactly when it got through
@@ -282,7 +295,7 @@ def test_random_switching_is_seeded_and_differs_between_worlds():
 
 
 def test_memory_is_bounded_by_the_largest_delay_and_the_episode():
-    config = ChannelConfig(dt=0.1, delay=UniformDelay(0.0, 2.0))
+    config = Setup(dt=0.1, delay=UniformDelay(0.0, 2.0))
     channel = Harness(config, gen.complete(5).links(), 4, payload_dim=6).channel
     assert channel.ring == math.ceil(2.0 / 0.1) + 1
     assert channel._history.shape == (21, 4, 5, 6)
@@ -291,7 +304,7 @@ def test_memory_is_bounded_by_the_largest_delay_and_the_episode():
 
 
 def test_a_message_carries_the_links_weight_at_its_send_time():
-    config = ChannelConfig(dt=0.1, delay=ConstantDelay(0.3))
+    config = Setup(dt=0.1, delay=ConstantDelay(0.3))
     harness = Harness(config, gen.line(2).links(), 1)
     payload = np.zeros((1, 2, 1))
     harness.reset(payload)
@@ -325,9 +338,9 @@ def test_worlds_with_different_models_draw_independently():
         (lambda: BernoulliLoss(-0.1), "p"),
         (lambda: GilbertElliottLoss(0.1, 1.2), "p_bad_to_good"),
         (lambda: AcousticDelay(sound_speed=0.0), "sound_speed"),
-        (lambda: ChannelConfig(dt=0.0), "dt"),
-        (lambda: ChannelConfig(dt=0.1, period=0.25), "period"),
-        (lambda: ChannelConfig(dt=0.1, phase="random"), "phase"),
+        (lambda: Setup(dt=0.0), "dt"),
+        (lambda: Setup(dt=0.1, period=0.25), "period"),
+        (lambda: Setup(dt=0.1, phase="random"), "phase"),
     ],
 )
 def test_bad_channel_config_raises_naming_the_field(build, fragment):
@@ -336,4 +349,4 @@ def test_bad_channel_config_raises_naming_the_field(build, fragment):
 
 
 def test_no_delay_model_is_the_default():
-    assert isinstance(ChannelConfig(dt=0.1).delay, NoDelay)
+    assert isinstance(Setup(dt=0.1).delay, NoDelay)

@@ -66,7 +66,7 @@ def test_compiled_channel_is_the_reference_bit_for_bit(seed, period, phase):
         for name in STATE:
             np.testing.assert_array_equal(getattr(channels[0], name),
                                           getattr(channels[1], name), err_msg=name)
-        for field in ("content", "own_at_send", "weight", "send_time", "age", "valid", "now"):
+        for field in ("content", "own_at_send", "weight", "age", "valid"):
             np.testing.assert_array_equal(getattr(views[0], field), getattr(views[1], field),
                                           err_msg=field)
     assert channels[1].sent.sum() > 0
