@@ -1,5 +1,6 @@
 """The package's layers hold by test: no module imports a layer above its own, and the baselines
-read only the task and dynamics (never the fleet, the world, the environment or the VecEnv)."""
+follow the one rule of docs/reference/package-layout.md (they import only the layers up to
+``task``: never the kernels, the fleet, the world, the environment or the VecEnv)."""
 
 import ast
 from pathlib import Path
@@ -13,7 +14,8 @@ LAYERS = [{"util", "validation", "registry", "backend", "extras"}, {"dynamics", 
           {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"},
           {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
-BASELINES_FORBIDDEN = ("core", "environment", "vector", "subproc_vector", "app", "learning")
+#: The baselines' rule: what they may import is the layers up to and including ``task``'s.
+BASELINES_ALLOWED = {part for part, rank in RANK.items() if rank <= RANK["task"]}
 
 
 def imports(path: Path) -> set[str]:
@@ -51,8 +53,9 @@ def test_no_module_imports_a_layer_above_its_own(path):
 
 
 @pytest.mark.parametrize("path", modules("baselines"), ids=Path.as_posix)
-def test_baselines_read_only_task_and_dynamics(path):
-    bad = sorted(name for name in imports(path) if layer(name) in BASELINES_FORBIDDEN)
+def test_baselines_import_only_the_layers_up_to_task(path):
+    bad = sorted(name for name in imports(path)
+                 if layer(name) is not None and layer(name) not in BASELINES_ALLOWED)
     assert not bad, f"{path} imports {bad}"
 
 

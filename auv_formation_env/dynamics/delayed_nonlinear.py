@@ -26,7 +26,7 @@ is read from the history, the half-step value by quadratic interpolation through
 points. Measured against a method-of-steps reference (scipy DOP853, tolerance 1e-12) the error is
 second order overall: the interpolation is O(h^3) where the velocity is smooth, but the constant
 initial function leaves a kink at t = 0 that the one step straddling it sees at O(h^2)
-(tests/test_delayed_nonlinear.py).
+(tests/dynamics/test_delayed_nonlinear.py).
 """
 
 from __future__ import annotations

@@ -6,8 +6,8 @@ reference's arithmetic in its order, and cos and sin agree to the bit here); wit
 the 6-DoF and Eq. 29 models, whose steps call atan2, exp, asin (the kernels' own vectorisable
 ones, kernels/vmath.py, for the 6-DoF) and tanh where numpy uses its own SIMD loops, so the last
 bit of a few values differs and the difference grows, slowly, along the episode (the 6-DoF
-derivative agrees to 1e-12, tests/test_kernels_torpedo.py). The channel, observation, metrics
-and rewards are exact, and so are the float32 observations the VecEnv asks for.
+derivative agrees to 1e-12, tests/kernels/test_kernels_torpedo.py). The channel, observation,
+metrics and rewards are exact, and so are the float32 observations the VecEnv asks for.
 """
 
 import numpy as np
