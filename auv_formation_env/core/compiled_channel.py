@@ -1,5 +1,5 @@
 """The channel on the ``numba`` backend: :class:`~.channel.Channel` with its tick and view done
-by one compiled call each (:mod:`auv_formation_env.kernels.channel`); same state, same results,
+by one compiled call each (:mod:`auv_formation_env.kernels.channel_tick`); same state, same results,
 bit for bit (tests/kernels/test_kernels_channel.py).
 
 The view's arrays are buffers made once per link capacity and the :class:`ChannelView` over them
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..comms.channel import Channel, ChannelView, _read_only
-from ..kernels import channel as kernel
+from ..kernels import channel_tick as kernel
 
 
 class CompiledChannel(Channel):

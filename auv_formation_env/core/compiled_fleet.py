@@ -31,7 +31,7 @@ def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> 
         from .fleet import check_actions as reference
 
         return reference(actions, agent_names)
-    from ..kernels.actions import clip_finite
+    from ..kernels.action_check import clip_finite
 
     actions = np.ascontiguousarray(actions, dtype=float)
     clipped = np.empty_like(actions)
@@ -90,10 +90,10 @@ class CompiledFossen6DofFleet(_CompiledOutputs, Fossen6DofFleet):
 
     def __init__(self, scenario, batch):
         super().__init__(scenario, batch)
-        from ..kernels import torpedo, torpedo_step
+        from ..kernels import torpedo_derivative, torpedo_step
 
         self._kernel = torpedo_step
-        self._packed = torpedo.pack(self.params)
+        self._packed = torpedo_derivative.pack(self.params)
         self._gains = torpedo_step.pack_gains(self.gains)
         s = scenario
         self._settings = np.array([s.max_speed, np.radians(s.max_yaw_rate_deg),

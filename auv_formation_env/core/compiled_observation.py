@@ -1,5 +1,5 @@
 """The observation on the ``numba`` backend: one compiled call
-(:mod:`auv_formation_env.kernels.observation`) returning what
+(:mod:`auv_formation_env.kernels.observation_build`) returning what
 :func:`.observation.build_observation` returns, bit for bit (the metrics, rewards and termination
 are one compiled call too, :func:`auv_formation_env.kernels.metrics.outcome`, made by the
 task)."""
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import observation as observation_kernel
+from ..kernels import observation_build as observation_kernel
 from ..task.observation import FLOAT32_MAX, ObservationLayout, SlotMap
 
 

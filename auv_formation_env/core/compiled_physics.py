@@ -1,5 +1,5 @@
 """The physics on the ``numba`` backend: :class:`~.physics.Physics` with the per-tick assembly
-compiled (:mod:`auv_formation_env.kernels.physics`) around the compiled fleet and channel; the
+compiled (:mod:`auv_formation_env.kernels.assembly`) around the compiled fleet and channel; the
 same :class:`~.physics.Snapshot` values, bit for bit for every model whose fleet is the
 reference's.
 
@@ -10,7 +10,7 @@ the link arrays. The snapshot's contract allows it: its arrays are valid until t
 
 from __future__ import annotations
 
-from ..kernels.physics import PV_POSITION, PV_VELOCITY, Assembly, advance
+from ..kernels.assembly import PV_POSITION, PV_VELOCITY, Assembly, advance
 from .physics import Physics, Snapshot
 
 
@@ -20,7 +20,7 @@ class CompiledPhysics(Physics):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._flags: tuple | None = None
-        self._out = None  # the assembly's output buffers (kernels.physics.Assembly)
+        self._out = None  # the assembly's output buffers (kernels.assembly.Assembly)
         self._view = None  # the snapshot over them, with the channel view it was made with
 
     def __setstate__(self, state: dict) -> None:

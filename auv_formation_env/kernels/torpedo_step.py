@@ -15,9 +15,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import torpedo, vmath
+from . import torpedo_derivative, vmath
 from .layouts import digest, guard, source_digest
-from .torpedo import (
+from .torpedo_derivative import (
     CD0,
     CHUNK,
     CMD,
@@ -356,8 +356,8 @@ def outputs_all(state, pv, attitude):
 
 #: The constants the kernels above were compiled with, and the source of the kernels they
 #: inline (:func:`.layouts.guard`; numba's cache checks this file alone).
-LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, torpedo.LAYOUT_DIGEST,
-                       source_digest(torpedo, vmath))
+LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, torpedo_derivative.LAYOUT_DIGEST,
+                       source_digest(torpedo_derivative, vmath))
 
 
 @njit(cache=True)

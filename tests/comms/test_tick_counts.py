@@ -18,7 +18,7 @@ from auv_formation_env.comms.random import episode_keys
 from auv_formation_env.comms.switching import switching_schedule
 from auv_formation_env.core.compiled_channel import CompiledChannel
 from auv_formation_env.environment import AUVFormationEnv
-from auv_formation_env.kernels import channel as kernel
+from auv_formation_env.kernels import channel_tick as kernel
 from auv_formation_env.task.scenario import get_scenario
 from auv_formation_env.validation import InputError, is_number
 

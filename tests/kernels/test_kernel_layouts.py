@@ -51,14 +51,22 @@ def test_a_layout_changed_elsewhere_recompiles_the_kernel(tmp_path, guarded):
 
 
 def test_the_kernels_were_compiled_with_todays_layouts():
-    from auv_formation_env.kernels import metrics, observation
+    from auv_formation_env.kernels import (
+        assembly,
+        metrics,
+        observation_build,
+        point,
+        torpedo_derivative,
+        torpedo_step,
+    )
 
-    for module in (metrics, observation):
+    for module in (assembly, metrics, observation_build, point, torpedo_derivative,
+                   torpedo_step):
         assert module._compiled_digest() == module.LAYOUT_DIGEST
 
 
 def test_the_observation_kernel_offsets_are_the_layouts():
-    from auv_formation_env.kernels import observation as k
+    from auv_formation_env.kernels import observation_build as k
     from auv_formation_env.task.observation import ObservationLayout
 
     layout = ObservationLayout(3)

@@ -95,7 +95,7 @@ def test_float32_observations_are_the_reference_cast_once():
 
 
 def test_float32_observations_beyond_its_range_are_clipped_not_inf():
-    from auv_formation_env.kernels.observation import build
+    from auv_formation_env.kernels.observation_build import build
     from auv_formation_env.task.observation import FLOAT32_MAX, as_float32
 
     rng = np.random.default_rng(0)

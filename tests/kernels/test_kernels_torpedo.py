@@ -10,7 +10,7 @@ from auv_formation_env.core.compiled_fleet import CompiledFossen6DofFleet
 from auv_formation_env.core.fleet import Fossen6DofFleet
 from auv_formation_env.dynamics import fossen6dof
 from auv_formation_env.dynamics.vehicles import get_vehicle
-from auv_formation_env.kernels import torpedo
+from auv_formation_env.kernels import torpedo_derivative
 from auv_formation_env.task.scenario import get_scenario
 
 pytest.importorskip("numba")
@@ -34,8 +34,8 @@ def random_states(rng, shape, scale):
 
 def reference_and_compiled(params, state, command):
     expected = fossen6dof.derivative(state, command, params)
-    got = torpedo.derivative(np.ascontiguousarray(state), np.ascontiguousarray(command),
-                             *torpedo.pack(params))
+    got = torpedo_derivative.derivative(np.ascontiguousarray(state), np.ascontiguousarray(command),
+                             *torpedo_derivative.pack(params))
     return expected, got
 
 
@@ -70,7 +70,8 @@ def fleets(level, n=3, worlds=2, **extra):
     return Fossen6DofFleet(scenario, worlds), CompiledFossen6DofFleet(scenario, worlds)
 
 
-#: More worlds than two lane groups of 32 (``kernels.torpedo.CHUNK``), the last one partial.
+#: More worlds than two lane groups of 32 (``kernels.torpedo_derivative.CHUNK``), the last one
+#: partial.
 MANY = 70
 
 

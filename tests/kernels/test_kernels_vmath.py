@@ -90,13 +90,14 @@ def test_the_6dof_lane_loops_are_vectorised():
     the AVX-512 development machine: 829, 219 and 109 packed operations; with every loop of the
     derivative kept scalar (an early exit in each), LLVM still packs 256 within one lane, so
     the bounds are half the measured counts."""
-    from auv_formation_env.kernels import torpedo, torpedo_step
+    from auv_formation_env.kernels import torpedo_derivative, torpedo_step
 
-    rows = np.random.default_rng(0).uniform(0.1, 1.0, torpedo_step.STEP_ROWS * torpedo.CHUNK)
-    c = np.ones(len(torpedo.FIELDS))
+    size = torpedo_step.STEP_ROWS * torpedo_derivative.CHUNK
+    rows = np.random.default_rng(0).uniform(0.1, 1.0, size)
+    c = np.ones(len(torpedo_derivative.FIELDS))
     settings, gains = np.ones(6), np.ones(len(torpedo_step.GAINS))
     calls = {
-        "derivative_lanes": (torpedo.derivative_lanes,
+        "derivative_lanes": (torpedo_derivative.derivative_lanes,
                              (rows, 32, c, np.eye(6), np.eye(6), np.zeros(3)), 414),
         "_autopilot": (torpedo_step._autopilot, (rows, 32, c, settings, gains), 109),
         "_outputs_lanes": (torpedo_step._outputs_lanes, (rows, 32), 54),
