@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 from auv_formation_env.registry import Registry
+from auv_formation_env.task.observation import ObservationLayout
 
 from .composed import compose
 from .consensus import LeaderFollower, PaperConsensus, Predictor
@@ -94,9 +95,14 @@ def build_policy(name: str, scenario: Any, slots: int | None = None,
     """A policy by name for ``scenario``: its slots and action scale unless given, told what it
     needs of the scenario, and composed with its action level."""
     factory, options = policy_factory(name)
-    return factory(scenario.neighbour_slots if slots is None else slots,
-                   scenario.max_acceleration if max_acceleration is None else max_acceleration,
-                   scenario=scenario, **options)
+    policy = factory(scenario.neighbour_slots if slots is None else slots,
+                     scenario.max_acceleration if max_acceleration is None else max_acceleration,
+                     scenario=scenario, **options)
+    blocks = tuple(getattr(scenario, "observation_blocks", ()))
+    layout = getattr(policy, "layout", None)
+    if blocks and layout is not None:  # it decodes observations with the appended blocks
+        policy.layout = ObservationLayout(layout.slots, blocks)
+    return policy
 
 
 register_policy("paper-consensus", Baseline(PaperConsensus))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import metrics
+from ..task.observation import fill_blocks
 from ..task.reward import PAIRWISE_LIMIT, StepMetrics
 from ..task.terms import OUTCOME_KERNEL, REWARD_TERMS, TermStep
 from . import compiled_observation
@@ -45,8 +46,13 @@ class CompiledTask(Task):
         self._distance_to_leader = self.row("distance_to_leader")
 
     def observe(self, snapshot) -> np.ndarray:
-        return compiled_observation.build_observation(self.layout, snapshot, self.slots,
-                                                      self.observation_dtype)
+        """The own block and slots in one compiled call, then the appended blocks (their
+        numpy forms: no block has a compiled one)."""
+        observation = compiled_observation.build_observation(self.layout, snapshot, self.slots,
+                                                             self.observation_dtype)
+        if self._blocks:
+            fill_blocks(observation, self.layout, self._blocks, snapshot)
+        return observation
 
     def outcome(self, snapshot, actions: np.ndarray) -> Outcome:
         """:meth:`Task.outcome` in one compiled call, then the terms without a compiled form

@@ -12,7 +12,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..backend import Forms
-from ..task.observation import ObservationLayout, SlotMap, as_float32, build_observation
+from ..task.observation import (
+    ObservationLayout,
+    SlotMap,
+    as_float32,
+    build_observation,
+    fill_blocks,
+)
+from ..task.observation_blocks import OBSERVATION_BLOCKS
 from ..task.reward import StepMetrics, step_metrics
 from ..task.scenario import Scenario
 from ..task.terms import REWARD_TERMS, TermStep
@@ -68,7 +75,8 @@ class Task:
         if self.observation_dtype not in (np.float64, np.float32):
             raise InputError(f"observation_dtype: got {self.observation_dtype}; allowed: "
                              "float64 or float32")
-        self.layout = ObservationLayout(scenario.neighbour_slots)
+        self.layout = ObservationLayout(scenario.neighbour_slots, scenario.observation_blocks)
+        self._blocks = [OBSERVATION_BLOCKS.get(name)(scenario) for name in self.layout.blocks]
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
         #: The reward terms of this task, in the order they are summed, and the block's rows.
         self.terms = REWARD_TERMS.names()
@@ -111,6 +119,8 @@ class Task:
         """Observations ``(worlds, agents, size)`` in ``observation_dtype`` (float32 ones are
         clipped to float32's range: :func:`~auv_formation_env.task.observation.as_float32`)."""
         observation = build_observation(self.layout, snapshot, self.slots)
+        if self._blocks:
+            fill_blocks(observation, self.layout, self._blocks, snapshot)
         return as_float32(observation) if self.observation_dtype == np.float32 else observation
 
     def _term_values(self, step: TermStep, terms) -> list[np.ndarray]:

@@ -84,7 +84,7 @@ def world_bytes(scenario: Scenario) -> int:
     and its per-step arrays (state, observations and the buffers around them, about four float64
     copies of an observation-sized row per agent)."""
     agents = scenario.n_followers + int(scenario.leader == "agent")
-    row = ObservationLayout(scenario.neighbour_slots).size + 64
+    row = ObservationLayout(scenario.neighbour_slots, scenario.observation_blocks).size + 64
     return scenario.channel_bytes + agents * row * 8 * 4
 
 

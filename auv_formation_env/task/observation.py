@@ -37,6 +37,9 @@ slot k (K times, 22 each):
   reference_velocity_at_send   3     f at the send time (the paper's f(t - tau_ij))
 =============================  ====  ===========================================================
 
+A scenario's ``observation_blocks`` (registered parts, :mod:`.observation_blocks`; none by
+default) are appended after the slots, in the order named.
+
 Empty slots (fewer neighbours than K, or nothing received yet) are all zeros with valid = 0:
 nothing in a slot, not even whether its link exists, is known before a message arrives. Slots are
 filled in increasing sender index, the leader (node 0) first.
@@ -113,9 +116,11 @@ def _offsets(spec) -> dict[str, slice]:
 
 @dataclass(frozen=True)
 class ObservationLayout:
-    """Named slices of the observation vector for ``slots`` neighbour slots."""
+    """Named slices of the observation vector for ``slots`` neighbour slots and the registered
+    observation ``blocks`` appended after them (:mod:`.observation_blocks`; none by default)."""
 
     slots: int
+    blocks: tuple[str, ...] = ()
 
     @property
     def own_size(self) -> int:
@@ -126,8 +131,28 @@ class ObservationLayout:
         return sum(size for _, size in SLOT_FIELDS)
 
     @property
-    def size(self) -> int:
+    def base_size(self) -> int:
+        """The own block and the slots: the entries every observation has."""
         return self.own_size + self.slots * self.slot_size
+
+    @property
+    def size(self) -> int:
+        return self.base_size + sum(self.block_sizes)
+
+    @property
+    def block_sizes(self) -> tuple[int, ...]:
+        from .observation_blocks import OBSERVATION_BLOCKS
+
+        return tuple(OBSERVATION_BLOCKS.get(name).size for name in self.blocks)
+
+    @property
+    def extra(self) -> dict[str, slice]:
+        """The appended blocks' slices, by block name."""
+        out, start = {}, self.base_size
+        for name, size in zip(self.blocks, self.block_sizes, strict=True):
+            out[name] = slice(start, start + size)
+            start += size
+        return out
 
     @property
     def own(self) -> dict[str, slice]:
@@ -149,11 +174,14 @@ class ObservationLayout:
         lose their last axis."""
         obs = np.asarray(observation)
         if obs.shape[-1] != self.size:
+            blocks = f", blocks {', '.join(self.blocks)}" if self.blocks else ""
             raise InputError(f"observation: got length {obs.shape[-1]}; allowed: {self.size} "
-                             f"(K = {self.slots})")
+                             f"(K = {self.slots}{blocks}; a scenario's observation_blocks "
+                             "must be in the layout that decodes it)")
         fields = {name: obs[..., sl] if sl.stop - sl.start > 1 else obs[..., sl.start]
-                  for name, sl in self.own.items()}
-        slots = obs[..., self.own_size:].reshape(*obs.shape[:-1], self.slots, self.slot_size)
+                  for name, sl in {**self.own, **self.extra}.items()}
+        slots = obs[..., self.own_size:self.base_size].reshape(*obs.shape[:-1], self.slots,
+                                                                 self.slot_size)
         for name, sl in self.slot.items():
             value = slots[..., sl]
             fields[name] = value[..., 0] if sl.stop - sl.start == 1 else value
@@ -222,9 +250,18 @@ def build_observation(layout: ObservationLayout, snapshot, slots: SlotMap) -> np
     # Every slot field in one block, in the layout's order, masked once: fewer passes over
     # (worlds, agents, K) than one masked write per field.
     block = np.concatenate([fields[name] for name, _ in SLOT_FIELDS], axis=-1)
-    slots_out = out[..., layout.own_size:].reshape(worlds, agents, k, layout.slot_size)
-    slots_out[...] = np.where(mask, block, 0.0)  # a slot is all zeros until a message arrives
+    # A slot is all zeros until a message arrives.
+    out[..., layout.own_size:layout.base_size] = np.where(mask, block, 0.0).reshape(
+        worlds, agents, k * layout.slot_size)
     return out
+
+
+def fill_blocks(out: np.ndarray, layout: ObservationLayout, blocks, snapshot) -> None:
+    """Write the appended observation ``blocks`` (built parts, in ``layout.blocks`` order) into
+    ``out``, clipped to float32's range where ``out`` is float32."""
+    for block, where in zip(blocks, layout.extra.values(), strict=True):
+        values = block(snapshot)
+        out[..., where] = as_float32(values) if out.dtype == np.float32 else values
 
 
 @dataclass

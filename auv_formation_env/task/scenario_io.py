@@ -143,6 +143,8 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     data["vehicle"] = dataclasses.asdict(scenario.vehicle)
     for key in _REGISTERED:
         data[key] = section_dict(getattr(scenario, key))
+    if not data["observation_blocks"]:
+        del data["observation_blocks"]  # none: the scenario's data as it always was
     if not data["rewards"]["extra"]:
         del data["rewards"]["extra"]  # no registered extra terms: the table as it always was
     else:

@@ -86,6 +86,9 @@ class Scenario:
     model's state is guarded against values beyond physical bounds (``dynamics.integrate``)."""
     neighbour_slots: int = 4
     """K, the neighbour slots in each observation; >= the largest in-degree."""
+    observation_blocks: tuple[str, ...] = ()
+    """Registered observation blocks appended after the slots (``task.observation_blocks``),
+    in this order; none by default."""
     collision_distance: float = 0.5
     """Separation (m) below which two vehicles collide."""
     near_miss_distance: float = 1.5
@@ -168,6 +171,7 @@ class Scenario:
                              f"1..{self.n_followers} (a follower hears at most the "
                              f"n_followers = {self.n_followers} other nodes)")
         object.__setattr__(self, "neighbour_slots", int(k))
+        object.__setattr__(self, "observation_blocks", _check_blocks(self.observation_blocks))
         self.vehicle.check(self.n_followers, self.dt / self.substeps)
         choice("scenario", "phase", self.phase, ("none", "tdma"))
         choice("scenario", "initial_layout", self.initial_layout, ("uniform", "around_slots"))
@@ -348,3 +352,21 @@ def _check_channel_memory(scenario: Scenario) -> None:
         f"{scenario.max_delay:g} s the channel keeps {ticks} ticks of {scenario.dt:g} s, "
         f"{gib:.1f} GiB per world; allowed: at most {limit} (a duration or a delay "
         f"bound under {most_ticks * scenario.dt:g} s here)")
+
+
+def _check_blocks(blocks) -> tuple[str, ...]:
+    """``observation_blocks`` as a tuple of registered, distinct block names."""
+    from .observation_blocks import OBSERVATION_BLOCKS
+
+    names = (blocks,) if isinstance(blocks, str) else blocks
+    allowed = ", ".join(OBSERVATION_BLOCKS.names())
+    if not isinstance(names, (tuple, list)) or not all(isinstance(b, str) for b in names):
+        raise InputError(f"scenario.observation_blocks: got {blocks!r}; allowed: a list of "
+                         f"registered block names ({allowed})")
+    for name in names:
+        if name not in OBSERVATION_BLOCKS:
+            raise InputError(f"scenario.observation_blocks: got {name!r}; allowed: {allowed}")
+    if len(set(names)) != len(names):
+        raise InputError(f"scenario.observation_blocks: got {list(names)!r}; allowed: each "
+                         "block once")
+    return tuple(names)

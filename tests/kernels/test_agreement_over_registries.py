@@ -2,8 +2,8 @@
 every entry of every registry the per-step path reads, read when the tests are collected.
 
 A part added as the extension guide says (a delay or loss model, a vehicle model and its action
-levels, a graph kind, a link process, a formation shape, a reference path, a reward term, a
-preset) is run here on both backends without anyone editing this file, whether it is registered
+levels, a graph kind, a link process, a formation shape, a reference path, a reward term, an
+observation block, a preset) is run here on both backends without anyone editing this file, whether it is registered
 by a module of the package or by a file of ``examples/extending/`` (each loaded for its own
 cases only, its registrations undone after): each entry becomes a short episode of three seeded
 worlds with random actions, one world restarting halfway.
@@ -33,6 +33,7 @@ from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.dynamics.models import MODELS
 from auv_formation_env.registry import Registry
 from auv_formation_env.task.formation import SHAPES
+from auv_formation_env.task.observation_blocks import OBSERVATION_BLOCKS
 from auv_formation_env.task.presets import PRESETS
 from auv_formation_env.task.reference import KINDS as PATHS
 from auv_formation_env.task.scenario import get_scenario
@@ -44,7 +45,8 @@ import auv_formation_env
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples" / "extending").glob("*.py"))
 #: The registries the per-step path reads.
-PER_STEP = (DELAYS, LOSSES, GRAPHS, SWITCHING, SHAPES, PATHS, REWARD_TERMS, FLEETS, MODELS)
+PER_STEP = (DELAYS, LOSSES, GRAPHS, SWITCHING, SHAPES, PATHS, REWARD_TERMS, OBSERVATION_BLOCKS,
+            FLEETS, MODELS)
 #: Layers that register no part (and import the optional extras).
 _NO_PARTS = ("auv_formation_env.app", "auv_formation_env.visual", "auv_formation_env.learning",
              "auv_formation_env.torchrl", "auv_formation_env.__main__")
@@ -111,6 +113,8 @@ def cases():
         out.append(("path", name, {"reference": section(PATHS, name)}))
     for name in REWARD_TERMS:
         out.append(("term", name, term_weights(name)))
+    for name in OBSERVATION_BLOCKS:
+        out.append(("block", name, {"observation_blocks": [name]}))
     for name in FLEETS:
         for level in MODELS.get(name).action_levels:
             extra = {"initial_speed": 1.5} if name == "fossen6dof" else {}
