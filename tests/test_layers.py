@@ -98,3 +98,14 @@ def test_dynamics_and_comms_do_not_import_each_other(path):
         if other is not None:
             bad = sorted(n for n in imports(path) if layer(n) == other)
             assert not bad, f"{path} ({own}) imports {other}: {bad}"
+
+
+#: Most lines a module may have: a longer one holds more than one job.
+MAX_LINES = 400
+
+
+@pytest.mark.parametrize("top", ["auv_formation_env", "baselines", "train"])
+def test_every_module_is_under_the_line_bound(top):
+    long = {p.as_posix(): n for p in modules(top)
+            if (n := len((ROOT / p).read_text().splitlines())) >= MAX_LINES}
+    assert not long, f"modules of {MAX_LINES} lines or more: {long}"
