@@ -12,8 +12,8 @@ TorchRL's multi-agent layout (the VMAS and PettingZoo wrappers' layout):
 - ``done``/``terminated``/``truncated`` per world ``(worlds, 1)`` and per agent
   ``("agents", ...)`` ``(worlds, agents, 1)`` (a world's team ends together);
 - ``("agents", "info", name)`` ``(worlds, agents)``: every weighted reward term
-  (``reward_<term>``, :data:`~auv_formation_env.task.reward.TERMS`), the step metrics
-  (``formation_error``, ``min_separation``, ...) as float32 and ``collision`` (bool);
+  (``reward_<term>``, the task's registered terms), the step metrics (``formation_error``,
+  ``min_separation``, ...) as float32 and ``collision`` (bool);
 - ``("info", "ended_by")`` ``(worlds,)`` int64, an index into
   :data:`~auv_formation_env.environment.ENDINGS` (0 while running), ``("info", "end_time")``
   (s, -1 while running) and ``("info", "steps")``, the control steps of the world's episode;
