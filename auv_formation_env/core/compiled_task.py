@@ -33,7 +33,9 @@ class CompiledTask(Task):
             REWARD_TERMS.resolve(name, backend)  # says once that it runs its numpy form
         self._kernel_terms = len(kernel)
         self._rest = self._terms[len(kernel):]
-        self._active = any(term.weight != 0.0 for _, term in self._rest)
+        # Skipped only when every such term is stateful of weight 0 (v1's: rows of zeros, as the
+        # reference's); a stateless one runs whatever its weight (-0.0 * x is the reference's).
+        self._active = any(term.weight != 0.0 or not term.stateful for _, term in self._rest)
         self._weights = np.array([s.rewards.weight(t) for t in kernel], dtype=float)
         settings = {"collision_distance": s.collision_distance,
                     "near_miss_distance": s.near_miss_distance,
