@@ -72,8 +72,8 @@ class CompiledChannel(Channel):
         self.last_delays = np.empty((self.worlds, self.capacity))  # new each tick, as the
         kernel.step(self._all if rows is None else rows, payload, receivers,  # reference's
                     senders, weights, distance, self.phase, self.config.period_ticks,
-                    self.config.dt, self.max_tick, state, models, self.last_delays, any_span,
-                    any_loss)
+                    self.config.dt, self.max_tick, self.last_delays, any_span, any_loss,
+                    *state, *models)
         return self.view()
 
     def _pack(self) -> tuple:

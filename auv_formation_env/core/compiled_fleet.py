@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..backend import threads
-from ..dynamics import double_integrator, fossen6dof, kinematic
+from ..dynamics import delayed_nonlinear, double_integrator, fossen6dof, kinematic
 from ..dynamics.integrate import POSITION_BOUND, SPEED_BOUND, check_finite
+from ..kernels.action_check import clip_finite
 from ..task.actions import LEAD_TIME, VELOCITY_TIME_CONSTANT
 from ..task.observation import ATTITUDE, POSITION_VELOCITY
 from .fleet import (
@@ -22,17 +23,14 @@ from .fleet import (
     KinematicFleet,
     raise_not_finite,
 )
+from .fleet import check_actions as reference_check_actions
 
 
 def check_actions(actions: np.ndarray, agent_names: list[str] | None = None) -> np.ndarray:
     """:func:`~.fleet.check_actions` in one compiled pass over ``(worlds, agents, 3)``
     actions (other shapes take the reference's path)."""
     if np.ndim(actions) != 3:
-        from .fleet import check_actions as reference
-
-        return reference(actions, agent_names)
-    from ..kernels.action_check import clip_finite
-
+        return reference_check_actions(actions, agent_names)
     actions = np.ascontiguousarray(actions, dtype=float)
     clipped = np.empty_like(actions)
     bad = clip_finite(actions, clipped)
@@ -196,5 +194,5 @@ class CompiledDelayedNonlinearFleet(_CompiledPointFleet, DelayedNonlinearFleet):
     def __init__(self, scenario, batch):
         DelayedNonlinearFleet.__init__(self, scenario, batch)
         self._bounds = np.full(self.state_dim, SPEED_BOUND)  # as delayed_nonlinear.step's
-        self._bounds[POSITION_VELOCITY.slice("position")] = POSITION_BOUND  # p, v lead
+        self._bounds[delayed_nonlinear.STATE_HEAD.slice("position")] = POSITION_BOUND
         self._setup()

@@ -55,7 +55,7 @@ class CompiledPhysics(Physics):
         args = (self.leader_start, self.offsets_leader_frame, agent_pv, attitude,
                 self.lead_agent, self.ticks, self.scenario.dt, links.receivers, links.senders,
                 links.table, links.starts, links.seg_graph, links.comm_range, scheduled,
-                need_distance, range_limited, out)
+                need_distance, range_limited, *out)
         if not advance(reference.values, reference.trig, *args):
             reference.extend(self.ticks)
             advance(reference.values, reference.trig, *args)

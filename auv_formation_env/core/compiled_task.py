@@ -12,6 +12,7 @@ from ..kernels import metrics
 from ..task.observation import fill_blocks
 from ..task.reward import PAIRWISE_LIMIT, StepMetrics
 from ..task.terms import OUTCOME_KERNEL, REWARD_TERMS, TermStep
+from ..validation import InputError
 from . import compiled_observation
 from .task import METRIC_ROWS, Outcome, Task
 
@@ -27,8 +28,9 @@ class CompiledTask(Task):
         s = scenario
         kernel = tuple(t for t in self.terms if REWARD_TERMS.forms(t).compiled == OUTCOME_KERNEL)
         if self.terms[:len(kernel)] != metrics.TERMS:
-            raise RuntimeError(f"reward terms: the compiled outcome computes {metrics.TERMS} "
-                               f"in its first rows, but the registry leads with {kernel}")
+            raise InputError(f"reward terms: got {self.terms}; allowed: the compiled outcome's "
+                             f"terms {metrics.TERMS} first, in that order (a built-in term "
+                             "cannot be replaced: register a term of another name)")
         for name in self.terms[len(kernel):]:
             REWARD_TERMS.resolve(name, backend)  # says once that it runs its numpy form
         self._kernel_terms = len(kernel)

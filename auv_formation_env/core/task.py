@@ -76,7 +76,8 @@ class Task:
             raise InputError(f"observation_dtype: got {self.observation_dtype}; allowed: "
                              "float64 or float32")
         self.layout = ObservationLayout(scenario.neighbour_slots, scenario.observation_blocks)
-        self._blocks = [OBSERVATION_BLOCKS.get(name)(scenario) for name in self.layout.blocks]
+        self._blocks = [OBSERVATION_BLOCKS.resolve(name, backend)(scenario)
+                        for name in self.layout.blocks]
         self.slots = SlotMap.empty(worlds, len(agent_nodes), scenario.neighbour_slots)
         #: The reward terms of this task, in the order they are summed, and the block's rows.
         self.terms = REWARD_TERMS.names()
@@ -86,6 +87,11 @@ class Task:
         self.info_rows = np.array([*range(len(self.terms)), self.row("formation_error"),
                                    self.row("min_separation")])
         weights = scenario.rewards
+        unknown = sorted(set(dict(weights.extra)) - set(self.terms))
+        if unknown:  # a scenario made where a term was registered, run where it is not
+            raise InputError(f"rewards.extra: got {', '.join(map(repr, unknown))}; allowed: "
+                             f"registered terms ({', '.join(self.terms)}); import the module "
+                             "that registers it in this process")
         #: ``(row, term)`` of each term, built with its weight.
         self._terms = [(k, REWARD_TERMS.get(name)(weights.weight(name)))
                        for k, name in enumerate(self.terms)]

@@ -47,15 +47,14 @@ class StepResult:
     #: ``(rows, batch, agents)``: the reward terms, metrics and total reward as rows
     #: (:attr:`rows`), so that per-agent numbers leave in one conversion.
     block: np.ndarray
-    #: The block's row names (:attr:`~.task.Task.block_rows`; the terms come first).
-    rows: tuple[str, ...]
-    #: How many of the leading rows are reward terms.
-    n_terms: int
+    #: The task's reward terms, in the block's first rows (:attr:`~.task.Task.terms`).
+    term_names: tuple[str, ...]
 
     @property
     def terms(self) -> dict[str, np.ndarray]:
         """Each weighted reward term ``(batch, agents)`` by name (they sum to the reward)."""
-        return dict(zip(self.rows[:self.n_terms], self.block[:self.n_terms], strict=True))
+        names = self.term_names
+        return dict(zip(names, self.block[:len(names)], strict=True))
 
 
 #: Most memory the worlds of one batch may hold together (bytes, estimated by
@@ -238,7 +237,7 @@ class BatchedWorld:
         return StepResult(self._observation, outcome.reward, outcome.terminated,
                           outcome.truncated, block[self._formation_error],
                           block[self._min_separation], outcome.collision, outcome.ended_by,
-                          block, task.block_rows, len(task.terms))
+                          block, task.terms)
 
     # -- what users read -----------------------------------------------------------------------
 

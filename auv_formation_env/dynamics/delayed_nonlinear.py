@@ -37,12 +37,22 @@ import numpy as np
 
 from ..validation import InputError
 from .integrate import POSITION_BOUND, SPEED_BOUND, check_finite
+from .layout import Layout
 
 #: Longest state delay, in integration steps: the state holds the velocity history of each of
 #: them (3 float64 per step and vehicle, 240 MB per vehicle at the bound).
 MAX_HISTORY = 10_000_000
 #: Speed that scales the tanh nonlinearity (m/s); a choice, the paper gives no f_i.
 SPEED_SCALE = 1.0
+#: The state's leading entries (NED): position and velocity; the stored velocity history
+#: follows, three entries per step back, from :data:`HISTORY_START` on.
+STATE_HEAD = Layout(
+    fields=("x", "y", "z", "vx", "vy", "vz"),
+    groups={"position": ("x", "y", "z"), "velocity": ("vx", "vy", "vz")},
+    units={"x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"},
+)
+_POSITION, _VELOCITY = STATE_HEAD.slice("position"), STATE_HEAD.slice("velocity")
+HISTORY_START = STATE_HEAD.size
 #: Quadratic-interpolation weights of v at the midpoint between history entries L and L - 1,
 #: from the entries L + 1, L and L - 1 (Lagrange through nodes at -1, 0, +1, evaluated at 1/2).
 _MIDPOINT_WEIGHTS = (-0.125, 0.75, 0.375)
@@ -143,8 +153,8 @@ def step(state: np.ndarray, command: np.ndarray, params: DelayedNonlinearParams,
     lead = state.shape[:-1]
     x = state
     for _ in range(int(substeps)):
-        p, v = x[..., 0:3], x[..., 3:6]
-        past = x[..., 6:].reshape(*lead, params.history_length, 3)
+        p, v = x[..., _POSITION], x[..., _VELOCITY]
+        past = x[..., HISTORY_START:].reshape(*lead, params.history_length, 3)
         history = np.concatenate((v[..., None, :], past), axis=-2)
         now, mid, end = _delayed(history, params.lag)
         k1v = acceleration(v, now, command, params)
@@ -158,6 +168,6 @@ def step(state: np.ndarray, command: np.ndarray, params: DelayedNonlinearParams,
         v_new = v + (h / 6.0) * (k1v + 2.0 * (k2v + k3v) + k4v)
         x = np.concatenate((p_new, v_new, history[..., :-1, :].reshape(*lead, -1)), axis=-1)
     bound = np.full(x.shape[-1], SPEED_BOUND)
-    bound[0:3] = POSITION_BOUND
+    bound[_POSITION] = POSITION_BOUND
     check_finite(x, "state", bound)
     return x

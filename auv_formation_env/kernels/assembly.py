@@ -55,7 +55,24 @@ class Assembly(NamedTuple):
 @njit(cache=True, error_model="numpy")
 def advance(table, trig, leader_start, offsets, agent_pv, agent_attitude, lead_agent, ticks, dt,
             receivers, senders, weight_table, starts, seg_graph, comm_range, scheduled,
-            need_distance, range_limited, out):
+            need_distance, range_limited, time, ticks_out, reference_position,
+            reference_velocity, reference_acceleration, node_offset, node_pv, attitude, payload,
+            distance, weights):
+    """The entry of :func:`assemble`: the :class:`Assembly` fields as positional arguments
+    (callers pass ``*out``), because numba's dispatcher types a NamedTuple argument about
+    1.4 us slower per call than its fields (measured); inside compiled code it costs nothing."""
+    return assemble(table, trig, leader_start, offsets, agent_pv, agent_attitude, lead_agent,
+                    ticks, dt, receivers, senders, weight_table, starts, seg_graph, comm_range,
+                    scheduled, need_distance, range_limited,
+                    Assembly(time, ticks_out, reference_position, reference_velocity,
+                             reference_acceleration, node_offset, node_pv, attitude, payload,
+                             distance, weights))
+
+
+@njit(cache=True, error_model="numpy")
+def assemble(table, trig, leader_start, offsets, agent_pv, agent_attitude, lead_agent, ticks,
+             dt, receivers, senders, weight_table, starts, seg_graph, comm_range, scheduled,
+             need_distance, range_limited, out):
     """Fill the outputs ``(worlds, ...)`` from the reference ``table`` rows (displacement,
     velocity, acceleration, heading; ``trig``: cos and sin of the heading) at each world's tick
     and the agents' position-velocity and attitude, into ``out`` (an :class:`Assembly`).
@@ -133,4 +150,4 @@ def _compiled_digest():
     return LAYOUT_DIGEST
 
 
-guard(_compiled_digest, LAYOUT_DIGEST, advance)
+guard(_compiled_digest, LAYOUT_DIGEST, advance, assemble)

@@ -78,6 +78,24 @@ def uniform(key, stream, tick, link):
 
 @njit(cache=True, error_model="numpy")
 def step(rows, payload, receivers, senders, weights, distance, phase, period_ticks, dt,
+         max_tick, last_delays, any_span, any_loss, ticks, history, weight_history, pending,
+         held_tick, held_weight, content, own, link_uniform, loss_state, sent, dropped, fixed,
+         span, per_link, inv_speed, comm_range, p_gb, p_bg, loss_good, loss_bad, delay_keys,
+         loss_keys):
+    """The entry of :func:`tick`: the :class:`ChannelState` fields, then the
+    :class:`ChannelModels` fields, as positional arguments (callers pass ``*state, *models``).
+    They are not passed as the named tuples because numba's dispatcher types a NamedTuple
+    argument 1.4 us slower per call than its fields (12 arrays: 2.77 against 1.41 us,
+    measured); inside compiled code the tuples cost nothing."""
+    tick(rows, payload, receivers, senders, weights, distance, phase, period_ticks, dt,
+         max_tick, ChannelState(ticks, history, weight_history, pending, held_tick, held_weight,
+                                content, own, link_uniform, loss_state, sent, dropped),
+         ChannelModels(fixed, span, per_link, inv_speed, comm_range, p_gb, p_bg, loss_good,
+                       loss_bad, delay_keys, loss_keys), last_delays, any_span, any_loss)
+
+
+@njit(cache=True, error_model="numpy")
+def tick(rows, payload, receivers, senders, weights, distance, phase, period_ticks, dt,
          max_tick, state, models, last_delays, any_span, any_loss):
     """Advance the worlds where ``rows`` is True by one tick, in place (the reference's order:
     record, send with drawn delays and drops, deliver what is due); ``state`` a

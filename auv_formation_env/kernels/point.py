@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics import double_integrator, kinematic
-from ..dynamics.delayed_nonlinear import SPEED_SCALE
+from ..dynamics.delayed_nonlinear import HISTORY_START, SPEED_SCALE, STATE_HEAD
 from ..task.observation import ATTITUDE, POSITION_VELOCITY
 from .layouts import digest, guard
 
@@ -42,6 +42,7 @@ SETTINGS = ("max_acceleration", "max_speed", "max_yaw_rate", "max_heave_rate",
 K_X, K_Y, K_PSI, K_V, K_R, K_Z, K_VZ = (kinematic.STATE.index(f) for f in (
     "x", "y", "psi", "v", "r", "z", "vz"))
 DI_VELOCITY = double_integrator.STATE.slice("velocity").start
+DN_POSITION, DN_VELOCITY = (STATE_HEAD.slice(g).start for g in ("position", "velocity"))
 PV_X, PV_Y, PV_Z, PV_VN, PV_VE, PV_VD = range(POSITION_VELOCITY.size)
 A_COS, A_SIN, A_SURGE, A_YAW_RATE = (ATTITUDE.index(f) for f in (
     "cos_heading", "sin_heading", "surge", "yaw_rate"))
@@ -126,12 +127,12 @@ def _delayed_rk4(x, u, p, h, substeps, out, work):
     velocity read from the history (midpoint by quadratic interpolation), history shifted."""
     n = x.shape[0]
     lag = int(p[LAG])
-    hist = work[0, : n - 3]  # v(t), then the stored history: entry L is v(t - L h)
+    hist = work[0, : n - DN_VELOCITY]  # v(t), then the stored history: entry L is v(t - L h)
     for i in range(n):
         out[i] = x[i]
     for _ in range(substeps):
-        for i in range(n - 3):
-            hist[i] = out[3 + i]
+        for i in range(n - DN_VELOCITY):  # the velocity and the history are contiguous
+            hist[i] = out[DN_VELOCITY + i]
         for i in range(3):
             v = hist[i]
             at, newer, older = hist[3 * lag + i], hist[3 * (lag - 1) + i], hist[3 * (lag + 1) + i]
@@ -143,10 +144,10 @@ def _delayed_rk4(x, u, p, h, substeps, out, work):
             k3 = _acceleration(v3, mid, u, p, i)
             v4 = v + h * k3
             k4 = _acceleration(v4, newer, u, p, i)
-            out[i] = out[i] + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-            out[3 + i] = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        for i in range(n - 6):
-            out[6 + i] = hist[i]
+            out[DN_POSITION + i] = out[DN_POSITION + i] + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+            out[DN_VELOCITY + i] = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        for i in range(n - HISTORY_START):  # the history shifts one step back
+            out[HISTORY_START + i] = hist[i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -224,6 +225,7 @@ def outputs_all(model, state, params, pv, attitude):
 
 #: The constants the kernels above were compiled with (:func:`.layouts.guard`).
 LAYOUT_DIGEST = digest(MODELS, KINEMATIC_FIELDS, DELAYED_FIELDS, SETTINGS, SPEED_SCALE,
+                       STATE_HEAD.fields, HISTORY_START,
                        kinematic.STATE.fields, double_integrator.STATE.fields,
                        POSITION_VELOCITY.fields, ATTITUDE.fields)
 

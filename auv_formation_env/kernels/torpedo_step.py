@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..dynamics.autopilot import INTEGRATORS, SETPOINT
+from ..task.observation import ATTITUDE, POSITION_VELOCITY
 from . import torpedo_derivative, vmath
 from .layouts import digest, guard, source_digest
 from .torpedo_derivative import (
@@ -62,8 +64,18 @@ from .torpedo_derivative import (
 #: Rows of the lane scratch beyond the derivative's (:data:`~.torpedo.ROWS`): the action, the
 #: integrators before and after, the set-points, and the outputs (position-velocity, attitude).
 ACT = ROWS
-INT, NEW_INT, SET, PV, ATT = ACT + 3, ACT + 6, ACT + 9, ACT + 12, ACT + 18
-STEP_ROWS = ACT + 24
+#: Sizes of those rows' blocks: an action and each of the autopilot's integrator and set-point
+#: vectors hold 3 entries (``autopilot.INTEGRATORS``, ``SETPOINT``), the outputs the layouts'.
+N_ACTION, N_INTEGRATORS, N_SETPOINT = 3, INTEGRATORS.size, SETPOINT.size
+N_PV, N_ATTITUDE = POSITION_VELOCITY.size, ATTITUDE.size
+INT = ACT + N_ACTION
+NEW_INT = INT + N_INTEGRATORS
+SET = NEW_INT + N_INTEGRATORS
+PV = SET + N_SETPOINT
+ATT = PV + N_PV
+STEP_ROWS = ATT + N_ATTITUDE
+# _outputs_lanes writes the six and six entries one statement each (so that it vectorises).
+assert (N_PV, N_ATTITUDE) == (6, 6), "update _outputs_lanes to the new output layouts"
 TWO_PI = 2 * np.pi
 
 #: Action levels, as integers for the kernel.
@@ -274,10 +286,11 @@ def _lanes(a, b0, m, state, actions, level, c, mrb, minv, cur, gains, settings, 
                 ok = False
         if not ok:
             bad += 1
-        for i in range(3):
+        for i in range(N_INTEGRATORS):
             out[N_STATE + i] = s[at(NEW_INT + i, k)]
-        for i in range(6):
+        for i in range(N_PV):
             pv[b0 + k, a, i] = s[at(PV + i, k)]
+        for i in range(N_ATTITUDE):
             attitude[b0 + k, a, i] = s[at(ATT + i, k)]
     return bad
 
@@ -335,6 +348,8 @@ def _outputs_lanes(s, m):
             s[at(X + S_QX, k)],
             s[at(X + S_QY, k)], s[at(X + S_QZ, k)], s[at(X + S_U, k)], s[at(X + S_V, k)],
             s[at(X + S_W, k)], s[at(X + S_Q, k)], s[at(X + S_R, k)])
+        # The values: the position-velocity, then the attitude, each written by a constant index
+        # (a loop over a tuple's entries would not vectorise over the lanes).
         s[at(PV, k)], s[at(PV + 1, k)], s[at(PV + 2, k)] = values[0], values[1], values[2]
         s[at(PV + 3, k)], s[at(PV + 4, k)], s[at(PV + 5, k)] = values[3], values[4], values[5]
         s[at(ATT, k)], s[at(ATT + 1, k)], s[at(ATT + 2, k)] = values[6], values[7], values[8]
@@ -349,14 +364,16 @@ def outputs_all(state, pv, attitude):
             x = state[b, a]
             values = _output_values(x[S_X], x[S_Y], x[S_Z], x[S_QW], x[S_QX], x[S_QY], x[S_QZ],
                                     x[S_U], x[S_V], x[S_W], x[S_Q], x[S_R])
-            for i in range(6):
+            for i in range(N_PV):
                 pv[b, a, i] = values[i]
-                attitude[b, a, i] = values[6 + i]
+            for i in range(N_ATTITUDE):
+                attitude[b, a, i] = values[N_PV + i]
 
 
 #: The constants the kernels above were compiled with, and the source of the kernels they
 #: inline (:func:`.layouts.guard`; numba's cache checks this file alone).
-LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, torpedo_derivative.LAYOUT_DIGEST,
+LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, N_INTEGRATORS, N_SETPOINT, N_PV, N_ATTITUDE,
+                       torpedo_derivative.LAYOUT_DIGEST,
                        source_digest(torpedo_derivative, vmath))
 
 

@@ -106,6 +106,10 @@ _POSITION, _VELOCITY = PAYLOAD.slice("position"), PAYLOAD.slice("velocity")
 _REFERENCE_VELOCITY = PAYLOAD.slice("reference_velocity")
 
 
+_OWN_SIZE = sum(size for _, size in OWN_FIELDS)
+_SLOT_SIZE = sum(size for _, size in SLOT_FIELDS)
+
+
 def _offsets(spec) -> dict[str, slice]:
     out, start = {}, 0
     for name, size in spec:
@@ -122,28 +126,35 @@ class ObservationLayout:
     slots: int
     blocks: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        """The sizes, once (the per-step path reads them): the blocks' from their registry."""
+        from .observation_blocks import OBSERVATION_BLOCKS
+
+        object.__setattr__(self, "blocks", tuple(self.blocks))
+        sizes = tuple(OBSERVATION_BLOCKS.get(name).size for name in self.blocks)
+        base = _OWN_SIZE + self.slots * _SLOT_SIZE
+        object.__setattr__(self, "_sizes", (base, sizes, base + sum(sizes)))
+
     @property
     def own_size(self) -> int:
-        return sum(size for _, size in OWN_FIELDS)
+        return _OWN_SIZE
 
     @property
     def slot_size(self) -> int:
-        return sum(size for _, size in SLOT_FIELDS)
+        return _SLOT_SIZE
 
     @property
     def base_size(self) -> int:
         """The own block and the slots: the entries every observation has."""
-        return self.own_size + self.slots * self.slot_size
+        return self._sizes[0]
 
     @property
     def size(self) -> int:
-        return self.base_size + sum(self.block_sizes)
+        return self._sizes[2]
 
     @property
     def block_sizes(self) -> tuple[int, ...]:
-        from .observation_blocks import OBSERVATION_BLOCKS
-
-        return tuple(OBSERVATION_BLOCKS.get(name).size for name in self.blocks)
+        return self._sizes[1]
 
     @property
     def extra(self) -> dict[str, slice]:

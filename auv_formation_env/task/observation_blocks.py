@@ -7,8 +7,8 @@ A block reads the true state of the step (the physics' snapshot) and the episode
 must give only what a real vehicle could know of itself (its own state, the time): the
 neighbours' information reaches an agent through the channel's slots alone. Its values are
 ``(worlds, agents, size)``; they enter the float32 observations clipped to float32's range, as
-every other entry. A block without a compiled form (all of them so far) runs its numpy form on
-both backends, after the compiled own block and slots.
+every other entry. A block has no compiled form: on the numba backend its numpy form runs after
+the compiled own block and slots (and says so once, ``auv_formation_env.backend.fallbacks()``).
 """
 
 from __future__ import annotations
@@ -39,9 +39,9 @@ class ObservationBlock:
 OBSERVATION_BLOCKS: Registry[type] = Registry("observation block", ObservationBlock)
 
 
-def register_block(cls: type, compiled: str | None = None) -> type:
+def register_block(cls: type) -> type:
     """Register an observation block class under its ``name`` (usable as a class decorator)."""
-    return OBSERVATION_BLOCKS.register(cls.name, cls, compiled=compiled)
+    return OBSERVATION_BLOCKS.register(cls.name, cls)
 
 
 @register_block

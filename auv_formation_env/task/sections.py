@@ -178,11 +178,17 @@ class RewardWeights:
                 raise InputError(f"rewards.extra: got term {name!r}; allowed: a registered term "
                                  f"without its own field ({', '.join(others) or 'none yet'})")
             nonneg("rewards.extra", name, value)
-        return tuple(sorted((str(n), float(v)) for n, v in extra))
+        names = [n for n, _ in extra]
+        if len(set(names)) != len(names):
+            raise InputError(f"rewards.extra: got {names}; allowed: each term once")
+        # A term of weight 0 is no term: dropped, so that the scenario equals the one without.
+        return tuple(sorted((str(n), float(v)) for n, v in extra if v != 0.0))
 
 
-#: The weights that are fields of :class:`RewardWeights` (the built-in terms' and the discount).
-_WEIGHT_FIELDS = frozenset(f.name for f in fields(RewardWeights)) - {"extra"}
+#: The terms whose weights are fields of :class:`RewardWeights` (the built-in ones), and the
+#: fields that are not term weights.
+_NOT_TERMS = frozenset({"extra", "progress_discount"})
+_WEIGHT_FIELDS = frozenset(f.name for f in fields(RewardWeights)) - _NOT_TERMS
 
 
 @dataclass(frozen=True)

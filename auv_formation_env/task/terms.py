@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..registry import Registry
+from ..validation import InputError
 
 #: The compiled form of the terms the compiled outcome computes in its own rows.
 OUTCOME_KERNEL = "auv_formation_env.kernels.metrics:outcome"
@@ -73,9 +74,13 @@ REWARD_TERMS: Registry[type] = Registry("reward term", RewardTerm)
 
 
 def register_term(cls: type, compiled: str | None = None) -> type:
-    """Register a reward term class under its ``name`` (usable as a class decorator);
-    ``compiled`` is its compiled form (:data:`OUTCOME_KERNEL` for the built-in stateless
-    ones), None: its numpy form runs on both backends."""
+    """Register a reward term class under its ``name`` (usable as a class decorator).
+    ``compiled``: :data:`OUTCOME_KERNEL` for the built-in stateless terms, which are rows of the
+    compiled outcome, else None (the numpy form runs on both backends, and says so once on the
+    numba backend); the compiled outcome has no other rows, so nothing else is accepted."""
+    if compiled not in (None, OUTCOME_KERNEL):
+        raise InputError(f"register_term: got compiled={compiled!r}; allowed: None (a term's "
+                         "numpy form runs on both backends)")
     return REWARD_TERMS.register(cls.name, cls, compiled=compiled)
 
 

@@ -3,10 +3,12 @@ every entry of every registry the per-step path reads, read when the tests are c
 
 A part added as the extension guide says (a delay or loss model, a vehicle model and its action
 levels, a graph kind, a link process, a formation shape, a reference path, a reward term, an
-observation block, a preset) is run here on both backends without anyone editing this file, whether it is registered
-by a module of the package or by a file of ``examples/extending/`` (each loaded for its own
-cases only, its registrations undone after): each entry becomes a short episode of three seeded
-worlds with random actions, one world restarting halfway.
+observation block, a preset) is run here on both backends without anyone editing this file,
+whether it is registered by a module of the package or by a file of ``examples/extending/``
+(each loaded for its own cases only, its registrations undone after): each entry becomes a
+short episode of three seeded worlds with random actions, one world restarting halfway, and
+every output is compared (observations, every block row, terminations, truncations, collision
+flags, endings).
 Results agree bit for bit, except where the part's compiled form declares a tolerance
 (``agreement``: the 6-DoF and Eq. 29 fleets, whose steps call transcendental functions numba and
 numpy round differently in the last bit). An entry that cannot run from its defaults declares
@@ -29,6 +31,7 @@ from auv_formation_env.comms.delay import DELAYS, LOSSES
 from auv_formation_env.comms.generators import KINDS as GRAPHS
 from auv_formation_env.comms.switching import SWITCHING
 from auv_formation_env.core.fleet import FLEETS
+from auv_formation_env.core.task import ENDINGS
 from auv_formation_env.core.world import BatchedWorld
 from auv_formation_env.dynamics.models import MODELS
 from auv_formation_env.registry import Registry
@@ -148,8 +151,9 @@ def run(scenario, backend, steps=40):
         if k == steps // 2:
             world.reset_worlds([1], [99])
         r = world.step(rng.uniform(-1, 1, (3, world.n_agents, 3)))
+        ended = np.array([ENDINGS.index(e or "running") for e in r.ended_by])
         out += [r.observation, np.moveaxis(r.block, 0, -1), r.terminated[:, None],
-                r.truncated[:, None]]
+                r.truncated[:, None], r.collision, ended[:, None]]
     return np.concatenate([np.asarray(o, dtype=float).reshape(3, -1) for o in out], axis=1)
 
 
@@ -169,8 +173,8 @@ def test_every_registered_part_runs_the_same_on_both_backends(path, registry, na
             scenario = get_scenario("paper-homogeneous", **{**BASE, **overrides})
         expected, got = run(scenario, "numpy"), run(scenario, "numba")
         tol = tolerance(scenario)
-    if tol == 0.0:
-        np.testing.assert_array_equal(got, expected)
+    if tol == 0.0:  # bit for bit: the sign of a zero included
+        np.testing.assert_array_equal(got.view(np.int64), expected.view(np.int64))
     else:
         np.testing.assert_allclose(got, expected, rtol=tol, atol=tol)
 
