@@ -22,9 +22,9 @@ COLUMNS = (
     "control_energy", "min_separation", "collision_steps", "ended_by", "end_time", "steps",
     "delay_kind", "delay_bound", "loss_rate", "graph", "margin",
 )
-#: How an episode ended (:data:`~auv_formation_env.core.task.ENDINGS`; the CSV's ``ended_by`` is
-#: one of its names after "running"); only "horizon" episodes enter the cell means of the
-#: formation error, settling time and energy, the others are counted apart.
+# How an episode ended: the CSV's ``ended_by`` is one of core.task.ENDINGS' names after
+# "running"; only "horizon" episodes enter the cell means of the formation error, settling
+# time and energy, the others are counted apart.
 
 #: The delay setting that keeps each scenario's own delay and loss model, randomisation included
 #: (for example ``paper-random-delay``: a delay model and bound drawn per episode from the seed).
