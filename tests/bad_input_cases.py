@@ -16,7 +16,7 @@ class Case:
     what: str
     argv: tuple[str, ...]
     expect: str
-    files: tuple[tuple[str, str], ...] = ()  # (path, content) present before the command
+    files: tuple[tuple[str, str | bytes], ...] = ()  # (path, content) present before the command
     env: tuple[tuple[str, str], ...] = ()  # environment variables set for the command
 
 
@@ -80,6 +80,42 @@ CASES = (
     Case("a bool where a number belongs", ("simulate", "--scenario", "booldt.toml"),
          "scenario.dt: got True; allowed: a finite number > 0",
          files=(("booldt.toml", 'name = "booldt"\ndt = true\n'),)),
+    Case("a scenario name that is not a string", ("simulate", "--scenario", "name.toml"),
+         "scenario.name: got 3; allowed: a string", files=(("name.toml", "name = 3\n"),)),
+    Case("a description that is a table", ("simulate", "--scenario", "desc.toml"),
+         "scenario.description: got {'a': 1}; allowed: a string",
+         files=(("desc.toml", 'name = "desc"\n[description]\na = 1\n'),)),
+    Case("a delay range of one number", ("simulate", "--scenario", "tau.toml"),
+         "randomisation.tau_range: got 0.5; allowed: a list of 2 numbers",
+         files=(("tau.toml", 'name = "tau"\n[randomisation]\ntau_range = 0.5\n'),)),
+    Case("a delay range as a string", ("simulate", "--scenario", "taus.toml"),
+         "randomisation.tau_range: got '0 1'; allowed: a list of 2 numbers",
+         files=(("taus.toml", 'name = "taus"\n[randomisation]\ntau_range = "0 1"\n'),)),
+    Case("formation offsets of strings", ("simulate", "--scenario", "offs.toml"),
+         "formation.offsets: got [['a', 'b', 'c']]; allowed: a list of lists of 3 numbers",
+         files=(("offs.toml", 'name = "offs"\n[formation]\noffsets = [["a", "b", "c"]]\n'),)),
+    Case("ragged formation offsets", ("simulate", "--scenario", "ragged.toml"),
+         "formation.offsets: got [[1, 2, 3], [1, 2]]; allowed: a list of lists of 3 numbers",
+         files=(("ragged.toml", 'name = "ragged"\n[formation]\noffsets = [[1, 2, 3], [1, 2]]\n'),)),
+    Case("a depth spacing as a string", ("simulate", "--scenario", "depth.toml"),
+         "formation.depth_spacing: got '1'; allowed: a number",
+         files=(("depth.toml", 'name = "depth"\n[formation]\ndepth_spacing = "1"\n'),)),
+    Case("a random graph's edge probability as a string", ("simulate", "--scenario", "p.toml"),
+         "topology.p: got '0.5'; allowed: a number",
+         files=(("p.toml", 'name = "p"\n[topology]\nkind = "random"\np = "0.5"\n'),)),
+    Case("a switching pool as a string", ("simulate", "--scenario", "pool.toml"),
+         "topology.switching_pool: got 'ring'; allowed: a list of strings",
+         files=(("pool.toml", 'name = "pool"\n[topology]\nswitching = "random"\n'
+                              'switching_pool = "ring"\n'),)),
+    Case("knn neighbours beyond the other nodes", ("simulate", "--scenario", "knn.toml"),
+         "topology.k: got 100 with n_followers 4; allowed: an integer in 1..4",
+         files=(("knn.toml", 'name = "knn"\n[topology]\nkind = "knn"\nk = 100\n'),)),
+    Case("knn neighbours beyond the other nodes, on the command line",
+         ("topology", "--kind", "knn", "--n", "5", "--k", "100"),
+         "k: got 100; allowed: an integer in 1..4"),
+    Case("a TOML file with a Latin-1 byte", ("simulate", "--scenario", "latin.toml"),
+         "latin.toml: byte 0xe9 at offset 11 is not UTF-8; allowed: a UTF-8 TOML file",
+         files=(("latin.toml", b'name = "caf\xe9"\n'),)),
     Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
          "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
          "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "

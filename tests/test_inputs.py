@@ -104,7 +104,10 @@ def snapshot(root: Path) -> dict[str, bytes]:
 def write_files(case: Case, root: Path) -> None:
     for name, content in case.files:
         (root / name).parent.mkdir(parents=True, exist_ok=True)
-        (root / name).write_text(content)
+        if isinstance(content, bytes):
+            (root / name).write_bytes(content)
+        else:
+            (root / name).write_text(content)
 
 
 class WorkStarted(Exception):

@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..registry import Registry
-from ..validation import InputError
+from ..validation import InputError, check_field_types, is_number
 
 
 @runtime_checkable
@@ -60,13 +60,14 @@ class ReferencePath:
     waypoints: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        check_field_types("reference", self)
         KINDS.get(self.kind)  # a registered kind, or the error listing them
         for name in ("speed", "radius", "leg", "spacing"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
+            if not (is_number(value) and np.isfinite(value) and value > 0):
                 raise InputError(f"reference.{name}: got {value!r}; allowed: a finite number > 0")
         for name in ("heading_deg", "depth_rate"):
-            if not np.isfinite(getattr(self, name)):
+            if not (is_number(getattr(self, name)) and np.isfinite(getattr(self, name))):
                 raise InputError(f"reference.{name}: got {getattr(self, name)!r}; allowed: finite")
         if self.kind == "waypoints":
             wp = np.asarray(self.waypoints, dtype=float)

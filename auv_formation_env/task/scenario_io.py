@@ -175,4 +175,8 @@ def load_toml(path: str | Path) -> Scenario:
             data = tomllib.load(handle)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"{path}: not valid TOML: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: byte {exc.object[exc.start]:#04x} at offset {exc.start} "
+                             "is not UTF-8; allowed: a UTF-8 TOML file (TOML is UTF-8 by its "
+                             "specification)") from None
     return scenario_from_dict(data)

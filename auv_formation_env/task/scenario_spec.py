@@ -18,7 +18,15 @@ from ..comms.channel import MAX_TICKS, ChannelConfig, check_ticks
 from ..comms.delay import DELAYS, LOSSES, DelayModel, LossModel, NoDelay, NoLoss
 from ..comms.generators import MAX_NODES
 from ..dynamics.models import ACTION_LEVELS, MODELS, Parameters
-from ..validation import InputError, choice, integer, is_number, nonneg, positive
+from ..validation import (
+    InputError,
+    check_field_types,
+    choice,
+    integer,
+    is_number,
+    nonneg,
+    positive,
+)
 from .reference import ReferencePath
 from .sections import FormationSpec, Randomisation, RewardWeights, TopologySpec
 
@@ -126,6 +134,7 @@ class Scenario:
     """Conditions drawn per episode (:class:`Randomisation`)."""
 
     def __post_init__(self) -> None:
+        check_field_types("scenario", self)
         object.__setattr__(self, "n_followers",
                            integer("scenario", "n_followers", self.n_followers, 1, MAX_FOLLOWERS))
         choice("scenario", "model", self.model, MODELS)
@@ -194,6 +203,7 @@ class Scenario:
             raise InputError(f"formation.offsets: got {len(self.formation.offsets)} slots; "
                              f"allowed: one per follower ({self.n_followers})")
         self._check_adjacency()
+        self._check_knn()
         if self.topology.kind == "paper" and self.n_followers != 4:
             raise InputError(f"topology.kind: 'paper' is a 5-node graph; got n_followers "
                              f"{self.n_followers}; allowed: 4")
@@ -225,6 +235,16 @@ class Scenario:
             raise InputError(f"topology.adjacency: got {len(spec.adjacency)} rows; allowed: "
                              f"{self.n_nodes}, one per node (the leader and {self.n_followers} "
                              "followers)")
+
+    def _check_knn(self) -> None:
+        """knn's ``k`` is at most the other nodes, as :func:`..comms.generators.knn` requires
+        (one rule for the Python API and the command line: refused, never clamped)."""
+        spec = self.topology
+        kinds = {spec.kind, *spec.switching_pool, *self.randomisation.topology_kinds}
+        if "knn" in kinds and spec.k > self.n_followers:
+            raise InputError(f"topology.k: got {spec.k} with n_followers {self.n_followers}; "
+                             f"allowed: an integer in 1..{self.n_followers} (knn: a node has "
+                             f"{self.n_followers} other nodes)")
 
     @property
     def n_nodes(self) -> int:

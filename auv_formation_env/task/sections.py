@@ -17,7 +17,15 @@ from ..comms.generators import KINDS as TOPOLOGY_KINDS
 from ..comms.generators import given
 from ..comms.switching import SWITCHING
 from ..registry import Registry
-from ..validation import InputError, choice, integer, nonneg, positive
+from ..validation import (
+    InputError,
+    check_field_types,
+    choice,
+    integer,
+    is_number,
+    nonneg,
+    positive,
+)
 from .formation import SHAPES, formation_offsets
 
 
@@ -57,6 +65,7 @@ class TopologySpec:
     adjacency: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
+        check_field_types("topology", self)
         choice("topology", "kind", self.kind, TOPOLOGY_KINDS)
         choice("topology", "member_links", self.member_links, ("none", "all", "range"))
         choice("topology", "switching", self.switching, SWITCHING)
@@ -69,7 +78,7 @@ class TopologySpec:
         positive("topology", "mean_dwell", self.mean_dwell)
         for name in ("k", "clusters", "cluster_size"):
             object.__setattr__(self, name, integer("topology", name, getattr(self, name), 1))
-        if isinstance(self.p, (bool, np.bool_)):
+        if not (is_number(self.p) and 0.0 < self.p <= 1.0):
             raise InputError(f"topology.p: got {self.p!r}; allowed: an edge probability in "
                              "(0, 1]")
         uses = self.kind == "adjacency" or "adjacency" in self.switching_pool
@@ -98,9 +107,10 @@ class FormationSpec:
         return formation_offsets(self.shape, n, self.spacing, self.depth_spacing)
 
     def __post_init__(self) -> None:
+        check_field_types("formation", self)
         choice("formation", "shape", self.shape, SHAPES)
         positive("formation", "spacing", self.spacing)
-        if not math.isfinite(self.depth_spacing):
+        if not (is_number(self.depth_spacing) and math.isfinite(self.depth_spacing)):
             raise InputError(f"formation.depth_spacing: got {self.depth_spacing!r}; allowed: "
                              "a finite number (m)")
         if self.offsets:
@@ -144,6 +154,7 @@ class RewardWeights:
     progress_discount: float = 0.99
 
     def __post_init__(self) -> None:
+        check_field_types("rewards", self)
         for f in fields(self):
             nonneg("rewards", f.name, getattr(self, f.name))
         if not 0.0 < self.progress_discount <= 1.0:
@@ -175,6 +186,7 @@ class Randomisation:
     loss_kinds: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        check_field_types("randomisation", self)
         for kind in self.delay_kinds:
             choice("randomisation", "delay_kinds", kind, drawable(DELAYS, "with_bound"))
         for kind in self.topology_kinds:
