@@ -54,6 +54,7 @@ class PPOPolicy:
         except Exception as exc:  # a truncated or foreign file
             raise InputError(f"policy: cannot load {path}: {type(exc).__name__}: {exc}") from None
         self.model.policy.set_training_mode(False)
+        _check_action_space(self.model.action_space, path)
         #: A set-extractor model reads any K; a flat MLP only the length it was trained on.
         from ..learning.extractor import SlotSetExtractor
 
@@ -106,6 +107,16 @@ class PPOPolicy:
                 actions = self.model.policy._predict(torch.as_tensor(chunk), deterministic)
             out[start:start + len(part)] = np.clip(actions.numpy(), low, high)[:len(part)]
         return out.reshape(*obs.shape[:-1], 3), state
+
+
+def _check_action_space(space, path: Path) -> None:
+    """A model acts in the environment's space, a Box of shape (3,) per agent (a 2-D or
+    discrete model would fail in the middle of a sweep, after files are written)."""
+    from gymnasium import spaces
+
+    if not (isinstance(space, spaces.Box) and space.shape == (3,)):
+        raise InputError(f"policy: {path} acts in {space}; allowed: a model whose action space "
+                         "is a Box of shape (3,), the environment's (one 3-vector per agent)")
 
 
 class TrainedPolicy:
