@@ -116,6 +116,15 @@ CASES = (
     Case("a TOML file with a Latin-1 byte", ("simulate", "--scenario", "latin.toml"),
          "latin.toml: byte 0xe9 at offset 11 is not UTF-8; allowed: a UTF-8 TOML file",
          files=(("latin.toml", b'name = "caf\xe9"\n'),)),
+    Case("evaluate --out naming a file", ("evaluate", "--seeds", "1", "--out", "afile"),
+         "--out: got 'afile', which is a file; allowed: a folder", files=(("afile", "x\n"),)),
+    Case("evaluate --out empty", ("evaluate", "--seeds", "1", "--out", ""),
+         "--out: got ''; allowed: a folder path ('.' for the current folder)"),
+    Case("evaluate with one delay twice (0 and -0)",
+         ("evaluate", "--seeds", "1", "--delays", "0", "-0"),
+         "delays: got 0.0 more than once; allowed: distinct delays"),
+    Case("a demo shorter than its step", ("demo", "--duration", "0.01"),
+         "duration: got 0.01 s with dt 0.05 s; allowed: at least one step (duration >= dt)"),
     Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
          "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
          "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "
@@ -218,6 +227,12 @@ The bounds behind them:
   integers.
 - **Manoeuvres** (`maneuver`, `demo`): a current speed of at most 5 m/s; time series of at most
   1 GiB. **Step tests** (`autopilot`): one step (0.05 s) to 3600 s. **Seeds**: integers >= 0.
+- **Sweep folders**: one `evaluate` per `--out` at a time (a second is refused naming the
+  folder and the holder's pid; a killed run's lock is taken over); worker processes end with
+  the `evaluate` process whatever signal ends it; `--resume` keeps a row only when it matches the
+  digest recorded when it was written (`episodes.digests`), and refuses an edited one.
+- **Closed pipes**: `auv-formation ... | head` ends quietly (no message, exit status 141, as a
+  command-line tool ended by SIGPIPE).
 - **Outputs**: `simulate --out`, `demo --out`, `maneuver --csv`, `topology --plot` and
   `reproduce-paper --out` refuse to replace earlier outputs unless `--overwrite` is given
   (`evaluate` continues an earlier sweep only with `--resume`). Paths are checked before the

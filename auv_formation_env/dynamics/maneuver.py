@@ -60,6 +60,9 @@ def validate_maneuver(
         raise InputError(f"duration: got {duration:g} s; allowed: > 0 s")
     if not 0 < dt <= 1.0:
         raise InputError(f"dt: got {dt:g} s; allowed: 0 < dt <= 1 s")
+    if dt > duration:  # no step at all: a table of zeros
+        raise InputError(f"duration: got {duration:g} s with dt {dt:g} s; allowed: at least one "
+                         "step (duration >= dt)")
     if duration / dt > 5_000_000:
         raise InputError(f"duration/dt: {duration / dt:.0f} steps; allowed: at most 5,000,000")
 

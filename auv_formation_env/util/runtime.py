@@ -1,4 +1,5 @@
-"""Process-level settings that the batched simulator benefits from, applied only on request.
+"""Process-level settings: memory the batched simulator benefits from (applied only on request),
+and workers that end with their parent (:func:`die_with_parent`).
 
 glibc returns freed heap memory to the OS once more than ``M_TRIM_THRESHOLD`` (128 KiB by default)
 lies free at the top of the heap. One 6-DoF derivative at 4,096 vehicles makes a few hundred
@@ -44,3 +45,56 @@ def keep_freed_memory() -> bool:
         mallopt(_M_TRIM_THRESHOLD, _KEEP_BYTES)
     )
     return _applied
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: Seconds between a worker's looks at its parent where the kernel cannot tell it (not Linux).
+PARENT_POLL_S = 1.0
+
+
+def die_with_parent(parent: int) -> None:
+    """End this process when ``parent`` ends, however it ends (SIGTERM, SIGKILL, SIGHUP, the
+    OOM killer), so worker processes are never left running orphaned.
+
+    On Linux the kernel sends SIGKILL at the parent's death (``prctl(PR_SET_PDEATHSIG)``);
+    elsewhere a daemon thread checks every :data:`PARENT_POLL_S` whether the parent is still
+    this process's parent. Either way, a parent already gone is seen at once."""
+    import signal
+    import sys
+    import threading
+    import time
+
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    else:
+        armed = False
+    if _parent_gone(parent):  # it died before the kernel was asked
+        os._exit(1)
+    if armed:
+        return
+
+    def watch() -> None:
+        while not _parent_gone(parent):
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+def _parent_gone(parent: int) -> bool:
+    """``parent`` has ended: this process was handed to another parent, and ``parent`` no longer
+    runs. (A forkserver or spawn start method gives another parent while ``parent`` lives; with
+    fork, a parent killed before this look is seen by its pid.)"""
+    if os.getppid() == parent:
+        return False
+    try:
+        os.kill(parent, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False

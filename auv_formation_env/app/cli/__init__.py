@@ -24,6 +24,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         check_environment(args)
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # the reader left (`auv-formation ... | head`): end quietly
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, what a command-line tool ended by the closed pipe gives
     except CliError as exc:
         print(str(exc), file=sys.stderr)
         return 2
@@ -34,3 +37,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("auv-formation: error: out of memory; allowed: smaller sizes (see "
               "docs/bad-inputs.md for the bounds)", file=sys.stderr)
         return 2
+
+
+def _silence_stdout() -> None:
+    """Point stdout at the null device, so the interpreter's flush at exit raises nothing more
+    (the Python documentation's recipe for SIGPIPE)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real stdout (captured in tests)
+        pass

@@ -15,6 +15,9 @@ from ...validation import InputError
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ..evaluation import Sweep, evaluate
 
+    if not args.out.strip():  # Path("") is the current folder: written into unasked
+        raise InputError(f"--out: got {args.out!r}; allowed: a folder path ('.' for the "
+                         "current folder)")
     out = Path(args.out)
     if args.simulator:  # through the environment, so worker processes use it too
         os.environ["AUV_FORMATION_BACKEND"] = args.simulator

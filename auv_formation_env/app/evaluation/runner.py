@@ -17,10 +17,13 @@ import numpy as np
 
 from ...extras import missing_extra
 from ...util.atomic import atomic_write_text
+from ...util.lock import FolderBusy, check_free, folder_lock
+from ...util.runtime import die_with_parent
 from ...validation import InputError
 from .report import write_report
-from .store import prior_rows, read_rows, row_line, sweep_manifest, write_rows
+from .store import digest_lines, prior_rows, read_rows, row_line, sweep_manifest, write_rows
 from .sweep import (
+    DIGESTS,
     EPISODES,
     MANIFEST,
     WORKERS_PER_CORE,
@@ -115,11 +118,14 @@ def run_unit(jobs: list[dict], duration: float, overrides: dict) -> list[dict]:
             for job, episode, scenario in zip(jobs, episodes, scenarios, strict=True)]
 
 
-def _init_worker() -> None:
-    """Single-threaded numerics, and Ctrl-C left to the parent, which stops the workers itself
-    (otherwise every worker prints its own traceback)."""
+def _init_worker(parent: int | None = None) -> None:
+    """Single-threaded numerics, Ctrl-C left to the parent, which stops the workers itself
+    (otherwise every worker prints its own traceback), and, given the ``parent``'s pid, a
+    worker that ends when its parent does, whatever ends it (:func:`die_with_parent`)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent is not None:
+        die_with_parent(parent)
     try:
         import torch
 
@@ -153,28 +159,48 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
             import ray  # noqa: F401
         except ImportError:
             raise InputError(f"backend: 'ray' needs Ray; {missing_extra('it', 'ray')}") from None
+    check_free(out)  # a sweep running there is named, not its files
     validate(sweep, out, resume)
+    made = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        with folder_lock(out):
+            validate(sweep, out, resume)  # again: another sweep may have written meanwhile
+            return _evaluate_locked(sweep, out, workers, resume, progress, backend)
+    except FolderBusy:
+        if made:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only if still empty
+        raise
+
+
+def _evaluate_locked(sweep: Sweep, out: Path, workers: int, resume: bool, progress: bool,
+                     backend: str) -> Path:
     manifest = sweep_manifest(sweep)
     rows = prior_rows(sweep, out, manifest) if resume else {}
-
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     working = out / WORKING
     write_rows(working, rows, _order(sweep))  # what is done, a whole last row to append after
+    kept = [rows[j] for j in _order(sweep) if j in rows]
+    atomic_write_text(out / DIGESTS, digest_lines(kept))
     todo = units(job for job in sweep.iter_jobs() if job["job"] not in rows)
     bar = _progress(sweep.size, len(rows), progress)
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \
+                (out / DIGESTS).open("a", encoding="utf-8", newline="") as digests, \
                 contextlib.closing(_run_units(todo, sweep, workers, backend)) as results:
             for cell_rows in results:
                 handle.write("".join(row_line(row) for row in cell_rows))
                 handle.flush()  # a killed run keeps every finished cell
+                digests.write(digest_lines(cell_rows))  # after the rows: a row without one
+                digests.flush()  # is run again
                 rows.update((row["job"], row) for row in cell_rows)
                 bar(len(cell_rows))
     finally:
         bar(0, close=True)
     path = out / EPISODES
     write_rows(path, rows, _order(sweep))
+    atomic_write_text(out / DIGESTS, digest_lines(rows[j] for j in _order(sweep)))
     working.unlink()
     write_report(sweep, read_rows(path), out)
     return path
@@ -200,7 +226,8 @@ def _run_units(todo: list[list[dict]], sweep: Sweep, workers: int,
 
 def _run_units_in_processes(todo: list[list[dict]], sweep: Sweep,
                             workers: int) -> Iterator[list[dict]]:
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                               initargs=(os.getpid(),))
     try:
         futures = [pool.submit(run_unit, cell, sweep.duration, sweep.overrides) for cell in todo]
         for future in as_completed(futures):

@@ -14,6 +14,7 @@ from ...util.atomic import atomic_write_text
 from ...validation import InputError
 from .sweep import (
     COLUMNS,
+    DIGESTS,
     ENDINGS,
     EPISODES,
     MANIFEST,
@@ -82,13 +83,47 @@ def _row_problem(row: dict, jobs: dict[str, dict]) -> str | None:
     return None
 
 
-def read_rows(path: Path, jobs: dict[str, dict] | None = None) -> dict[str, dict]:
-    """The whole rows of an episodes file, by job. A cut or malformed last row (an interrupted
-    write) is dropped, to be run again; a malformed row before it is an error naming the line.
-    With ``jobs`` (id -> job), every row must be one of them and match it."""
+def row_digest(line: str) -> str:
+    """The digest of one CSV row as written (its line, newline included)."""
+    return hashlib.sha256(line.encode("utf-8")).hexdigest()[:16]
+
+
+def digest_lines(rows) -> str:
+    """The :data:`DIGESTS` lines of ``rows`` (``job digest``, one a row)."""
+    return "".join(f"{row['job']} {row_digest(row_line(row))}\n" for row in rows)
+
+
+def read_digests(path: Path) -> dict[str, str]:
+    """The recorded digests by job; a cut last line (an interrupted append) is left out."""
     if not path.exists():
         return {}
-    text = path.read_text(encoding="utf-8")
+    out = {}
+    for line in _text(path).split("\n")[:-1]:
+        job, _, digest = line.rpartition(" ")
+        if job:
+            out[job] = digest
+    return out
+
+
+def _text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: byte {exc.object[exc.start]:#04x} at offset {exc.start} is "
+                         "not UTF-8, so not as evaluate wrote it; allowed: the file evaluate "
+                         "wrote (delete it to run its rows again), or another --out") from None
+
+
+def read_rows(path: Path, jobs: dict[str, dict] | None = None,
+              digests: dict[str, str] | None = None) -> dict[str, dict]:
+    """The whole rows of an episodes file, by job. A cut or malformed last row (an interrupted
+    write) is dropped, to be run again; a malformed row before it is an error naming the line.
+    With ``jobs`` (id -> job), every row must be one of them and match it. With ``digests`` (job
+    -> :func:`row_digest`), a row without one is left to run again (its digest was never
+    appended), and a row whose line differs from its digest is an error (edited since)."""
+    if not path.exists():
+        return {}
+    text = _text(path)
     lines = text.split("\n")
     complete = lines[:-1]  # the last piece is "" after a final newline, else a cut row
     if not complete:
@@ -111,6 +146,15 @@ def read_rows(path: Path, jobs: dict[str, dict] | None = None) -> dict[str, dict
                 break  # the last row: an interrupted write, run it again
             raise InputError(f"{path}, line {number}: malformed row ({problem}); allowed: whole "
                              "rows written by evaluate (delete the line to run it again)")
+        if digests is not None:
+            recorded = digests.get(row["job"])
+            if recorded is None:
+                continue  # finished but its digest not yet appended: run it again
+            if recorded != row_digest(line + "\n"):
+                raise InputError(f"{path}, line {number}: the row of {row['job']} does not match "
+                                 f"the digest evaluate recorded for it in {DIGESTS} (edited "
+                                 "since it was written?); allowed: rows as evaluate wrote them "
+                                 "(delete the line to run it again)")
         rows[row["job"]] = row
     return rows
 
@@ -160,6 +204,7 @@ def sweep_manifest(sweep: Sweep) -> dict:
                                                           **sweep.overrides))
                       for name in sweep.scenarios},
         "models": _model_files(sweep.policies),
+        "row_digests": DIGESTS,
     }
     return json.loads(json.dumps(data))  # tuples as lists: what reading the file gives back
 
@@ -233,8 +278,11 @@ def prior_rows(sweep: Sweep, out: Path, manifest: dict) -> dict[str, dict]:
                          f"{'; '.join(differences)}; allowed: the recorded settings "
                          f"(see {path}), or another --out")
     jobs = {job["job"]: job for job in sweep.jobs()}
-    rows = read_rows(files[0], jobs)
-    for job, row in read_rows(files[1], jobs).items():
+    # A manifest that names the digests (every one written since they exist) has every kept row
+    # checked against them; an older sweep's rows are kept as they parse.
+    digests = read_digests(out / DIGESTS) if recorded.get("row_digests") == DIGESTS else None
+    rows = read_rows(files[0], jobs, digests)
+    for job, row in read_rows(files[1], jobs, digests).items():
         if job in rows and rows[job] != row:
             raise InputError(f"{files[1]}: the row of {job} differs from the one in {files[0]}; "
                              "allowed: rows of one sweep (another --out)")

@@ -36,6 +36,10 @@ SCENARIO_DELAY = "scenario"
 EPISODES = "episodes.csv"
 WORKING = "episodes.partial.csv"
 MANIFEST = "manifest.json"
+#: One line per finished row, ``job digest`` (SHA-256 of the row's CSV line, 16 hex digits),
+#: appended with the rows; ``--resume`` keeps a row only when its line matches (see
+#: ``store.read_rows``). The manifest names it (``row_digests``).
+DIGESTS = "episodes.digests"
 #: Version of the manifest's layout (raise it when the manifest's keys change).
 MANIFEST_FORMAT = 1
 
@@ -110,6 +114,10 @@ class Sweep:
                    or "\n" in v or "\r" in v]
             if bad:
                 raise InputError(f"{name}: got {bad}; allowed: names without line breaks")
+        # -0 is 0: one delay, one label (else --delays 0 -0 runs the same cell twice)
+        object.__setattr__(self, "delays", tuple(0.0 if d == 0 and not isinstance(d, bool)
+                                                 and d != SCENARIO_DELAY else d
+                                                 for d in self.delays))
         bad = [d for d in self.delays if d != SCENARIO_DELAY
                and not (isinstance(d, (int, float)) and not isinstance(d, bool)
                         and math.isfinite(d) and d >= 0)]
@@ -247,6 +255,7 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     one that holds a sweep already (without ``resume``)."""
     from ..policies import build_policy, check_policy
 
+    check_out(out)
     for name in sweep.policies:
         check_policy(name)  # the names first; nothing is built with made-up arguments
     lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
@@ -275,7 +284,14 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     if target.exists() and not os.access(target, os.W_OK):
         raise OSError(f"output folder is not writable: {target}")
     if not resume:
-        for name in (EPISODES, WORKING, MANIFEST):
+        for name in (EPISODES, WORKING, MANIFEST, DIGESTS):
             if (out / name).exists():
                 raise InputError(f"{out / name} exists; allowed: --resume to continue it, or "
                                  "another --out")
+
+
+def check_out(out: Path) -> None:
+    """``--out`` is a folder: not an existing file."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: got {str(out)!r}, which is a file; allowed: a folder (new, "
+                         "or one evaluate wrote)")
