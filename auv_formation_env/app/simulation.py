@@ -40,34 +40,128 @@ class Episode:
     conditions: dict | None = None  # the episode's seed and drawn conditions
 
 
-def _frame(snapshot, world: int) -> tuple:
-    nodes = np.concatenate((snapshot.node_position[world], snapshot.node_velocity[world]),
-                           axis=-1)
-    return (float(snapshot.time[world]), nodes[0].copy(), nodes[1:].copy(),
-            np.concatenate((snapshot.reference_position[world],
-                            snapshot.reference_velocity[world])),
-            snapshot.node_offset[world, 1:].copy())
+class _Record:
+    """An episode record of ``batch`` worlds, preallocated for the longest episode (no
+    per-step Python objects: a list of per-step arrays and its stacked copy cost about three
+    times the numbers; measured 1.9 kB per step and world against 0.58 kB here)."""
+
+    def __init__(self, scenario: Any, batch: int, agents: int):
+        frames, steps = scenario.max_steps + 1, scenario.max_steps
+        n, nodes = scenario.n_followers, scenario.n_nodes
+        self.time = np.zeros((frames, batch))
+        self.nodes = np.zeros((frames, batch, nodes, 6))
+        self.reference = np.zeros((frames, batch, 6))
+        self.offsets = np.zeros((frames, batch, n, 3))
+        self.actions = np.zeros((steps, batch, agents, 3))
+        self.errors = np.zeros((steps, batch, agents))
+        self.separations = np.zeros((steps, batch, agents))
+        self.rewards = np.zeros((steps, batch, agents))
+
+    def frame(self, k: int, snapshot) -> None:
+        self.time[k] = snapshot.time
+        self.nodes[k, ..., 0:3] = snapshot.node_position
+        self.nodes[k, ..., 3:6] = snapshot.node_velocity
+        self.reference[k, :, 0:3] = snapshot.reference_position
+        self.reference[k, :, 3:6] = snapshot.reference_velocity
+        self.offsets[k] = snapshot.node_offset[:, 1:]
+
+    def episode(self, w: int, names, max_acceleration, ended_by, end_time, steps, detail,
+                conditions) -> Episode:
+        """World ``w``'s episode: views of the record up to its end (no copy)."""
+        frames = slice(0, steps + 1)
+        return Episode(time=self.time[frames, w], leader=self.nodes[frames, w, 0],
+                       followers=self.nodes[frames, w, 1:], reference=self.reference[frames, w],
+                       offsets=self.offsets[frames, w],
+                       accelerations=self.actions[:steps, w] * max_acceleration,
+                       formation_error=self.errors[:steps, w],
+                       min_separation=self.separations[:steps, w],
+                       rewards=self.rewards[:steps, w], agents=list(names), ended_by=ended_by,
+                       end_time=float(end_time), steps=int(steps), end_detail=tuple(detail),
+                       conditions=conditions)
+
+
+def record_bytes(scenario: Any) -> int:
+    """Memory (bytes) of one world's episode record (:class:`_Record`) and its accelerations:
+    ``(max_steps + 1)`` frames of ``8 (1 + 6 n_nodes + 6 + 3 n_followers)`` bytes and
+    ``max_steps`` steps of ``8 agents (3 + 3 + 3)`` (actions, accelerations; error, separation
+    and reward), and 5 % more for what a step's temporaries leave (measured: the growth of a
+    batch's peak equals the arrays' bytes to 0.1 %, so the 5 % is the margin)."""
+    agents = scenario.n_followers + int(scenario.leader == "agent")
+    frame = 8 * (1 + 6 * scenario.n_nodes + 6 + 3 * scenario.n_followers)
+    step = 8 * agents * (3 + 3 + 3)
+    return ((scenario.max_steps + 1) * frame + scenario.max_steps * step) * 21 // 20
+
+
+def episode_bytes(scenario: Any) -> int:
+    """Memory (bytes) of one world run as an episode: the world (its channel history and step
+    arrays, ``core.world.world_bytes``) and its record (:func:`record_bytes`)."""
+    from ..core.world import world_bytes
+
+    return world_bytes(scenario) + record_bytes(scenario)
+
+
+def shared_bytes(scenario: Any) -> int:
+    """Memory (bytes) the worlds of a batch share and that grows with the episode: the
+    reference path on the tick grid (``core.physics.ReferenceTable``: 10 values and a cosine
+    and sine per tick, computed in blocks of 4096 ticks, twice over while a block is appended)."""
+    ticks = -(-(scenario.max_steps + 1) // 4096) * 4096
+    return 2 * ticks * 12 * 8
+
+
+def batch_bytes(scenario: Any, batch: int) -> int:
+    """Estimated memory (bytes) of ``batch`` episodes of ``scenario`` run as one batch
+    (:func:`run_episodes`); measured within it (tracemalloc and RSS growth, tested)."""
+    return batch * episode_bytes(scenario) + shared_bytes(scenario)
+
+
+def most_worlds(scenario: Any) -> int:
+    """The most worlds of ``scenario`` one batch may run within the batch memory bound (0: not
+    even one)."""
+    from ..core.world import batch_memory_limit
+
+    room = batch_memory_limit() - shared_bytes(scenario)
+    return max(room // episode_bytes(scenario), 0)
+
+
+def check_episode_memory(scenario: Any, batch: int) -> None:
+    """Refuse ``batch`` episodes of ``scenario`` whose estimate (:func:`batch_bytes`) passes
+    the batch memory bound (``core.world.batch_memory_limit``), naming what sets it."""
+    from ..core.world import batch_memory_limit
+    from ..validation import InputError
+
+    limit, each = batch_memory_limit(), episode_bytes(scenario)
+    if batch_bytes(scenario, batch) > limit:
+        raise InputError(
+            f"duration: got {scenario.duration:g} s at dt {scenario.dt:g} s with a delay bound "
+            f"of {scenario.max_delay:g} s: {batch} episode{'s' if batch > 1 else ''} of "
+            f"{each / 2**30:.3g} GiB each (the channel history and the record of "
+            f"{scenario.max_steps} steps); allowed: at most {limit / 2**30:g} GiB in all "
+            "(a shorter duration or delay; $AUV_FORMATION_BATCH_GIB sets another bound)")
 
 
 def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
     """Roll out ``policy`` (anything with SB3's ``predict``) for one episode."""
+    check_episode_memory(env.scenario, 1)
     obs, _ = env.reset(seed=seed)
     conditions = env.episode_conditions()
     names = list(env.agents)
-    frames = [_frame(env.snapshot, 0)]
-    actions_log, errors, separations, rewards = [], [], [], []
+    record = _Record(env.scenario, 1, len(names))
+    record.frame(0, env.snapshot)
     memory, start = None, True  # a policy's own state, handed back as SB3's recurrent API does
     infos: dict = {}
+    k = 0
     while env.agents:
         actions, memory = policy.predict(obs, state=memory, episode_start=start,
                                          deterministic=True)
         start = False
         obs, reward, _, _, infos = env.step(actions)
-        frames.append(_frame(env.snapshot, 0))
-        actions_log.append([np.clip(np.asarray(actions[a], dtype=float), -1, 1) for a in names])
-        errors.append([infos[a]["formation_error"] for a in names])
-        separations.append([infos[a]["min_separation"] for a in names])
-        rewards.append([reward[a] for a in names])
+        record.frame(k + 1, env.snapshot)
+        record.actions[k, 0] = [np.clip(np.asarray(actions[a], dtype=float), -1, 1)
+                                for a in names]
+        record.errors[k, 0] = [infos[a]["formation_error"] for a in names]
+        record.separations[k, 0] = [infos[a]["min_separation"] for a in names]
+        record.rewards[k, 0] = [reward[a] for a in names]
+        k += 1
     end = infos[names[0]]
     ended_by = ENDINGS[end["ended_by"]]
     detail: tuple = ()
@@ -76,9 +170,8 @@ def run_episode(env: AUVFormationEnv, policy: Any, seed: int) -> Episode:
                               for k in end["collision_pair"]))
     elif ended_by == "left_region":
         detail = _left(env.snapshot, 0, names, env.scenario.region_radius)
-    return _episode(frames, actions_log, errors, separations, rewards, names,
-                    env.scenario.max_acceleration, ended_by, end["end_time"],
-                    end["steps"], detail, conditions)
+    return record.episode(0, names, env.scenario.max_acceleration, ended_by, end["end_time"],
+                          end["steps"], detail, conditions)
 
 
 def _left(snapshot, world: int, names: list[str], radius: float) -> tuple[str, ...]:
@@ -86,18 +179,6 @@ def _left(snapshot, world: int, names: list[str], radius: float) -> tuple[str, .
     distance = np.linalg.norm(snapshot.agent_position[world]
                               - snapshot.reference_position[world], axis=-1)
     return tuple(a for a, d in zip(names, distance, strict=True) if d > radius)
-
-
-def _episode(frames, actions_log, errors, separations, rewards, names, max_acceleration,
-             ended_by, end_time, steps, detail, conditions) -> Episode:
-    time, leader, followers, reference, offsets = (np.array(x) for x in zip(*frames,
-                                                                            strict=True))
-    return Episode(time=time, leader=leader, followers=followers, reference=reference,
-                   offsets=offsets, accelerations=np.array(actions_log) * max_acceleration,
-                   formation_error=np.array(errors), min_separation=np.array(separations),
-                   rewards=np.array(rewards), agents=names, ended_by=ended_by,
-                   end_time=float(end_time), steps=int(steps), end_detail=tuple(detail),
-                   conditions=conditions)
 
 
 def run_episodes(scenario: Any, policy: Any, seeds: list[int],
@@ -111,27 +192,20 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int],
     from ..core.task import collision_pair
     from ..core.world import BatchedWorld
 
+    variants = {id(v): v for v in (conditions or [scenario])}.values()
+    check_episode_memory(max(variants, key=episode_bytes), len(seeds))
     world = BatchedWorld(scenario, batch=len(seeds), conditions=conditions)
     obs = world.reset(list(seeds))
     conditions = world.episode_conditions()
     batch, agents = len(seeds), world.n_agents
     names = (["leader"] if world.lead_agent else []) + [
         f"follower_{i}" for i in range(scenario.n_followers)]
-    log: dict[str, list] = {k: [] for k in ("time", "nodes", "reference", "offsets", "actions",
-                                            "errors", "separations", "rewards")}
-
-    def record_frame(snapshot) -> None:  # the whole batch at once; sliced per world at the end
-        log["time"].append(snapshot.time.copy())
-        log["nodes"].append(np.concatenate((snapshot.node_position, snapshot.node_velocity),
-                                           axis=-1))
-        log["reference"].append(np.concatenate((snapshot.reference_position,
-                                                snapshot.reference_velocity), axis=-1))
-        log["offsets"].append(snapshot.node_offset[:, 1:].copy())
-
-    record_frame(world.snapshot)
+    record = _Record(scenario, batch, agents)
+    record.frame(0, world.snapshot)
     ends: list[tuple | None] = [None] * batch
     running = np.ones(batch, dtype=bool)
     memory, start = None, np.ones(batch * agents, dtype=bool)
+    k = 0
     while running.any():
         actions, memory = policy.predict(obs.reshape(batch * agents, -1), state=memory,
                                          episode_start=start, deterministic=True)
@@ -139,11 +213,12 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int],
         actions = np.asarray(actions).reshape(batch, agents, 3)
         result = world.step(actions, agent_names=names)
         snapshot = world.snapshot
-        record_frame(snapshot)
-        log["actions"].append(np.clip(actions.astype(float), -1, 1))
-        log["errors"].append(result.formation_error.copy())
-        log["separations"].append(result.min_separation.copy())
-        log["rewards"].append(result.reward.copy())
+        record.frame(k + 1, snapshot)
+        record.actions[k] = np.clip(actions.astype(float), -1, 1)
+        record.errors[k] = result.formation_error
+        record.separations[k] = result.min_separation
+        record.rewards[k] = result.reward
+        k += 1
         ended = np.nonzero(running & (result.terminated | result.truncated))[0]
         for w in ended:  # once per episode end, not per step
             how = str(result.ended_by[w])
@@ -158,18 +233,8 @@ def run_episodes(scenario: Any, policy: Any, seeds: list[int],
             start = np.repeat(~running, agents)
         else:
             obs = result.observation
-    log = {k: np.stack(v) for k, v in log.items()}
-    out = []
-    for w in range(batch):
-        how, end_time, steps, detail = ends[w]
-        frames = list(zip(log["time"][:steps + 1, w], log["nodes"][:steps + 1, w, 0],
-                          log["nodes"][:steps + 1, w, 1:], log["reference"][:steps + 1, w],
-                          log["offsets"][:steps + 1, w], strict=True))
-        out.append(_episode(frames, log["actions"][:steps, w], log["errors"][:steps, w],
-                            log["separations"][:steps, w], log["rewards"][:steps, w], names,
-                            scenario.max_acceleration, how, end_time, steps, detail,
-                            conditions[w]))
-    return out
+    return [record.episode(w, names, scenario.max_acceleration, *ends[w], conditions[w])
+            for w in range(batch)]
 
 
 def episode_metrics(episode: Episode, dt: float, threshold: float) -> dict:

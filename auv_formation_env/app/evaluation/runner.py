@@ -32,6 +32,7 @@ from .sweep import (
     _scenario_for,
     delay_label,
     max_workers,
+    memory_caps,
     unit_key,
     units,
     validate,
@@ -183,7 +184,8 @@ def _evaluate_locked(sweep: Sweep, out: Path, workers: int, resume: bool, progre
     write_rows(working, rows, _order(sweep))  # what is done, a whole last row to append after
     kept = [rows[j] for j in _order(sweep) if j in rows]
     atomic_write_text(out / DIGESTS, digest_lines(kept))
-    todo = units(job for job in sweep.iter_jobs() if job["job"] not in rows)
+    todo = units((job for job in sweep.iter_jobs() if job["job"] not in rows),
+                 memory_caps(sweep))
     bar = _progress(sweep.size, len(rows), progress)
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \

@@ -192,16 +192,33 @@ def unit_key(job: dict) -> tuple:
 MAX_BATCH = 256
 
 
-def units(jobs: list[dict]) -> list[list[dict]]:
+def units(jobs: list[dict], caps: dict[str, int] | None = None) -> list[list[dict]]:
     """``jobs`` grouped by policy and scenario, in order, each group cut into consecutive parts of
-    at most :data:`MAX_BATCH` worlds: the batches that workers run."""
+    at most :data:`MAX_BATCH` worlds, or fewer where ``caps`` (scenario -> worlds, see
+    :func:`memory_caps`) says so: the batches that workers run."""
     groups: dict[tuple, list[dict]] = {}
     for job in jobs:
         groups.setdefault(unit_key(job), []).append(job)
     out = []
-    for group in groups.values():
-        out += [group[k:k + MAX_BATCH] for k in range(0, len(group), MAX_BATCH)]
+    for (_, scenario), group in groups.items():
+        size = min(MAX_BATCH, (caps or {}).get(scenario, MAX_BATCH))
+        out += [group[k:k + size] for k in range(0, len(group), size)]
     return out
+
+
+def memory_caps(sweep: Sweep) -> dict[str, int]:
+    """The most worlds of each scenario one batch may hold within the batch memory bound (the
+    estimate of ``app.simulation.batch_bytes`` for the sweep's longest delay there), or the
+    one-line refusal when not even one fits."""
+    from ..simulation import check_episode_memory, most_worlds
+
+    caps = {}
+    for name, topology, delay in itertools.product(sweep.scenarios, sweep.topologies,
+                                                   sweep.delays):
+        scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
+        check_episode_memory(scenario, 1)
+        caps[name] = min(caps.get(name, MAX_BATCH), most_worlds(scenario))
+    return caps
 
 
 def work_units(todo: list[list[dict]], workers: int) -> list[list[dict]]:
@@ -256,6 +273,7 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     from ..policies import build_policy, check_policy
 
     check_out(out)
+    memory_caps(sweep)  # a world too large for the memory bound is refused here
     for name in sweep.policies:
         check_policy(name)  # the names first; nothing is built with made-up arguments
     lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
