@@ -20,9 +20,17 @@ LEADERS = ("exact", "node")
 Progress = Callable[[int, int], None]
 
 
+#: Largest gain gamma and link weight a_ij the margin analysis takes: far beyond any design
+#: (the paper's gamma is 2, its weights 1), and small enough that gamma (1 + lambda) stays finite
+#: on the largest graph (10,001 nodes).
+MAX_GAIN = 1e3
+MAX_WEIGHT = 1e6
+
+
 def check_arguments(gamma: float, form: str, leader: str = "exact") -> None:
-    if not (isinstance(gamma, (int, float, np.floating)) and math.isfinite(gamma) and gamma > 0):
-        raise InputError(f"gamma: got {gamma!r}; allowed: a finite gain > 0")
+    if not (isinstance(gamma, (int, float, np.floating)) and not isinstance(gamma, bool)
+            and math.isfinite(gamma) and 0 < gamma <= MAX_GAIN):
+        raise InputError(f"gamma: got {gamma!r}; allowed: a finite gain in (0, {MAX_GAIN:g}]")
     if form not in FORMS:
         raise InputError(f"form: got {form!r}; allowed: {', '.join(FORMS)}")
     if leader not in LEADERS:
@@ -103,6 +111,10 @@ def closed_loop(adjacency: np.ndarray, leader: str = "exact") -> Loop:
         raise InputError(f"leader: got {leader!r}; allowed: {', '.join(LEADERS)}")
     a = np.array(adjacency, dtype=float)
     validate_adjacency(a, directed=True)
+    if a.max(initial=0.0) > MAX_WEIGHT:
+        i, j = np.unravel_index(np.argmax(a), a.shape)
+        raise InputError(f"adjacency: weight {a[i, j]:g} at ({i}, {j}); allowed: weights in "
+                         f"[0, {MAX_WEIGHT:g}] for the margin analysis")
     n = len(a)
     degree = a.sum(axis=1)
     flows = a > 0

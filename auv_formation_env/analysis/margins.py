@@ -64,6 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import InputError
 from .closed_forms import factor_margin, theorem1_bound
 from .loop import Progress, check_arguments, closed_loop
 from .simulate import simulated_margin
@@ -98,7 +99,9 @@ class MarginReport:
     the factor's exact margin."""
 
     eigenvalues: list
-    theorem1_bound: float
+    #: Eq. 18's minimum over the nonzero real eigenvalues; None where M has complex eigenvalues
+    #: (a directed graph), for which Theorem 1 gives no bound.
+    theorem1_bound: float | None
     per_eigenvalue: list[dict]
     exact_margin: float
     simulated_margin: float | None
@@ -113,12 +116,38 @@ def _plain(value: complex):
     return [float(value.real), float(value.imag)]
 
 
+#: Most nodes :func:`margins` takes: one eigen-decomposition, O(n^3) (the ``topology``
+#: command's bound); the frequency sweep (Eq. 16, unequal degrees: about 350 of them) and the
+#: simulated margin (12 simulations of about 20,000 steps of (n, n) products, O(n^2) memory per
+#: step kept) at most :data:`COSTLY_MAX_NODES` (measured: 100 nodes 18 s for the sweep and 15 s
+#: for the bisection on the shared 2-core machine; 200 nodes 19 s of sweep CPU alone).
+MAX_NODES = 2000
+COSTLY_MAX_NODES = 200
+
+
+def check_size(nodes: int, form: str, regular: bool, simulate: bool) -> None:
+    """Refuse a graph beyond the stated bounds, before any work, naming what would cost."""
+    if nodes > MAX_NODES:
+        raise InputError(f"adjacency: got {nodes} running nodes; allowed: at most {MAX_NODES} "
+                         "for the margin analysis (an O(n^3) eigen-decomposition and dense "
+                         "(n, n) matrices)")
+    if form == "eq16" and not regular and nodes > COSTLY_MAX_NODES:
+        raise InputError(f"adjacency: got {nodes} running nodes of unequal degree with form "
+                         f"eq16; allowed: at most {COSTLY_MAX_NODES} for its frequency sweep "
+                         "(about 350 eigenvalue problems of size n), or --form symmetric")
+    if simulate and nodes > COSTLY_MAX_NODES:
+        raise InputError(f"adjacency: got {nodes} running nodes with the simulated margin; "
+                         f"allowed: at most {COSTLY_MAX_NODES} for its 12 simulations, or "
+                         "--no-simulate")
+
+
 def margins(adjacency: np.ndarray, gamma: float = 2.0, form: str = "eq16",
             simulate: bool = True, leader: str = "exact",
             progress: Progress | None = None) -> MarginReport:
     """Theorem 1 bound, exact margin and (optionally) simulated margin of a graph's loop."""
     check_arguments(gamma, form, leader)
     loop = closed_loop(adjacency, leader)
+    check_size(loop.n, form, loop.regular, simulate)
     eig = loop.eigenvalues()
     diagonal = form == "symmetric" or loop.regular
     d = 0.0 if form == "symmetric" else float(loop.degree[0])
@@ -131,15 +160,20 @@ def margins(adjacency: np.ndarray, gamma: float = 2.0, form: str = "eq16",
         if diagonal:
             row["exact_margin"] = factor_margin(lam, gamma, d)
         per.append(row)
-    bounds = [r["theorem1_bound"] for r in per if "theorem1_bound" in r]
+    # Theorem 1 assumes real eigenvalues: with complex ones (directed graphs) the minimum over
+    # the real ones bounds nothing (0.2236 s where the exact margin is 0.1205 s), so it is None.
+    complex_eigenvalues = bool(np.any(np.abs(eig.imag) > 1e-12))
+    bounds = [] if complex_eigenvalues else [r["theorem1_bound"] for r in per
+                                             if "theorem1_bound" in r]
     if diagonal:
         exact = min(r["exact_margin"] for r in per)
     else:
         exact = sweep_margin(loop, gamma, form, progress=progress)
     simulated = (simulated_margin(adjacency, gamma, form, exact, leader)
                  if simulate and math.isfinite(exact) and exact > 0 else None)
-    return MarginReport([_plain(v) for v in eig], min(bounds) if bounds else math.inf, per,
-                        exact, simulated, form, float(gamma), leader)
+    theorem1 = None if complex_eigenvalues else (min(bounds) if bounds else math.inf)
+    return MarginReport([_plain(v) for v in eig], theorem1, per, exact, simulated, form,
+                        float(gamma), leader)
 
 
 def stderr_progress(label: str) -> Progress:

@@ -4,6 +4,7 @@ an independent check of the closed forms and the sweep.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -68,9 +69,32 @@ def simulate_growth(adjacency: np.ndarray, gamma: float, form: str, tau: float,
                 return math.inf
         shift = x.mean(axis=1, keepdims=True) if loop.leader == "node" else 0.0
         size = np.sqrt(np.sum((x - shift) ** 2 + v**2, axis=1))
-    tenth = total // 10
-    late, early = size[-tenth:].max(), size[tenth:2 * tenth].max()
-    return float(late / early) if np.isfinite(late) else math.inf
+    if not np.all(np.isfinite(size)):
+        return math.inf
+    return growth_factor(size, h)
+
+
+def growth_factor(size: np.ndarray, h: float, blocks: int = 10) -> float:
+    """The growth over the last 80 % of a run at its exponential rate: ``exp(sigma T')``, with
+    sigma fitted to the envelope of ``size`` (the maximum over each of ``blocks`` equal blocks
+    of the last 80 %) as ``log m = c + sigma t + q log t`` (q >= 0, else q = 0, as a mixture
+    of decaying modes would give a q < 0 and a false sigma > 0). The ``q log t`` term takes the
+    polynomial factor t^q of a defective eigenvalue (a Jordan block: the directed chain's
+    grounded Laplacian is one), which a ratio of two windows counts as growth: there the
+    error grows like t^4 e^{sigma t} for tens of seconds below the margin, and the ratio's
+    bisection came out 6.4 % low. > 1 grows, < 1 decays."""
+    total = len(size) - 1
+    start = total // 5
+    edges = np.linspace(start, total + 1, blocks + 1).astype(int)
+    envelope = np.array([size[a:b].max() for a, b in itertools.pairwise(edges)])
+    if np.any(envelope <= 0):
+        return 0.0
+    t = h * 0.5 * (edges[:-1] + edges[1:])
+    design = np.stack((np.ones_like(t), t, np.log(t)), axis=1)
+    (_, sigma, q), *_ = np.linalg.lstsq(design, np.log(envelope), rcond=None)
+    if q < 0:  # no polynomial growth: a log-convex envelope is decaying modes of many rates
+        (_, sigma), *_ = np.linalg.lstsq(design[:, :2], np.log(envelope), rcond=None)
+    return float(math.exp(min(sigma * h * (total - start), 700.0)))
 
 
 def simulated_margin(adjacency: np.ndarray, gamma: float, form: str, guess: float,

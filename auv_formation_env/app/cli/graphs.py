@@ -96,10 +96,17 @@ def cmd_margin(args: argparse.Namespace) -> int:
 
     from ...analysis import margins
     from ...analysis.loop import closed_loop
-    from ...analysis.margins import stderr_progress
+    from ...analysis.margins import MAX_NODES, check_size, stderr_progress
     from ...analysis.sweep import sweep_points
     from ...comms.generators import from_kind
 
+    nodes = 1 + args.clusters * args.cluster_size if args.topology == "hybrid" else args.n
+    if not args.adjacency and args.topology != "paper" and nodes > MAX_NODES + 1:
+        flag = "--clusters * --cluster-size + 1" if args.topology == "hybrid" else "--n"
+        raise CliError(f"auv-formation margin: error: {flag}: got {nodes} nodes; allowed: at "
+                       f"most {MAX_NODES + 1} (the leader and "
+                       f"{MAX_NODES} running nodes: an O(n^3) "
+                       "eigen-decomposition and dense (n, n) matrices)")
     if args.adjacency:
         topo = _load_adjacency(args.adjacency)
     else:
@@ -108,6 +115,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
                             clusters=args.clusters, cluster_size=args.cluster_size,
                             member_links=args.member_links)
     loop = closed_loop(topo.adjacency, args.leader)  # a graph cut off: one line, exit 2
+    check_size(loop.n, args.form, loop.regular, not args.no_simulate)  # before any notice
     progress = None
     if args.form == "eq16" and not loop.regular and loop.n >= 40:
         print(f"margin: Eq. 16 on {loop.n} nodes of unequal degree: frequency sweep of about "
@@ -138,7 +146,11 @@ def cmd_margin(args: argparse.Namespace) -> int:
         if "exact_margin" in row:
             text += f"  {row['exact_margin']:>23.5f}"
         print(text)
-    print(f"Theorem 1 bound (min over nonzero real eigenvalues): {report.theorem1_bound:.5f} s")
+    if report.theorem1_bound is None:
+        print("Theorem 1 bound: none (complex eigenvalues; the theorem assumes real ones)")
+    else:
+        print("Theorem 1 bound (min over nonzero real eigenvalues): "
+              f"{report.theorem1_bound:.5f} s")
     print(f"exact delay margin: {report.exact_margin:.5f} s")
     if report.simulated_margin is not None:
         print(f"simulated margin (bisection, double integrator): {report.simulated_margin:.5f} s")

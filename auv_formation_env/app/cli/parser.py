@@ -116,9 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     margin.add_argument("--member-links", choices=["none", "all", "range"], default="none")
     margin.add_argument("--k", type=int, default=2, help="knn: neighbours")
     margin.add_argument("--p", type=finite_float, default=0.3, help="random: edge probability")
-    margin.add_argument("--range", type=finite_float, default=400.0, help="proximity range (m)")
-    margin.add_argument("--area", type=finite_float, default=1000.0, help="square side (m)")
-    margin.add_argument("--seed", type=int, default=0)
+    margin.add_argument("--range", type=positive_float, default=400.0,
+                        help="proximity range (m)")
+    margin.add_argument("--area", type=positive_float, default=1000.0, help="square side (m)")
+    margin.add_argument("--seed", type=seed, default=0)
     margin.add_argument("--gamma", type=finite_float, default=2.0)
     margin.add_argument("--form", choices=["eq16", "symmetric"], default="eq16")
     margin.add_argument("--no-simulate", action="store_true", help="skip the bisection")
