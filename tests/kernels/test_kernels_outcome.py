@@ -118,3 +118,30 @@ def test_links_growing_at_a_later_reset_keep_the_backends_equal():
             np.testing.assert_array_equal(got.observation, ref.observation)
             np.testing.assert_array_equal(got.block, ref.block)
     assert capacities[0] < capacities[1]
+
+
+@pytest.mark.parametrize("terminate", [False, True])
+def test_a_separation_exactly_at_the_collision_distance_is_no_collision_on_both(terminate):
+    """A collision is a separation below the distance (``<``): at exactly the distance both
+    backends say no collision (charge nothing, end nothing), and one ulp further out both say
+    collision. Catches ``<`` turned into ``<=`` in either backend."""
+    actions = np.random.default_rng(5).uniform(-1, 1, (4, 4, 3))
+    probe = BatchedWorld(get_scenario("paper-homogeneous", duration=1.0), batch=4,
+                         backend="numpy")
+    probe.reset(11)
+    gap = float(probe.step(actions).min_separation[0].min())  # world 0's closest pair
+    for distance, hit in ((gap, False), (float(np.nextafter(gap, np.inf)), True)):
+        scenario = get_scenario("paper-homogeneous", duration=1.0, collision_distance=distance,
+                                near_miss_distance=max(distance, 1.5), region_radius=1e6,
+                                terminate_on_collision=terminate)
+        worlds = [BatchedWorld(scenario, batch=4, backend=b) for b in ("numpy", "numba")]
+        for w in worlds:
+            w.reset(11)
+        ref, got = (w.step(actions) for w in worlds)
+        assert ref.min_separation[0].min() == gap  # the separation is the same number
+        _same(ref, got)
+        np.testing.assert_array_equal(got.reward, ref.reward)
+        assert bool(ref.collision[0].any()) is hit and bool(got.collision[0].any()) is hit
+        assert bool(got.terminated[0]) is (hit and terminate)
+        for result in (ref, got):
+            assert bool((result.terms["collision"][0] != 0).any()) is hit
