@@ -53,7 +53,9 @@ crossing is where stability is lost.
   the axis) would be missed; ``resolution`` makes the grid finer.
 
 **Simulated margin**: bisection on tau with a direct simulation of the delay equation
-(:func:`simulate_growth`), of the same loop.
+(:func:`simulate_growth`), of the same loop, each run judged by the growth rate of its error
+envelope with a polynomial factor allowed (:func:`~.simulate.growth_factor`), so that a repeated
+eigenvalue's t^q e^{sigma t} below the margin is not taken for growth.
 """
 
 from __future__ import annotations

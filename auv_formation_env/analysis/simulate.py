@@ -17,9 +17,10 @@ from .loop import check_arguments, closed_loop
 def simulate_growth(adjacency: np.ndarray, gamma: float, form: str, tau: float,
                     duration: float | None = None, step: float | None = None,
                     leader: str = "exact") -> float:
-    """Ratio of the error norm over the last tenth of a simulation of the loop's delay equation
-    to that over its second tenth: > 1 grows, < 1 decays (``inf`` if it overflows). The norm is
-    |(x, v)| of the followers (exact) or of the disagreement (x - mean x, v) (node).
+    """The growth of the error norm over a simulation of the loop's delay equation at its
+    fitted exponential rate (:func:`growth_factor`): > 1 grows, < 1 decays (``inf`` if it
+    overflows). The norm is |(x, v)| of the followers (exact) or of the disagreement
+    (x - mean x, v) (node).
 
     Heun's method on a grid where tau is a whole number of steps, from a constant initial
     history (random, with the largest eigenvalue's mode weighted). The step and the length scale

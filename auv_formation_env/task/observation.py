@@ -31,7 +31,10 @@ slot k (K times, 22 each):
                                      message (never the link's weight now)
   relative_position            3     sender's position at send time minus own current position
   velocity                     3     sender's velocity at send time
-  offset                       3     sender's formation offset (zero for the leader)
+  offset                       3     sender's formation offset rotated by the *current*
+                                     reference heading, as own_offset (zero for the leader):
+                                     design data every vehicle holds, not sent state, so on a
+                                     turning path it is the sender's slot now, not at send time
   own_relative_position_at_send 3    own position at the send time minus own current position
   own_velocity_at_send         3     own velocity at the send time (the paper's v_i(t - tau_ij))
   reference_velocity_at_send   3     f at the send time (the paper's f(t - tau_ij))

@@ -1,4 +1,15 @@
-"""The named scenario presets: the paper's settings and the 6-DoF fleets."""
+"""The named scenario presets: the paper's settings and the 6-DoF fleets.
+
+The REMUS 100 presets (``paper-remus``, ``remus-hybrid``) fly the ``remus100`` vehicle with its
+default cross-flow, ``crossflow = "exact"`` (the strip-theory integral in closed form). It turns
+7 % tighter than Fossen's remus100 file (8.34 deg/s and 17.2 m against 7.77 deg/s and 18.5 m at
+1,525 rpm and 15 deg rudder), whose 21-node sum counts both end strips in full; ``"strips"``
+matches the file's turn to 0.04 % in yaw rate and 0.2 % in radius. The default stays ``exact``: the sum's excess is a
+quadrature artefact, and changing it would change every REMUS result (and the shipped
+``ppo-remus``), which would need a versioned scenario. A vehicle registered with
+``replace(REMUS100, name=..., crossflow="strips")`` flies the file's turn
+(``docs/reference/vehicles.md``).
+"""
 
 from __future__ import annotations
 
@@ -107,7 +118,7 @@ PRESETS: dict[str, Scenario] = {
                     "(6-DoF, acceleration level through the autopilots) at 1.5 m/s and 20 m "
                     "depth, spacing 10 m",
         model="fossen6dof",
-        vehicle=Fossen6DofParameters(vehicles=("remus100",)),
+        vehicle=Fossen6DofParameters(vehicles=("remus100",)),  # exact cross-flow (module doc)
         duration=120.0,
         initial_depth=20.0,  # m, clear of the surface for a 1.6 m hull
         initial_speed=1.5,  # m/s, REMUS 100 cruise (top speed 2.5 m/s at 1525 rpm)
