@@ -125,6 +125,18 @@ CASES = (
          "delays: got 0.0 more than once; allowed: distinct delays"),
     Case("a demo shorter than its step", ("demo", "--duration", "0.01"),
          "duration: got 0.01 s with dt 0.05 s; allowed: at least one step (duration >= dt)"),
+    Case("margin on weights too large", ("margin", "--adjacency", "w.txt"),
+         "adjacency: weight 1e+308 at (1, 0); allowed: weights in [0, 1e+06]",
+         files=(("w.txt", "0 0\n1e308 0\n"),)),
+    Case("margin with a gain too large", ("margin", "--adjacency", "g.txt", "--gamma", "1e308"),
+         "gamma: got 1e+308; allowed: a finite gain in (0, 1000]",
+         files=(("g.txt", "0 0\n1 0\n"),)),
+    Case("margin with a negative seed", ("margin", "--seed", "-1"),
+         "argument --seed: got -1; allowed: an integer >= 0"),
+    Case("margin with a negative area", ("margin", "--topology", "knn", "--area", "-5"),
+         "argument --area: got -5; allowed: a number > 0"),
+    Case("margin on a graph too large", ("margin", "--topology", "line", "--n", "10001"),
+         "--n: got 10001 nodes; allowed: at most 2001"),
     Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
          "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
          "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "
@@ -222,6 +234,13 @@ The bounds behind them:
   `topology` command, which lists every link and every Laplacian eigenvalue, takes at most 2000
   (a complete graph of 2000 nodes: 19 s, 1.3 GB, 72 MB of JSON). A random graph whose edge
   probability leaves too few edges for a connected graph is refused instead of redrawn.
+- **Delay margins** (`margin`): link weights in [0, 10^6], γ in (0, 1000], at most 2,001 nodes;
+  at most 200 running nodes for the Eq. 16 frequency sweep on unequal degrees and for the
+  simulated margin (`--form symmetric`, `--no-simulate`).
+- **Episode records**: a batch of episodes (`simulate`, each `evaluate` batch) at most 16 GiB by
+  `app.simulation.batch_bytes` (the channel, the record of about 0.7 kB per step and world for
+  five vehicles, the reference table; `$AUV_FORMATION_BATCH_GIB` sets another bound); `evaluate`
+  cuts its batches to fit and refuses a single episode that does not.
 - **Neighbour slots**: at most `n_followers`, the other nodes a follower can hear.
 - **Integers and numbers**: `true` and `false` are neither, in any field; numpy integers are
   integers.
