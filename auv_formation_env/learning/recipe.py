@@ -75,7 +75,10 @@ def training_overrides(args, team: int | None = None, shape: str | None = None,
         # The base graph; the kind is drawn per episode. knn's k: with k = 2 nearest, 4 % of
         # 6-node and 11 % of 7-node position draws give a graph cut off from the leader; with
         # k = 3 (up to 5 nodes) and 4 (more) none of 500 draws did, for teams of 3 to 6 and 8.
-        overrides["topology"] = {"kind": args.graphs.split(",")[0], "k": 3 if n <= 4 else 4}
+        # At most the n other nodes a node has (what the episode's clamp gave before k past
+        # them was refused), so a team of 2 draws k = 2 as it always did.
+        overrides["topology"] = {"kind": args.graphs.split(",")[0],
+                                 "k": min(3 if n <= 4 else 4, n)}
         overrides["randomisation"] = {
             "delay_kinds": ("constant", "uniform", "per_link"), "tau_range": (0.0, args.tau_max),
             "loss_range": (0.0, args.loss_max), "loss_kinds": ("bernoulli", "gilbert_elliott"),

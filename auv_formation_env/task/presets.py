@@ -4,10 +4,10 @@ The REMUS 100 presets (``paper-remus``, ``remus-hybrid``) fly the ``remus100`` v
 default cross-flow, ``crossflow = "exact"`` (the strip-theory integral in closed form). It turns
 7 % tighter than Fossen's remus100 file (8.34 deg/s and 17.2 m against 7.77 deg/s and 18.5 m at
 1,525 rpm and 15 deg rudder), whose 21-node sum counts both end strips in full; ``"strips"``
-matches the file's turn to 0.04 % in yaw rate and 0.2 % in radius. The default stays ``exact``: the sum's excess is a
-quadrature artefact, and changing it would change every REMUS result (and the shipped
-``ppo-remus``), which would need a versioned scenario. A vehicle registered with
-``replace(REMUS100, name=..., crossflow="strips")`` flies the file's turn
+matches the file's turn to 0.04 % in yaw rate and 0.2 % in radius. The default stays
+``exact``: the sum's excess is a quadrature artefact, and changing it would change every REMUS
+result (and the shipped ``ppo-remus``), which would need a versioned scenario. A vehicle
+registered with ``replace(REMUS100, name=..., crossflow="strips")`` flies the file's turn
 (``docs/reference/vehicles.md``).
 """
 

@@ -10,8 +10,12 @@ processes (or Ray tasks); each finished unit's rows are appended, flushed, to
 the rows are sorted into canonical job order and ``episodes.csv`` is written atomically, once.
 ``manifest.json`` records what the sweep is; ``resume=True`` refuses a sweep that differs from it,
 discards a cut or malformed trailing row, and runs only what is missing, so a resumed sweep gives
-the same bytes as an uninterrupted one. ``report.md`` and ``robustness.png`` summarise the sweep
-with intervals that respect each metric's range.
+the same bytes as an uninterrupted one. ``episodes.digests`` holds a digest per finished row,
+appended after it: resume keeps a row only when it matches (an edited row is refused, a row
+whose digest was never appended runs again). One sweep writes a folder at a time (a lock naming
+its holder, ``util.lock``), and worker processes end with the sweep's process however it ends.
+``report.md`` and ``robustness.png`` summarise the sweep with intervals that respect each metric's
+range.
 
 Modules: ``sweep`` (what a sweep is), ``runner`` (running units, processes or Ray), ``store`` (CSV,
 working file, manifest, resume), ``stats`` (intervals and cell tables), ``report`` (report.md);

@@ -17,7 +17,7 @@ import numpy as np
 
 from ...extras import missing_extra
 from ...util.atomic import atomic_write_text
-from ...util.lock import FolderBusy, check_free, folder_lock
+from ...util.lock import check_free, folder_lock
 from ...util.runtime import die_with_parent
 from ...validation import InputError
 from .report import write_report
@@ -168,8 +168,8 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
         with folder_lock(out):
             validate(sweep, out, resume)  # again: another sweep may have written meanwhile
             return _evaluate_locked(sweep, out, workers, resume, progress, backend)
-    except FolderBusy:
-        if made:
+    except BaseException:  # refused (busy, or changed meanwhile) or stopped: a folder made
+        if made:            # here and still empty is taken away again
             with contextlib.suppress(OSError):
                 out.rmdir()  # only if still empty
         raise
