@@ -16,7 +16,7 @@ class Case:
     what: str
     argv: tuple[str, ...]
     expect: str
-    files: tuple[tuple[str, str], ...] = ()  # (path, content) present before the command
+    files: tuple[tuple[str, str | bytes], ...] = ()  # (path, content) present before the command
     env: tuple[tuple[str, str], ...] = ()  # environment variables set for the command
 
 
@@ -80,6 +80,63 @@ CASES = (
     Case("a bool where a number belongs", ("simulate", "--scenario", "booldt.toml"),
          "scenario.dt: got True; allowed: a finite number > 0",
          files=(("booldt.toml", 'name = "booldt"\ndt = true\n'),)),
+    Case("a scenario name that is not a string", ("simulate", "--scenario", "name.toml"),
+         "scenario.name: got 3; allowed: a string", files=(("name.toml", "name = 3\n"),)),
+    Case("a description that is a table", ("simulate", "--scenario", "desc.toml"),
+         "scenario.description: got {'a': 1}; allowed: a string",
+         files=(("desc.toml", 'name = "desc"\n[description]\na = 1\n'),)),
+    Case("a delay range of one number", ("simulate", "--scenario", "tau.toml"),
+         "randomisation.tau_range: got 0.5; allowed: a list of 2 numbers",
+         files=(("tau.toml", 'name = "tau"\n[randomisation]\ntau_range = 0.5\n'),)),
+    Case("a delay range as a string", ("simulate", "--scenario", "taus.toml"),
+         "randomisation.tau_range: got '0 1'; allowed: a list of 2 numbers",
+         files=(("taus.toml", 'name = "taus"\n[randomisation]\ntau_range = "0 1"\n'),)),
+    Case("formation offsets of strings", ("simulate", "--scenario", "offs.toml"),
+         "formation.offsets: got [['a', 'b', 'c']]; allowed: a list of lists of 3 numbers",
+         files=(("offs.toml", 'name = "offs"\n[formation]\noffsets = [["a", "b", "c"]]\n'),)),
+    Case("ragged formation offsets", ("simulate", "--scenario", "ragged.toml"),
+         "formation.offsets: got [[1, 2, 3], [1, 2]]; allowed: a list of lists of 3 numbers",
+         files=(("ragged.toml", 'name = "ragged"\n[formation]\noffsets = [[1, 2, 3], [1, 2]]\n'),)),
+    Case("a depth spacing as a string", ("simulate", "--scenario", "depth.toml"),
+         "formation.depth_spacing: got '1'; allowed: a number",
+         files=(("depth.toml", 'name = "depth"\n[formation]\ndepth_spacing = "1"\n'),)),
+    Case("a random graph's edge probability as a string", ("simulate", "--scenario", "p.toml"),
+         "topology.p: got '0.5'; allowed: a number",
+         files=(("p.toml", 'name = "p"\n[topology]\nkind = "random"\np = "0.5"\n'),)),
+    Case("a switching pool as a string", ("simulate", "--scenario", "pool.toml"),
+         "topology.switching_pool: got 'ring'; allowed: a list of strings",
+         files=(("pool.toml", 'name = "pool"\n[topology]\nswitching = "random"\n'
+                              'switching_pool = "ring"\n'),)),
+    Case("knn neighbours beyond the other nodes", ("simulate", "--scenario", "knn.toml"),
+         "topology.k: got 100 with n_followers 4; allowed: an integer in 1..4",
+         files=(("knn.toml", 'name = "knn"\n[topology]\nkind = "knn"\nk = 100\n'),)),
+    Case("knn neighbours beyond the other nodes, on the command line",
+         ("topology", "--kind", "knn", "--n", "5", "--k", "100"),
+         "k: got 100; allowed: an integer in 1..4"),
+    Case("a TOML file with a Latin-1 byte", ("simulate", "--scenario", "latin.toml"),
+         "latin.toml: byte 0xe9 at offset 11 is not UTF-8; allowed: a UTF-8 TOML file",
+         files=(("latin.toml", b'name = "caf\xe9"\n'),)),
+    Case("evaluate --out naming a file", ("evaluate", "--seeds", "1", "--out", "afile"),
+         "--out: got 'afile', which is a file; allowed: a folder", files=(("afile", "x\n"),)),
+    Case("evaluate --out empty", ("evaluate", "--seeds", "1", "--out", ""),
+         "--out: got ''; allowed: a folder path ('.' for the current folder)"),
+    Case("evaluate with one delay twice (0 and -0)",
+         ("evaluate", "--seeds", "1", "--delays", "0", "-0"),
+         "delays: got 0.0 more than once; allowed: distinct delays"),
+    Case("a demo shorter than its step", ("demo", "--duration", "0.01"),
+         "duration: got 0.01 s with dt 0.05 s; allowed: at least one step (duration >= dt)"),
+    Case("margin on weights too large", ("margin", "--adjacency", "w.txt"),
+         "adjacency: weight 1e+308 at (1, 0); allowed: weights in [0, 1e+06]",
+         files=(("w.txt", "0 0\n1e308 0\n"),)),
+    Case("margin with a gain too large", ("margin", "--adjacency", "g.txt", "--gamma", "1e308"),
+         "gamma: got 1e+308; allowed: a finite gain in (0, 1000]",
+         files=(("g.txt", "0 0\n1 0\n"),)),
+    Case("margin with a negative seed", ("margin", "--seed", "-1"),
+         "argument --seed: got -1; allowed: an integer >= 0"),
+    Case("margin with a negative area", ("margin", "--topology", "knn", "--area", "-5"),
+         "argument --area: got -5; allowed: a number > 0"),
+    Case("margin on a graph too large", ("margin", "--topology", "line", "--n", "10001"),
+         "--n: got 10001 nodes; allowed: at most 2001"),
     Case("a graph too large for dense matrices", ("topology", "--kind", "ring", "--n", "100000"),
          "--n: got 100000 nodes; allowed: at most 2000 for this command, which lists every link "
          "and every Laplacian eigenvalue (the library's generators take up to 10001); the graph "
@@ -177,11 +234,24 @@ The bounds behind them:
   `topology` command, which lists every link and every Laplacian eigenvalue, takes at most 2000
   (a complete graph of 2000 nodes: 19 s, 1.3 GB, 72 MB of JSON). A random graph whose edge
   probability leaves too few edges for a connected graph is refused instead of redrawn.
+- **Delay margins** (`margin`): link weights in [0, 10^6], γ in (0, 1000], at most 2,001 nodes;
+  at most 200 running nodes for the Eq. 16 frequency sweep on unequal degrees and for the
+  simulated margin (`--form symmetric`, `--no-simulate`).
+- **Episode records**: a batch of episodes (`simulate`, each `evaluate` batch) at most 16 GiB by
+  `app.simulation.batch_bytes` (the channel, the record of about 0.7 kB per step and world for
+  five vehicles, the reference table; `$AUV_FORMATION_BATCH_GIB` sets another bound); `evaluate`
+  cuts its batches to fit and refuses a single episode that does not.
 - **Neighbour slots**: at most `n_followers`, the other nodes a follower can hear.
 - **Integers and numbers**: `true` and `false` are neither, in any field; numpy integers are
   integers.
 - **Manoeuvres** (`maneuver`, `demo`): a current speed of at most 5 m/s; time series of at most
   1 GiB. **Step tests** (`autopilot`): one step (0.05 s) to 3600 s. **Seeds**: integers >= 0.
+- **Sweep folders**: one `evaluate` per `--out` at a time (a second is refused naming the
+  folder and the holder's pid; a killed run's lock is taken over); worker processes end with
+  the `evaluate` process whatever signal ends it; `--resume` keeps a row only when it matches the
+  digest recorded when it was written (`episodes.digests`), and refuses an edited one.
+- **Closed pipes**: `auv-formation ... | head` ends quietly (no message, exit status 141, as a
+  command-line tool ended by SIGPIPE).
 - **Outputs**: `simulate --out`, `demo --out`, `maneuver --csv`, `topology --plot` and
   `reproduce-paper --out` refuse to replace earlier outputs unless `--overwrite` is given
   (`evaluate` continues an earlier sweep only with `--resume`). Paths are checked before the

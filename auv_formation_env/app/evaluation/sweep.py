@@ -34,6 +34,10 @@ SCENARIO_DELAY = "scenario"
 EPISODES = "episodes.csv"
 WORKING = "episodes.partial.csv"
 MANIFEST = "manifest.json"
+#: One line per finished row, ``job digest`` (SHA-256 of the row's CSV line, 16 hex digits),
+#: appended with the rows; ``--resume`` keeps a row only when its line matches (see
+#: ``store.read_rows``). The manifest names it (``row_digests``).
+DIGESTS = "episodes.digests"
 #: Version of the manifest's layout (raise it when the manifest's keys change).
 MANIFEST_FORMAT = 1
 
@@ -108,6 +112,10 @@ class Sweep:
                    or "\n" in v or "\r" in v]
             if bad:
                 raise InputError(f"{name}: got {bad}; allowed: names without line breaks")
+        # -0 is 0: one delay, one label (else --delays 0 -0 runs the same cell twice)
+        object.__setattr__(self, "delays", tuple(0.0 if d == 0 and not isinstance(d, bool)
+                                                 and d != SCENARIO_DELAY else d
+                                                 for d in self.delays))
         bad = [d for d in self.delays if d != SCENARIO_DELAY
                and not (isinstance(d, (int, float)) and not isinstance(d, bool)
                         and math.isfinite(d) and d >= 0)]
@@ -182,16 +190,33 @@ def unit_key(job: dict) -> tuple:
 MAX_BATCH = 256
 
 
-def units(jobs: list[dict]) -> list[list[dict]]:
+def units(jobs: list[dict], caps: dict[str, int] | None = None) -> list[list[dict]]:
     """``jobs`` grouped by policy and scenario, in order, each group cut into consecutive parts of
-    at most :data:`MAX_BATCH` worlds: the batches that workers run."""
+    at most :data:`MAX_BATCH` worlds, or fewer where ``caps`` (scenario -> worlds, see
+    :func:`memory_caps`) says so: the batches that workers run."""
     groups: dict[tuple, list[dict]] = {}
     for job in jobs:
         groups.setdefault(unit_key(job), []).append(job)
     out = []
-    for group in groups.values():
-        out += [group[k:k + MAX_BATCH] for k in range(0, len(group), MAX_BATCH)]
+    for (_, scenario), group in groups.items():
+        size = min(MAX_BATCH, (caps or {}).get(scenario, MAX_BATCH))
+        out += [group[k:k + size] for k in range(0, len(group), size)]
     return out
+
+
+def memory_caps(sweep: Sweep) -> dict[str, int]:
+    """The most worlds of each scenario one batch may hold within the batch memory bound (the
+    estimate of ``app.simulation.batch_bytes`` for the sweep's longest delay there), or the
+    one-line refusal when not even one fits."""
+    from ..simulation import check_episode_memory, most_worlds
+
+    caps = {}
+    for name, topology, delay in itertools.product(sweep.scenarios, sweep.topologies,
+                                                   sweep.delays):
+        scenario = _scenario_for(name, topology, delay, sweep.duration, sweep.overrides)
+        check_episode_memory(scenario, 1)
+        caps[name] = min(caps.get(name, MAX_BATCH), most_worlds(scenario))
+    return caps
 
 
 def work_units(todo: list[list[dict]], workers: int) -> list[list[dict]]:
@@ -245,6 +270,8 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     one that holds a sweep already (without ``resume``)."""
     from ..policies import build_policy, check_policy
 
+    check_out(out)
+    memory_caps(sweep)  # a world too large for the memory bound is refused here
     for name in sweep.policies:
         check_policy(name)  # the names first; nothing is built with made-up arguments
     lengths: dict[tuple[str, str, str], int] = {}  # observation length of every scenario run
@@ -273,7 +300,14 @@ def validate(sweep: Sweep, out: Path, resume: bool = False) -> None:
     if target.exists() and not os.access(target, os.W_OK):
         raise OSError(f"output folder is not writable: {target}")
     if not resume:
-        for name in (EPISODES, WORKING, MANIFEST):
+        for name in (EPISODES, WORKING, MANIFEST, DIGESTS):
             if (out / name).exists():
                 raise InputError(f"{out / name} exists; allowed: --resume to continue it, or "
                                  "another --out")
+
+
+def check_out(out: Path) -> None:
+    """``--out`` is a folder: not an existing file."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: got {str(out)!r}, which is a file; allowed: a folder (new, "
+                         "or one evaluate wrote)")
