@@ -378,7 +378,7 @@ def _check_blocks(blocks) -> tuple[str, ...]:
     """``observation_blocks`` as a tuple of registered, distinct block names."""
     from .observation_blocks import OBSERVATION_BLOCKS
 
-    names = (blocks,) if isinstance(blocks, str) else blocks
+    names = blocks
     allowed = ", ".join(OBSERVATION_BLOCKS.names())
     if not isinstance(names, (tuple, list)) or not all(isinstance(b, str) for b in names):
         raise InputError(f"scenario.observation_blocks: got {blocks!r}; allowed: a list of "

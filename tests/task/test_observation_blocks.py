@@ -62,7 +62,7 @@ def test_the_vecenv_carries_blocks_in_float32():
 @pytest.mark.parametrize("value, message", [
     (["no_such_block"], "got 'no_such_block'; allowed: episode_progress"),
     (["episode_progress", "episode_progress"], "each block once"),
-    ([3], "a list of registered block names"),
+    ([3], "a list of strings"),
 ])
 def test_bad_blocks_name_the_field(value, message):
     with pytest.raises(ValueError, match=r"^scenario\.observation_blocks: .*" + message):
@@ -70,7 +70,7 @@ def test_bad_blocks_name_the_field(value, message):
 
 
 def test_blocks_round_trip_through_toml(tmp_path):
-    scenario = get_scenario("paper-homogeneous", observation_blocks="episode_progress")
+    scenario = get_scenario("paper-homogeneous", observation_blocks=["episode_progress"])
     assert scenario.observation_blocks == ("episode_progress",)
     save_toml(scenario, tmp_path / "s.toml")
     assert load_toml(tmp_path / "s.toml") == scenario
