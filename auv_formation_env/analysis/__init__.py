@@ -9,7 +9,7 @@ from .closed_forms import factor_margin, symmetric_factor_margin, theorem1_bound
 from .loop import FORMS, LEADERS, Loop, closed_loop
 from .margins import MarginReport, delay_margin, margins
 from .simulate import simulate_growth, simulated_margin
-from .sweep import exact_margin_sweep
+from .margin_sweep import exact_margin_sweep
 
 __all__ = ["FORMS", "LEADERS", "Loop", "MarginReport", "closed_loop", "delay_margin",
            "exact_margin_sweep", "factor_margin", "margins", "simulate_growth",

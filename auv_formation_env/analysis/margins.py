@@ -70,7 +70,7 @@ from ..validation import InputError
 from .closed_forms import factor_margin, theorem1_bound
 from .loop import Progress, check_arguments, closed_loop
 from .simulate import simulated_margin
-from .sweep import sweep_margin
+from .margin_sweep import sweep_margin
 
 # --- one number, and the whole report -------------------------------------------------------
 

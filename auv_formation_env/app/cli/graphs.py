@@ -97,7 +97,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
     from ...analysis import margins
     from ...analysis.loop import closed_loop
     from ...analysis.margins import MAX_NODES, check_size, stderr_progress
-    from ...analysis.sweep import sweep_points
+    from ...analysis.margin_sweep import sweep_points
     from ...comms.generators import from_kind
 
     nodes = 1 + args.clusters * args.cluster_size if args.topology == "hybrid" else args.n

@@ -39,7 +39,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             overrides={"action_level": args.action_level} if args.action_level else {},
         )
         path = evaluate(sweep, out, workers=args.workers, resume=args.resume,
-                        progress=not args.no_progress, backend=args.backend)
+                        progress=not args.no_progress, executor=args.backend)
     except KeyboardInterrupt:
         print(f"auv-formation evaluate: interrupted; finished episodes are kept in {out}, and "
               "the same command with --resume continues", file=sys.stderr)

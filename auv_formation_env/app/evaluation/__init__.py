@@ -23,7 +23,7 @@ the figures are drawn by ``auv_formation_env.visual.sweep_plots``.
 """
 
 from .report import write_report
-from .runner import BACKENDS, evaluate, run_job, run_unit
+from .runner import EXECUTORS, evaluate, run_job, run_unit
 from .stats import aggregate, count_interval, mean_interval, proportion_interval, summary
 from .store import read_rows, sweep_manifest, write_rows
 from .sweep import (
@@ -42,8 +42,31 @@ from .sweep import (
     work_units,
 )
 
-__all__ = ["BACKENDS", "COLUMNS", "EPISODES", "MANIFEST", "MAX_BATCH", "SCENARIO_DELAY",
-           "WORKERS_PER_CORE", "WORKING", "Sweep", "aggregate", "cell_key", "cells",
-           "count_interval", "evaluate", "max_workers", "mean_interval", "proportion_interval",
-           "read_rows", "run_job", "run_unit", "summary", "sweep_manifest", "units",
-           "work_units", "write_report", "write_rows"]
+__all__ = [
+    "COLUMNS",
+    "EPISODES",
+    "EXECUTORS",
+    "MANIFEST",
+    "MAX_BATCH",
+    "SCENARIO_DELAY",
+    "WORKERS_PER_CORE",
+    "WORKING",
+    "Sweep",
+    "aggregate",
+    "cell_key",
+    "cells",
+    "count_interval",
+    "evaluate",
+    "max_workers",
+    "mean_interval",
+    "proportion_interval",
+    "read_rows",
+    "run_job",
+    "run_unit",
+    "summary",
+    "sweep_manifest",
+    "units",
+    "work_units",
+    "write_report",
+    "write_rows",
+]

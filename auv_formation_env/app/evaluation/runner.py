@@ -135,31 +135,34 @@ def _init_worker(parent: int | None = None) -> None:
         pass
 
 
-BACKENDS = ("process", "ray")
+#: Where a sweep's cells run (``evaluate --backend``): a local process pool, or Ray tasks.
+EXECUTORS = ("process", "ray")
 
 
 def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
-             progress: bool = True, backend: str = "process") -> Path:
+             progress: bool = True, executor: str = "process") -> Path:
     """Run the sweep into ``out``; returns the path of ``episodes.csv``.
 
     Everything is checked before anything is written (:func:`validate`, the manifest, the rows
-    already there). ``backend="process"`` runs cells in a local process pool of at most
+    already there). ``executor="process"`` runs cells in a local process pool of at most
     ``workers`` processes (1: in this process); ``"ray"`` sends each cell to Ray as a task
     (joining a running cluster if ``ray.init`` was called, else starting a local one with
     ``workers`` CPUs). Both write the same rows in the same order. On ``KeyboardInterrupt`` the
     workers are stopped and the rows appended so far are kept for ``resume``.
     """
-    if backend not in BACKENDS:
-        raise InputError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if executor not in EXECUTORS:
+        raise InputError(f"executor (--backend): got {executor!r}; allowed: "
+                         f"{', '.join(EXECUTORS)}")
     cap = max_workers()
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= cap:
         raise InputError(f"workers: got {workers!r}; allowed: 1 to {cap} ({WORKERS_PER_CORE} "
                          f"per core on {os.cpu_count() or 1} cores)")
-    if backend == "ray":
+    if executor == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise InputError(f"backend: 'ray' needs Ray; {missing_extra('it', 'ray')}") from None
+            raise InputError(f"executor (--backend): 'ray' needs Ray; "
+                             f"{missing_extra('it', 'ray')}") from None
     check_free(out)  # a sweep running there is named, not its files
     validate(sweep, out, resume)
     made = not out.exists()
@@ -167,7 +170,7 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     try:
         with folder_lock(out):
             validate(sweep, out, resume)  # again: another sweep may have written meanwhile
-            return _evaluate_locked(sweep, out, workers, resume, progress, backend)
+            return _evaluate_locked(sweep, out, workers, resume, progress, executor)
     except BaseException:  # refused (busy, or changed meanwhile) or stopped: a folder made
         if made:            # here and still empty is taken away again
             with contextlib.suppress(OSError):
@@ -176,7 +179,7 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
 
 
 def _evaluate_locked(sweep: Sweep, out: Path, workers: int, resume: bool, progress: bool,
-                     backend: str) -> Path:
+                     executor: str) -> Path:
     manifest = sweep_manifest(sweep)
     rows = prior_rows(sweep, out, manifest) if resume else {}
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
@@ -190,7 +193,7 @@ def _evaluate_locked(sweep: Sweep, out: Path, workers: int, resume: bool, progre
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \
                 (out / DIGESTS).open("a", encoding="utf-8", newline="") as digests, \
-                contextlib.closing(_run_units(todo, sweep, workers, backend)) as results:
+                contextlib.closing(_run_units(todo, sweep, workers, executor)) as results:
             for cell_rows in results:
                 handle.write("".join(row_line(row) for row in cell_rows))
                 handle.flush()  # a killed run keeps every finished cell
@@ -214,9 +217,9 @@ def _order(sweep: Sweep) -> Iterator[str]:
 
 
 def _run_units(todo: list[list[dict]], sweep: Sweep, workers: int,
-               backend: str) -> Iterator[list[dict]]:
+               executor: str) -> Iterator[list[dict]]:
     """Yield each cell's rows as it finishes."""
-    if backend == "ray":
+    if executor == "ray":
         yield from _run_units_on_ray(work_units(todo, workers), sweep, workers)
     elif workers == 1 or sum(len(cell) for cell in todo) <= 1:
         for cell in todo:
