@@ -3,7 +3,6 @@ and every page it links to exists."""
 
 from __future__ import annotations
 
-import ast
 import re
 import subprocess
 import sys
@@ -44,15 +43,15 @@ def test_ci_runs_the_readme_test_command():
 
 def test_readme_python_example_runs(tmp_path):
     example = blocks("python")[0]  # "A first episode"; the add-your-own lines are the guide's
-    assert len(example.strip().splitlines()) <= 10
+    assert len(example.strip().splitlines()) <= 12
     out = subprocess.run([sys.executable, "-c", example], cwd=tmp_path, capture_output=True,
                          text=True, timeout=300,
                          env={"PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1",
                               "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
-    errors = ast.literal_eval(out.stdout.strip())  # the printed {agent: formation error}
-    assert set(errors) == {f"follower_{i}" for i in range(4)}
-    assert max(errors.values()) < 1.0  # the predictor forms the formation
+    assert out.stdout.strip() == blocks("text")[0].strip()  # the output the README shows
+    start, end = (float(x) for x in re.findall(r"error ([0-9.]+) m", out.stdout))
+    assert start > 5.0 and end < 0.01  # the predictor forms the formation from afar
 
 
 def test_readme_is_short_and_its_links_resolve():

@@ -223,10 +223,10 @@ def end_summary(episode: Episode) -> str:
 
 
 def write_trajectories(episode: Episode, path: Path) -> None:
-    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z,
-    after one comment line saying how the episode ended (:func:`end_summary`)."""
+    """CSV, one row per step and vehicle: t, vehicle, x, y, z, vx, vy, vz, slot_x, slot_y, slot_z;
+    plain (``pandas.read_csv`` reads it as is). How the episode ended is in ``metrics.json``
+    beside it (``ended_by``, ``end_time``, ``steps``, ``end_detail``)."""
     buffer = io.StringIO()
-    buffer.write(f"# {end_summary(episode)}\n")
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["t", "vehicle", "x", "y", "z", "vx", "vy", "vz", "slot_x", "slot_y",
                      "slot_z"])

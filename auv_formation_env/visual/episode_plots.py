@@ -8,6 +8,10 @@ import numpy as np
 
 from .png import save_png
 
+#: The leader (virtual or a vehicle) is drawn black and dashed; the followers take matplotlib's
+#: colour cycle, which has no black, so no follower looks like it (the cycle's red, C3, did).
+LEADER_STYLE = {"color": "black", "ls": "--"}
+
 
 def _save(fig, path: Path) -> Path:
     return save_png(fig, path, dpi=90, tight=True)
@@ -22,7 +26,7 @@ def episode_figures(episode, out: Path, title: str) -> list[Path]:
     written = []
     n = episode.followers.shape[1]
     fig, ax = plt.subplots(figsize=(6, 5))
-    ax.plot(episode.leader[:, 1], episode.leader[:, 0], color="tab:red", lw=1.5, label="leader")
+    ax.plot(episode.leader[:, 1], episode.leader[:, 0], lw=1.5, label="leader", **LEADER_STYLE)
     for i in range(n):
         ax.plot(episode.followers[:, i, 1], episode.followers[:, i, 0], lw=1,
                 label=f"follower {i}")
@@ -34,7 +38,7 @@ def episode_figures(episode, out: Path, title: str) -> list[Path]:
 
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(*episode.leader[:, 0:3].T, color="tab:red", lw=1.5, label="leader")
+    ax.plot(*episode.leader[:, 0:3].T, lw=1.5, label="leader", **LEADER_STYLE)
     for i in range(n):
         ax.plot(*episode.followers[:, i, 0:3].T, lw=1)
     ax.set_xlabel("north (m)")
@@ -53,8 +57,8 @@ def episode_figures(episode, out: Path, title: str) -> list[Path]:
             axes[1, axis].plot(t, episode.followers[:, i, 3 + axis], lw=0.8)
             column = i + episode.accelerations.shape[1] - n
             axes[2, axis].plot(accel_t, episode.accelerations[:, column, axis], lw=0.8)
-        axes[0, axis].plot(t, episode.leader[:, axis], color="tab:red", lw=1)
-        axes[1, axis].plot(t, episode.leader[:, 3 + axis], color="tab:red", lw=1)
+        axes[0, axis].plot(t, episode.leader[:, axis], lw=1, **LEADER_STYLE)
+        axes[1, axis].plot(t, episode.leader[:, 3 + axis], lw=1, **LEADER_STYLE)
         axes[0, axis].set_title(f"{name}")
         axes[2, axis].set_xlabel("t (s)")
     axes[0, 0].set_ylabel("position (m)")

@@ -92,15 +92,20 @@ def test_simulate_says_how_the_episode_ended_in_json_csv_and_stderr(tmp_path, ca
     assert result["ended_by"] == "collision" and result["steps"] == 164
     assert result["end_time"] == pytest.approx(8.2) and result["converged"] is None
     assert result["end_detail"] == ["follower_0", "follower_1"]
-    warning = captured.err.strip().splitlines()
+    # (on a first run with the numba backend, a line saying the kernels compile comes first)
+    warning = [line for line in captured.err.strip().splitlines() if "compiling" not in line]
     assert len(warning) == 1 and "ended before the horizon (60 s)" in warning[0]
     assert "collision between follower_0 and follower_1" in warning[0]
-    header = (tmp_path / "out" / "trajectories.csv").read_text().splitlines()[0]
-    assert header == "# ended_by=collision end_time=8.2 s steps=164 (collision between " \
-                     "follower_0 and follower_1)"
+    # the trajectories are a plain CSV; how the episode ended is in metrics.json beside it
+    lines = (tmp_path / "out" / "trajectories.csv").read_text().splitlines()
+    assert lines[0] == "t,vehicle,x,y,z,vx,vy,vz,slot_x,slot_y,slot_z"
+    assert len(lines) == 1 + 165 * 5  # the start and 164 steps, leader and four followers
+    saved = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert (saved["ended_by"], saved["steps"]) == ("collision", 164)
     # an episode that reaches the horizon says so too, and warns of nothing
     assert main(["simulate", "--policy", "predictor", "--duration", "2", "--json"]) == 0
     captured = capsys.readouterr()
     result = json.loads(captured.out)
     assert result["ended_by"] == "horizon" and result["steps"] == 40
-    assert isinstance(result["converged"], bool) and captured.err == ""
+    assert isinstance(result["converged"], bool)
+    assert not [line for line in captured.err.splitlines() if "compiling" not in line]

@@ -64,6 +64,7 @@ SIMULATE_FILES = ("trajectories.csv", "metrics.json", "top_view.png", "view_3d.p
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from ...environment import AUVFormationEnv
+    from ...kernels.first_run import announce
     from ...task.scenario import get_scenario, load_toml
     from ..policies import resolve_policy
     from ..simulation import end_summary, episode_metrics, run_episode, write_outputs
@@ -86,6 +87,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     policy = resolve_policy(args.policy, scenario.neighbour_slots, scenario.max_acceleration,
                             scenario)
     env = AUVFormationEnv(scenario)
+    announce("auv-formation simulate", [scenario.model], env.world.backend)
     episode = run_episode(env, policy, args.seed)
     metrics = {"scenario": scenario.name, "policy": args.policy, "seed": args.seed,
                "delay": args.delay, **episode_metrics(episode, scenario.dt,

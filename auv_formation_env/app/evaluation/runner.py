@@ -162,6 +162,8 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     working = out / WORKING
     write_rows(working, rows, _order(sweep))  # what is done, a whole last row to append after
     todo = units(job for job in sweep.iter_jobs() if job["job"] not in rows)
+    todo = _first_of_each_scenario(todo)
+    _announce_compile(todo, sweep)
     bar = _progress(sweep.size, len(rows), progress)
     try:
         with working.open("a", encoding="utf-8", newline="") as handle, \
@@ -178,6 +180,34 @@ def evaluate(sweep: Sweep, out: Path, workers: int = 2, resume: bool = False,
     working.unlink()
     write_report(sweep, read_rows(path), out)
     return path
+
+
+def _model_of(cell: list[dict], sweep: Sweep) -> str:
+    return _scenario_for(cell[0]["scenario"], cell[0]["topology"], cell[0]["delay"],
+                         sweep.duration, sweep.overrides).model
+
+
+def _first_of_each_scenario(todo: list[list[dict]]) -> list[list[dict]]:
+    """The units with the first of each scenario moved to the front, so that on a first run the
+    workers compile the kernels of different models side by side (the rows are written in the
+    canonical order whatever order the units run in)."""
+    first: dict[str, int] = {}
+    for k, cell in enumerate(todo):
+        first.setdefault(cell[0]["scenario"], k)
+    lead = sorted(first.values())
+    rest = set(range(len(todo))) - set(lead)
+    return [todo[k] for k in lead] + [todo[k] for k in sorted(rest)]
+
+
+def _announce_compile(todo: list[list[dict]], sweep: Sweep) -> None:
+    """The one line on stderr while a first run compiles its kernels."""
+    from ...kernels.backend import resolve_backend
+    from ...kernels.first_run import announce
+
+    if todo and resolve_backend() == "numba":
+        scenarios = {cell[0]["scenario"]: cell for cell in todo}
+        announce("auv-formation evaluate", [_model_of(c, sweep) for c in scenarios.values()],
+                 "numba")
 
 
 def _order(sweep: Sweep) -> Iterator[str]:
