@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image
 
 import auv_formation_env as afe
-from baselines import make_policy
+from auv_formation_env.baselines import make_policy
 
 OUT = Path(__file__).parent / "_static" / "gifs"
 #: preset -> (seconds of episode to show, overrides); ~60 frames each.

@@ -9,7 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and those below it.
 LAYERS = [{"util", "validation", "registry", "kernels", "extras"}, {"dynamics", "comms"},
-          {"task", "analysis"}, {"core"}, {"visual"},
+          {"task", "analysis"}, {"baselines", "core"}, {"visual"},
           {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"},
           {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
@@ -50,7 +50,7 @@ def test_no_module_imports_a_layer_above_its_own(path):
     assert not upward, f"{path} ({own}) imports upward: {upward}"
 
 
-@pytest.mark.parametrize("path", modules("baselines"), ids=Path.as_posix)
+@pytest.mark.parametrize("path", modules("auv_formation_env/baselines"), ids=Path.as_posix)
 def test_baselines_read_only_task_and_dynamics(path):
     bad = sorted(name for name in imports(path) if layer(name) in BASELINES_FORBIDDEN)
     assert not bad, f"{path} imports {bad}"
@@ -62,15 +62,14 @@ def test_every_package_folder_has_a_layer():
     assert folders <= set(RANK), f"no layer for {sorted(folders - set(RANK))}"
 
 
-@pytest.mark.parametrize("path", modules("auv_formation_env") + modules("baselines"),
-                         ids=Path.as_posix)
+@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=Path.as_posix)
 def test_every_import_of_the_package_names_a_module_that_exists(path):
     """A relative import one dot short (easy after a move) fails only when its line runs."""
     import importlib.util
 
     missing = []
     for name in imports(path):
-        if name.split(".")[0] not in ("auv_formation_env", "baselines"):
+        if name.split(".")[0] != "auv_formation_env":
             continue
         try:
             found = importlib.util.find_spec(name) is not None

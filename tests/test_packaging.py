@@ -54,7 +54,7 @@ def test_cli_version(capsys):
 
 
 def test_help_lists_every_scenario_and_policy(capsys):
-    from baselines import POLICIES
+    from auv_formation_env.baselines import POLICIES
 
     with pytest.raises(SystemExit):
         main(["--help"])
@@ -75,6 +75,10 @@ def test_py_typed_ships_with_the_package(tmp_path):
         names = set(wheel.namelist())
     assert "auv_formation_env/py.typed" in names
     assert "auv_formation_env/shipped/ppo-paper/model.zip" in names
+    # one top-level package: no `baselines/` beside it (another distribution installs that name)
+    assert {name.split("/")[0] for name in names if not name.split("/")[0].endswith(
+        (".dist-info", ".data"))} == {"auv_formation_env"}
+    assert "auv_formation_env/baselines/__init__.py" in names
 
 
 def copy_source(target: Path) -> Path:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from auv_formation_env.app.policies import POLICIES, check_policy, resolve_policy
+from auv_formation_env.baselines import Policy, PolicyFactory
 from auv_formation_env.comms import delay as comms_delay
 from auv_formation_env.comms import generators, switching
 from auv_formation_env.core import fleet
@@ -17,7 +18,6 @@ from auv_formation_env.dynamics import models, vehicles
 from auv_formation_env.registry import Registry
 from auv_formation_env.task import formation, reference
 from auv_formation_env.task.scenario import get_scenario, load_toml, save_toml
-from baselines import Policy, PolicyFactory
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reference" / "add-your-own.md"
 

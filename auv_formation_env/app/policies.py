@@ -1,7 +1,8 @@
 """Policy names, resolved for the application layer: the scripted baselines, trained PPO models
 given as ``ppo:PATH`` (a ``model.zip`` with its ``model.pkl`` normalisation beside it), and the
 shipped ``ppo-generalist`` (any K) and ``ppo-paper`` (K = 4), registered in the baselines' policy
-registry (``baselines.POLICIES``) beside the scripted laws. One evaluation path runs them all.
+registry (``auv_formation_env.baselines.POLICIES``) beside the scripted laws. One evaluation
+path runs them all.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines import (
+from auv_formation_env.baselines import (
     POLICIES,
     build_policy,
     check_policy,
@@ -128,7 +129,7 @@ register_policy("ppo:PATH", TrainedPolicy())
 
 def resolve_policy(name: str, slots: int, max_acceleration: float, scenario=None):
     """A policy by registered name (a baseline, a shipped model or ``ppo:PATH``); with a
-    ``scenario``, built for it (``baselines.build_policy``)."""
+    ``scenario``, built for it (``auv_formation_env.baselines.build_policy``)."""
     factory, options = policy_factory(name)
     return factory(slots, max_acceleration, scenario=scenario, **options)
 

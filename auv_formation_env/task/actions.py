@@ -3,8 +3,8 @@
 An agent acts in [-1, 1]^3. The forward maps turn an action into what the vehicle model takes at
 the scenario's action level; the inverse maps (``*_action``) turn a command back into the action
 that produces it, which is how an acceleration-level law drives the other levels
-(``baselines.composed``). Both directions live here so they cannot drift apart; the round trips are
-tested in ``tests/task/test_actions.py``.
+(``auv_formation_env.baselines.composed``). Both directions live here so they cannot drift
+apart; the round trips are tested in ``tests/task/test_actions.py``.
 
 - ``acceleration``: ``a = action * max_acceleration`` (m/s^2, NED axes). The 6-DoF vehicle
   realises it through its autopilots, tracking the velocity ``v + a * LEAD_TIME``

@@ -25,8 +25,8 @@ from auv_formation_env.analysis import (
     theorem1_bound,
 )
 from auv_formation_env.app.cli import main
+from auv_formation_env.baselines import make_policy
 from auv_formation_env.comms import generators as gen
-from baselines import make_policy
 
 GRAPHS = {"paper": gen.paper(), "ring5": gen.ring(5), "star5": gen.star(5), "line4": gen.line(4)}
 LEADERS = ("exact", "node")

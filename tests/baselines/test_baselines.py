@@ -10,8 +10,8 @@ import pytest
 from scipy.linalg import expm
 
 import auv_formation_env as afe
+from auv_formation_env.baselines import make_policy, scripted
 from auv_formation_env.comms.generators import paper
-from baselines import make_policy, scripted
 
 #: Model knowledge of the heterogeneous law in the tests that build policies by name.
 KNOWLEDGE = {"paper-heterogeneous": {"gain": -0.3, "delayed_gain": 0.2,
@@ -122,7 +122,8 @@ def test_policies_read_only_their_observations(tmp_path):
                        .predict(obs)[0])[0]
     np.save(tmp_path / "obs.npy", np.array(records))
     code = (
-        "import sys, json, numpy as np; from baselines import make_policy, scripted; "
+        "import sys, json, numpy as np\n"
+        "from auv_formation_env.baselines import make_policy, scripted\n"
         f"obs = np.load({str(tmp_path / 'obs.npy')!r}); out = {{}}; knowledge = {KNOWLEDGE!r}\n"
         "for name in scripted():\n"
         "    p = make_policy(name, 4, **knowledge.get(name, {})); out[name] = []; m = None\n"

@@ -17,9 +17,9 @@ from scipy.linalg import expm
 
 import auv_formation_env as afe
 from auv_formation_env.analysis import delay_margin
+from auv_formation_env.baselines import make_policy
 from auv_formation_env.task.scenario import get_scenario, load_toml, save_toml
 from auv_formation_env.validation import InputError
-from baselines import make_policy
 
 #: The paper's graph with weights: follower i hears the leader (column 0) with g_i = 3, and the
 #: links 2 - 4 carry 0.5. The leader hears no one (it is virtual). Directed, since row 0 is 0.

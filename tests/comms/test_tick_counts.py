@@ -165,7 +165,7 @@ def test_switching_dwell_times_are_bounded_by_the_tick():
 
 
 def test_a_state_delay_is_bounded_in_steps_for_the_model_and_its_law():
-    from baselines.heterogeneous import PaperHeterogeneous
+    from auv_formation_env.baselines.heterogeneous import PaperHeterogeneous
 
     for value in (1e300, 1e6):
         with pytest.raises(InputError, match=r"^state_delay: got \[.*\] s, up to .* steps of "

@@ -49,8 +49,8 @@ def test_episode_figures_draw_the_leader_unlike_every_follower(tmp_path, monkeyp
     from matplotlib.colors import to_rgba
 
     from auv_formation_env.app.simulation import run_episode
+    from auv_formation_env.baselines import make_policy
     from auv_formation_env.visual import episode_plots
-    from baselines import make_policy
 
     figures = []
     monkeypatch.setattr(episode_plots, "_save", lambda fig, path: figures.append(fig) or path)

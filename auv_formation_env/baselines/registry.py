@@ -35,7 +35,7 @@ class PolicyFactory(Protocol):
 class Baseline:
     """The factory of a scripted law: ``cls(slots, max_acceleration, **fixed, **told, **kw)``,
     where ``told(scenario)`` is what the law learns from the scenario; with a scenario, the
-    law is composed with the scenario's action level (``baselines.composed``)."""
+    law is composed with the scenario's action level (``auv_formation_env.baselines.composed``)."""
 
     def __init__(self, cls: type, told: Callable[[Any], dict] | None = None, **fixed: Any):
         self.cls, self.told, self.fixed = cls, told, fixed
