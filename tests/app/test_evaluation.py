@@ -36,6 +36,12 @@ def test_same_seeds_give_the_same_csv_and_a_report(small, tmp_path, capsys):
     report = (small / "report.md").read_text()
     assert "predictor" in report and "Exact delay margins" in report
     assert (small / "robustness.png").stat().st_size > 0
+    # the terminal gets the summary: one line per graph and delay band, its best policy
+    out = capsys.readouterr().out.splitlines()
+    table = out[out.index(next(line for line in out if line.startswith("scenario"))) + 1:-1]
+    assert len(out) <= 30 and len(table) == 2  # paper graph: no delay, beyond its margin
+    assert all(line.split()[0] == "paper-homogeneous" and "predictor" in line for line in table)
+    assert out[-1].startswith("wrote ")
 
 
 @SHARES_SMALL

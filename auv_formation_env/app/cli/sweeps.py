@@ -41,7 +41,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"auv-formation evaluate: interrupted; finished episodes are kept in {out}, and "
               "the same command with --resume continues", file=sys.stderr)
         return 130
-    print(f"wrote {path}, {out / 'report.md'} and {out / 'robustness.png'}")
+    from ..evaluation.report import terminal_summary
+    from ..evaluation.store import read_rows
+
+    print(terminal_summary(read_rows(path)))
+    print(f"wrote {path}, {out / 'report.md'} (every cell, with intervals) and "
+          f"{out / 'robustness.png'}")
     return 0
 
 

@@ -123,3 +123,28 @@ def graph_margins(rows: dict[str, dict]) -> dict[str, tuple[float, float]]:
     for row in rows.values():
         out.setdefault(row["topology"], []).append(float(row["margin"]))
     return {k: (min(v), max(v)) for k, v in out.items()}
+
+
+def terminal_summary(rows: dict[str, dict]) -> str:
+    """The report's summary as plain text for the terminal, one line per scenario, graph and
+    delay band (the default suite: 18 lines under a two-line header)."""
+    spans = graph_margins(rows)
+    entries = summary(rows, {topology: low for topology, (low, _) in spans.items()})
+    header = ("scenario", "graph", "delay band", "best policy", "success", "error (m)",
+              "runner-up")
+    table = [header]
+    for s in entries:
+        best, second = s["best"], s["runner_up"]
+        mean = best["formation_error"][0]
+        table.append((s["scenario"], s["topology"], s["band"], best["policy"],
+                      f"{best['successes']}/{best['episodes']}",
+                      "–" if math.isnan(mean) else f"{mean:.2f}",
+                      "–" if second is None else
+                      f"{second['policy']} {second['successes']}/{second['episodes']}"))
+    widths = [max(len(row[k]) for row in table) for k in range(len(header))]
+    lines = ["Best policy per graph and delay band (success over the band's episodes; error: "
+             "mean formation error", "of those that reached the horizon; report.md has the "
+             "intervals and every cell):"]
+    lines += ["  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True))
+              .rstrip() for row in table]
+    return "\n".join(lines)
