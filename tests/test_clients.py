@@ -75,6 +75,36 @@ def test_the_vec_env_plays_video_at_simulation_speed():
     assert make_vec_env("paper-homogeneous", n_envs=1).metadata["render_fps"] == 20.0
 
 
+def test_vec_video_recorder_writes_an_mp4_with_the_video_extra(tmp_path):
+    """SB3's VecVideoRecorder over the VecEnv, with the ``video`` extra (moviepy): an MP4 whose
+    frames are the worlds' tiles, at the simulation's rate."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("moviepy", reason="moviepy is not installed (the video extra)")
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+
+    from auv_formation_env.vector import make_vec_env
+
+    venv = make_vec_env("paper-homogeneous", n_envs=2, seed=0, render_mode="rgb_array", dt=0.1)
+    recorder = VecVideoRecorder(venv, str(tmp_path), record_video_trigger=lambda step: step == 0,
+                                video_length=10, name_prefix="formation")
+    recorder.reset()
+    for _ in range(12):
+        recorder.step(np.zeros((8, 3), dtype=np.float32))
+    recorder.close()
+    videos = sorted(tmp_path.glob("formation*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+    try:
+        from moviepy import VideoFileClip
+    except ImportError:  # moviepy 1.x
+        from moviepy.editor import VideoFileClip
+
+    with VideoFileClip(str(videos[0])) as clip:
+        assert clip.fps == 10 and clip.duration == pytest.approx(1.0, abs=0.15)
+        height, width = clip.size[1], clip.size[0]
+    frame = venv.get_images()[0]
+    assert (height, width) == (2 * frame.shape[0], frame.shape[1])  # two worlds, tiled
+
+
 def test_in_process_env_method_runs_once_for_the_worlds_it_names():
     pytest.importorskip("stable_baselines3")
     from auv_formation_env.vector import make_vec_env
