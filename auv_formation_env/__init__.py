@@ -12,9 +12,25 @@ component kind is registered), ``validation`` (the shared field checks) and ``ut
 Importing the package imports neither matplotlib nor pettingzoo until they are used.
 """
 
+from typing import TYPE_CHECKING
+
 __version__ = "0.1.0"
 
 __all__ = ["PRESETS", "Scenario", "env", "get_scenario", "parallel_env"]
+
+if TYPE_CHECKING:  # what the lazy __getattr__ below gives, for type checkers
+    from . import analysis as analysis
+    from . import app as app
+    from . import core as core
+    from . import environment as environment
+    from . import learning as learning
+    from . import vector as vector
+    from . import visual as visual
+    from .environment import env as env
+    from .environment import parallel_env as parallel_env
+    from .task.scenario import PRESETS as PRESETS
+    from .task.scenario import Scenario as Scenario
+    from .task.scenario import get_scenario as get_scenario
 
 
 def __getattr__(name: str):

@@ -4,7 +4,8 @@ One file, in the pattern of TorchRL's multi-agent PPO tutorial: the worlds of
 :func:`auv_formation_env.torchrl.make_env` are the batch, the vehicles one group sharing one
 policy (a ``MultiAgentMLP`` giving a tanh-Gaussian over the 3 commands); MAPPO's critic sees every
 vehicle's observation (``centralised=True``), IPPO's only its own (``--algorithm ippo``). GAE,
-the clipped PPO loss and Adam, a few epochs of minibatches per collected batch. The arguments
+the clipped PPO loss and Adam, a few epochs of minibatches per collected batch; the reward is the
+environment's v2 (the learnable one) by default, with PPO's gamma equal to its 0.99. The arguments
 are a dataclass (one docstring line per field), parsed with argparse. The run folder
 ``<out>/<scenario>__<algorithm>__seed<seed>/`` holds ``args.json``, ``tb/`` (TensorBoard:
 episode reward, formation error, losses), ``curve.csv`` (one row per batch) and ``policy.pt``
@@ -34,6 +35,9 @@ class Args:
     """scenario preset"""
     duration: float = 20.0
     """episode length (s) during training"""
+    reward_version: int = 2
+    """the environment version's reward: 2 is the learnable one (progress term, action rate), 1
+    the presets' per-step levels (auv_formation_env.task.versions)"""
     algorithm: str = "mappo"
     """mappo (centralised critic) or ippo (each agent's own critic input)"""
     num_envs: int = 64
@@ -132,13 +136,15 @@ def main(argv: list[str] | None = None) -> Path:
     from torchrl.data import LazyTensorStorage, ReplayBuffer, SamplerWithoutReplacement
     from torchrl.envs import RewardSum, TransformedEnv
 
+    from auv_formation_env.task.versions import versioned
     from auv_formation_env.torchrl import make_env
 
     torch.manual_seed(args.seed)
     folder = Path(args.out) / run_name(args)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "args.json").write_text(json.dumps(dataclasses.asdict(args), indent=2))
-    base = make_env(args.scenario, args.num_envs, seed=args.seed, duration=args.duration)
+    base = make_env(args.scenario, args.num_envs, seed=args.seed,
+                    **versioned(args.reward_version, {"duration": args.duration}))
     env = TransformedEnv(base, RewardSum(in_keys=[base.reward_key],
                                          out_keys=[("agents", "episode_reward")],
                                          reset_keys=["_reset"]))

@@ -1,0 +1,48 @@
+"""Types that hold for users: tests/typing/usage.py (the package used as the README and the docs
+use it) has zero errors under mypy and pyright, and the stub of the versioned modules, which
+are built at import time, names each of them."""
+
+from __future__ import annotations
+
+import ast
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from auv_formation_env.envs import ENVIRONMENTS
+
+ROOT = Path(__file__).resolve().parents[1]
+USAGE = ROOT / "tests" / "typing" / "usage.py"
+STUB = ROOT / "auv_formation_env" / "envs" / "__init__.pyi"
+
+
+def test_the_envs_stub_names_every_versioned_module():
+    tree = ast.parse(STUB.read_text(encoding="utf-8"))
+    annotated = {node.target.id: ast.unparse(node.annotation) for node in tree.body
+                 if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)}
+    modules = {name for name, kind in annotated.items() if kind == "VersionedEnvModule"}
+    assert modules == set(ENVIRONMENTS)
+    import auv_formation_env.envs as envs
+
+    assert set(envs.__all__) == modules | {"ENVIRONMENTS", "VERSION"}
+
+
+@pytest.mark.slow
+def test_the_usage_file_has_no_mypy_errors():
+    pytest.importorskip("mypy", reason="mypy is not installed (the dev extra)")
+    out = subprocess.run([sys.executable, "-m", "mypy", str(USAGE), "--follow-imports=silent",
+                          "--ignore-missing-imports", "--no-error-summary"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_usage_file_has_no_pyright_errors():
+    pytest.importorskip("pyright", reason="pyright is not installed (the dev extra)")
+    if shutil.which("node") is None:
+        pytest.skip("pyright needs node, which is not on PATH")
+    out = subprocess.run([sys.executable, "-m", "pyright", "--pythonpath", sys.executable,
+                          str(USAGE)], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0 and "0 errors" in out.stdout, out.stdout + out.stderr
