@@ -31,7 +31,8 @@ extensions = [
     "afe_tables",
 ]
 source_suffix = {".md": "myst-nb", ".rst": "restructuredtext"}
-exclude_patterns = ["_build", "**/.ipynb_checkpoints", "README.md"]
+# evaluation/report.md is the main job's report, kept as data for the evaluation page's tables.
+exclude_patterns = ["_build", "**/.ipynb_checkpoints", "README.md", "evaluation/report.md"]
 myst_enable_extensions = ["colon_fence", "dollarmath", "deflist"]
 myst_heading_anchors = 3
 # Cross-references that do not resolve fail the strict build.
