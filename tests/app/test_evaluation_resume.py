@@ -539,10 +539,14 @@ def test_robustness_figure_has_no_overlapping_panels_and_one_legend_for_all():
         assert set(labels) == {"paper-consensus", "predictor", "zero", "exact margin"}
         box = legend.get_window_extent(renderer)
         assert not any(_boxes_overlap(box, b) for b in boxes)
-        success_panels = [ax for ax in axes if ax.get_ylabel() == "success rate"]
-        assert len(success_panels) == 3
+        # rows of formation error over success rate, one column per graph
+        success_panels = axes[3:6]
+        assert len(axes) == 6 and [ax.get_ylabel() for ax in success_panels] == [
+            "success rate", "", ""]
         for ax in success_panels:
             assert set(ax.get_legend_handles_labels()[1]) <= set(labels)
+        # the formation-error panels share one log range, so their ticks are the same
+        assert len({ax.get_ylim() for ax in axes[:3]}) == 1
     finally:
         import matplotlib.pyplot as plt
 
