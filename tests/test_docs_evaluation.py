@@ -36,7 +36,8 @@ def test_the_report_is_of_the_default_suite():
 
 
 @pytest.mark.parametrize("policy, scenario, topology, delay", [
-    ("ppo-generalist", "paper-homogeneous", "ring", 0.5),  # the shipped learned policy
+    pytest.param("ppo-generalist", "paper-homogeneous", "ring", 0.5,  # the shipped learned one
+                 marks=pytest.mark.slow),
     ("predictor", "paper-remus", "star", 1.0),  # the 6-DoF fleet
 ])
 def test_cells_run_again_give_the_reports_figures(policy, scenario, topology, delay):

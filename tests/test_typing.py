@@ -30,11 +30,23 @@ def test_the_envs_stub_names_every_versioned_module():
     assert set(envs.__all__) == modules | {"ENVIRONMENTS", "VERSION"}
 
 
-@pytest.mark.slow
-def test_the_usage_file_has_no_mypy_errors():
+#: mypy reads the package (errors reported only for the usage file) and skips the heavy
+#: third-party packages behind it, which the usage file does not touch: 8 s of CPU, not 35.
+MYPY_CONFIG = """\
+[mypy]
+follow_imports = silent
+ignore_missing_imports = True
+[mypy-torch.*,stable_baselines3.*,scipy.*,matplotlib.*,numba.*,tensordict.*,torchrl.*,ray.*]
+follow_imports = skip
+"""
+
+
+def test_the_usage_file_has_no_mypy_errors(tmp_path):
     pytest.importorskip("mypy", reason="mypy is not installed (the dev extra)")
-    out = subprocess.run([sys.executable, "-m", "mypy", str(USAGE), "--follow-imports=silent",
-                          "--ignore-missing-imports", "--no-error-summary"],
+    config = tmp_path / "mypy.ini"
+    config.write_text(MYPY_CONFIG)
+    out = subprocess.run([sys.executable, "-m", "mypy", "--config-file", str(config),
+                          "--cache-dir", str(tmp_path / "cache"), str(USAGE)],
                          cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stdout + out.stderr
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -10,7 +11,7 @@ from .png import save_png
 
 #: The leader (virtual or a vehicle) is drawn black and dashed; the followers take matplotlib's
 #: colour cycle, which has no black, so no follower looks like it (the cycle's red, C3, did).
-LEADER_STYLE = {"color": "black", "ls": "--"}
+LEADER_STYLE: dict[str, Any] = {"color": "black", "ls": "--"}
 
 
 def _save(fig, path: Path) -> Path:
