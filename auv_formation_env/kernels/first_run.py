@@ -64,8 +64,8 @@ def announce(command: str, models: Iterable[str], backend: str,
         return None
     _announced.update(cold)
     names = " and ".join("6-DoF" if m == "fossen6dof" else "point-model" for m in cold)
-    seconds = sum(COLD_SECONDS[m] for m in cold)
-    line = (f"{command}: compiling the {names} kernels (first run only: about {seconds} s on 2 "
+    seconds = " and ".join(f"{COLD_SECONDS[m]} s" for m in cold)
+    line = (f"{command}: compiling the {names} kernels (first run only: about {seconds} on 2 "
             "cores, then cached by numba)")
     print(line, file=stream if stream is not None else sys.stderr, flush=True)
     return line
