@@ -37,10 +37,10 @@ def episode_errors(model, env, seed: int) -> np.ndarray:
         error = env.last_formation_error.reshape(n, agents).mean(axis=1)
         trace.append(np.where(alive & ~worlds_done, error, np.nan))
         alive &= ~worlds_done
-    trace = np.array(trace)  # (steps, worlds)
+    table = np.array(trace)  # (steps, worlds)
     out = np.empty(n)
     for w in range(n):
-        column = trace[:, w][np.isfinite(trace[:, w])]
+        column = table[:, w][np.isfinite(table[:, w])]
         quarter = column[int(0.75 * len(column)):] if len(column) else np.array([np.nan])
         out[w] = np.sqrt(np.mean(quarter**2))
     return out

@@ -30,9 +30,11 @@ def parse_dataclass(cls, argv: list[str] | None, description: str):
 
 def field_docs(cls) -> dict[str, str]:
     """The string under each field of ``cls``."""
-    body = ast.parse(inspect.getsource(cls)).body[0].body
+    definition = ast.parse(inspect.getsource(cls)).body[0]
+    assert isinstance(definition, ast.ClassDef)
     docs = {}
-    for node, nxt in itertools.pairwise(body):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr):
+    for node, nxt in itertools.pairwise(definition.body):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)):
             docs[node.target.id] = nxt.value.value
     return docs

@@ -6,6 +6,7 @@ and only when called.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ class Renderer:
 
     def __init__(self, mode: str, view: str):
         self.mode, self.view = mode, view
-        self._figure = None
+        self._figure: tuple[Any, Any] | None = None  # (matplotlib figure, axes)
 
     def frame(self, env) -> np.ndarray | None:
         """Draw ``env`` now: an RGB array in "rgb_array" mode, a window update (None) in "human"."""
