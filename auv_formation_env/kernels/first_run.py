@@ -4,9 +4,10 @@ line that long-running commands print on stderr while they are.
 numba compiles each kernel on its first call and keeps the machine code in its on-disk cache
 (``__pycache__`` beside the kernel modules, or ``$NUMBA_CACHE_DIR``); later processes load it in
 well under a second. The cold compile is the numba front end (typing and lowering the lane
-kernels), not LLVM: measured on the 2-core machine, the first kinematic episode took 13.1 s
-cold and 1.2 s warm, the first 6-DoF episode 30.6 s cold and 1.2 s warm (``NUMBA_OPT=2``
-changed the cold figure by 2 s, compiling the helpers apart instead of inlining them by 3 s).
+kernels), not LLVM: measured on the 2-core machine nearly idle, the first kinematic episode
+took 10.3 s cold and 0.7 s warm, the first 6-DoF episode 22.7 s cold and 1.0 s warm (30.6 s
+cold at load 2-3, where ``NUMBA_OPT=2`` changed it by 2 s and compiling the helpers apart instead
+of inlining them by 3 s).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import TextIO
 MODEL_KERNELS = {"fossen6dof": ("torpedo_step", "step")}
 POINT_KERNEL = ("point", "step")
 #: Seconds measured for a cold first episode on the 2-core machine (see the module docstring).
-COLD_SECONDS = {"fossen6dof": 31, "point": 13}
+COLD_SECONDS = {"fossen6dof": 23, "point": 10}
 #: Printed once per process at most.
 _announced: set[str] = set()
 
