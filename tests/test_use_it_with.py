@@ -27,10 +27,16 @@ def _needs(snippet: str) -> list[str]:
 
 
 def _installed(module: str) -> bool:
+    """Whether ``module`` imports: found is not enough (plain ``ray`` carries ``ray.rllib``'s
+    source without its dependencies, which only ``ray[rllib]`` installs)."""
     try:
-        return importlib.util.find_spec(module) is not None
+        if importlib.util.find_spec(module) is None:
+            return False
     except ModuleNotFoundError:  # a parent package is missing (ray for ray.rllib)
         return False
+    probe = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True,
+                           timeout=300)  # in a fresh process: nothing is left imported here
+    return probe.returncode == 0
 
 
 def test_the_page_has_a_snippet_for_each_library():
