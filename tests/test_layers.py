@@ -10,12 +10,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first; a module may import its own layer and those below it.
 LAYERS = [{"util", "validation", "registry", "backend", "extras"}, {"dynamics", "comms"},
-          {"task", "analysis"}, {"kernels"}, {"core"}, {"visual"},
+          {"task", "analysis"}, {"kernels"}, {"baselines", "core"}, {"visual"},
           {"environment", "vector", "subproc_vector", "envs", "torchrl"}, {"learning"},
           {"app", "__main__"}]
 RANK = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
-#: The baselines' rule: what they may import is the layers up to and including ``task``'s.
-BASELINES_ALLOWED = {part for part, rank in RANK.items() if rank <= RANK["task"]}
+#: The baselines' rule: what they may import is their own package and the layers up to and
+#: including ``task``'s.
+BASELINES_ALLOWED = {part for part, rank in RANK.items() if rank <= RANK["task"]} | {"baselines"}
 
 
 def imports(path: Path) -> set[str]:
@@ -52,7 +53,7 @@ def test_no_module_imports_a_layer_above_its_own(path):
     assert not upward, f"{path} ({own}) imports upward: {upward}"
 
 
-@pytest.mark.parametrize("path", modules("baselines"), ids=Path.as_posix)
+@pytest.mark.parametrize("path", modules("auv_formation_env/baselines"), ids=Path.as_posix)
 def test_baselines_import_only_the_layers_up_to_task(path):
     bad = sorted(name for name in imports(path)
                  if layer(name) is not None and layer(name) not in BASELINES_ALLOWED)
@@ -65,15 +66,14 @@ def test_every_package_folder_has_a_layer():
     assert folders <= set(RANK), f"no layer for {sorted(folders - set(RANK))}"
 
 
-@pytest.mark.parametrize("path", modules("auv_formation_env") + modules("baselines"),
-                         ids=Path.as_posix)
+@pytest.mark.parametrize("path", modules("auv_formation_env"), ids=Path.as_posix)
 def test_every_import_of_the_package_names_a_module_that_exists(path):
     """A relative import one dot short (easy after a move) fails only when its line runs."""
     import importlib.util
 
     missing = []
     for name in imports(path):
-        if name.split(".")[0] not in ("auv_formation_env", "baselines"):
+        if name.split(".")[0] != "auv_formation_env":
             continue
         try:
             found = importlib.util.find_spec(name) is not None
@@ -104,7 +104,7 @@ def test_dynamics_and_comms_do_not_import_each_other(path):
 MAX_LINES = 400
 
 
-@pytest.mark.parametrize("top", ["auv_formation_env", "baselines", "train"])
+@pytest.mark.parametrize("top", ["auv_formation_env", "train"])
 def test_every_module_is_under_the_line_bound(top):
     long = {p.as_posix(): n for p in modules(top)
             if (n := len((ROOT / p).read_text().splitlines())) >= MAX_LINES}

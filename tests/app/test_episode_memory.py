@@ -16,9 +16,9 @@ from auv_formation_env.app.simulation import (
     most_worlds,
     run_episodes,
 )
+from auv_formation_env.baselines import build_policy
 from auv_formation_env.task.scenario import get_scenario
 from auv_formation_env.validation import InputError
-from baselines import build_policy
 
 
 def _peak(scenario, policy, seeds) -> int:

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import auv_formation_env as afe
+from auv_formation_env.baselines import build_policy
 from auv_formation_env.task.observation import ObservationLayout
 from auv_formation_env.task.scenario import get_scenario, load_toml, save_toml
-from baselines import build_policy
 
 
 def rollout(backend, blocks, steps=30, policy="predictor"):
