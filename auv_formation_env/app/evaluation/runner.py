@@ -232,7 +232,7 @@ def _first_of_each_scenario(todo: list[list[dict]]) -> list[list[dict]]:
 
 def _announce_compile(todo: list[list[dict]], sweep: Sweep) -> None:
     """The one line on stderr while a first run compiles its kernels."""
-    from ...kernels.backend import resolve_backend
+    from ...backend import resolve_backend
     from ...kernels.first_run import announce
 
     if todo and resolve_backend() == "numba":
