@@ -145,9 +145,5 @@ LAYOUT_DIGEST = digest(R_DISPLACEMENT, R_VELOCITY, R_ACCELERATION, PV_POSITION, 
                        PV_SIZE, P_REFERENCE_VELOCITY)
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, advance, assemble)
+guard(LAYOUT_DIGEST, advance, assemble)

@@ -256,9 +256,5 @@ def outcome(node_position, node_offset, agent_position, agent_velocity, agent_of
 LAYOUT_DIGEST = digest(_METRICS, TERMS, SETTINGS)
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, step_metrics, reward_terms, nearest_grid, outcome)
+guard(LAYOUT_DIGEST, step_metrics, reward_terms, nearest_grid, outcome)

@@ -99,9 +99,5 @@ LAYOUT_DIGEST = digest(OWN_SIZE, SLOT_SIZE, O_VELOCITY, O_DEPTH, O_ATTITUDE, O_O
                        S_OWN_VELOCITY, S_REF_VELOCITY, P_POSITION, P_VELOCITY, P_REF_VELOCITY)
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, build)
+guard(LAYOUT_DIGEST, build)

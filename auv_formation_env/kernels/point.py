@@ -230,9 +230,5 @@ LAYOUT_DIGEST = digest(MODELS, KINEMATIC_FIELDS, DELAYED_FIELDS, SETTINGS, SPEED
                        POSITION_VELOCITY.fields, ATTITUDE.fields)
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, step, outputs_all)
+guard(LAYOUT_DIGEST, step, outputs_all)

@@ -337,9 +337,5 @@ def derivative(state, command, c, mrb, minv, cur):
 LAYOUT_DIGEST = digest(STATE.fields, FIELDS, source_digest(vmath))
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, derivative_lanes, derivative)
+guard(LAYOUT_DIGEST, derivative_lanes, derivative)

@@ -377,9 +377,5 @@ LAYOUT_DIGEST = digest(GAINS, SETTINGS, N_STATE, N_INTEGRATORS, N_SETPOINT, N_PV
                        source_digest(torpedo_derivative, vmath))
 
 
-@njit(cache=True)
-def _compiled_digest():
-    return LAYOUT_DIGEST
 
-
-guard(_compiled_digest, LAYOUT_DIGEST, step, step_parallel, outputs_all)
+guard(LAYOUT_DIGEST, step, step_parallel, outputs_all)

@@ -22,13 +22,7 @@ def read():
 print(read())
 '''
 GUARD = '''
-DIGEST = digest(VALUE)
-
-@njit(cache=True)
-def stamp():
-    return DIGEST
-
-guard(stamp, DIGEST, read)
+guard(digest(VALUE), read)
 '''
 
 
@@ -50,7 +44,7 @@ def test_a_layout_changed_elsewhere_recompiles_the_kernel(tmp_path, guarded):
     assert run(tmp_path) == ("2" if guarded else "1")
 
 
-def test_the_kernels_were_compiled_with_todays_layouts():
+def test_the_kernels_caches_are_stamped_with_todays_layouts():
     from auv_formation_env.kernels import (
         assembly,
         metrics,
@@ -59,10 +53,23 @@ def test_the_kernels_were_compiled_with_todays_layouts():
         torpedo_derivative,
         torpedo_step,
     )
+    from auv_formation_env.kernels.layouts import stamp_path
 
-    for module in (assembly, metrics, observation_build, point, torpedo_derivative,
-                   torpedo_step):
-        assert module._compiled_digest() == module.LAYOUT_DIGEST
+    for module, kernel in ((assembly, assembly.advance), (metrics, metrics.outcome),
+                           (observation_build, observation_build.build), (point, point.step),
+                           (torpedo_derivative, torpedo_derivative.derivative),
+                           (torpedo_step, torpedo_step.step)):
+        assert stamp_path(kernel).read_text().strip() == str(module.LAYOUT_DIGEST)
+
+
+def test_importing_a_kernel_module_compiles_nothing(tmp_path):
+    """The guard reads and writes a stamp file; it never compiles (an import stays cheap)."""
+    code = ("import auv_formation_env.kernels.torpedo_step, auv_formation_env.kernels.point, "
+            "auv_formation_env.kernels.metrics")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300,
+                   env={"NUMBA_CACHE_DIR": str(tmp_path), "PATH": "/usr/bin:/bin"})
+    assert not list(tmp_path.rglob("*.nbc"))
+    assert len(list(tmp_path.rglob("*.layout-digest"))) == 4  # torpedo_step imports its derivative
 
 
 def test_the_observation_kernel_offsets_are_the_layouts():
