@@ -398,6 +398,11 @@ class RewardTable(PresetDirective):
                 rows.append([code("rewards.progress_discount"),
                              number(weights.progress_discount), REWARD_FORMULAS[f.name]])
                 continue
+            if f.name == "extra":  # registered terms beyond the built-in ones (none in presets)
+                for name, weight in weights.extra:
+                    rows.append([code(f"reward_{name}"), number(weight),
+                                 "a registered term (task.terms.register_term)"])
+                continue
             if f.name not in REWARD_FORMULAS:
                 raise ValueError(f"reward term {f.name!r} has no formula in the docs extension")
             rows.append([code(f"reward_{f.name}"), number(getattr(weights, f.name)),
