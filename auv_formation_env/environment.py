@@ -96,6 +96,8 @@ class AUVFormationEnv(ParallelEnv):
         self.world = BatchedWorld(self.scenario, batch=1, backend=backend,
                                   observation_dtype=dtype)
         self.layout = self.world.layout
+        # The task's terms are fixed for the world's life: the info builder is chosen once.
+        self._builtin_terms = self.world.task.terms == _INFO_TERMS
         followers = [f"follower_{i}" for i in range(self.scenario.n_followers)]
         self.possible_agents = (["leader"] if self.world.lead_agent else []) + followers
         self.agents: list[str] = []
@@ -166,10 +168,10 @@ class AUVFormationEnv(ParallelEnv):
     def _infos(self, columns: list[list], collision: list[bool]) -> dict:
         """The agents' infos (:func:`_infos`, or :func:`_named_infos` where terms beyond the
         built-in ones are registered)."""
-        terms = self.world.task.terms
-        if terms == _INFO_TERMS:
+        if self._builtin_terms:
             return _infos(self.agents, columns, collision, self._steps, self._final)
-        return _named_infos(self.agents, terms, columns, collision, self._steps, self._final)
+        return _named_infos(self.agents, self.world.task.terms, columns, collision, self._steps,
+                            self._final)
 
     def end_info(self, ended_by: str) -> dict:
         """How and when the current episode ended, as the last step's info entries."""

@@ -13,6 +13,7 @@ the compiled own block and slots (and says so once, ``auv_formation_env.backend.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import ClassVar
 
 import numpy as np
@@ -20,7 +21,7 @@ import numpy as np
 from ..registry import Registry
 
 
-class ObservationBlock:
+class ObservationBlock(ABC):
     """One appended block; subclasses set :attr:`name`, :attr:`size` and :meth:`__call__`."""
 
     name: ClassVar[str] = ""
@@ -30,9 +31,9 @@ class ObservationBlock:
     def __init__(self, scenario):
         self.scenario = scenario
 
+    @abstractmethod
     def __call__(self, snapshot) -> np.ndarray:
         """The block's values ``(worlds, agents, size)`` at ``snapshot``."""
-        raise NotImplementedError
 
 
 #: Observation blocks by name (``Scenario.observation_blocks``), in registration order.

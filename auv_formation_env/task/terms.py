@@ -19,6 +19,7 @@ after the compiled sum and in registration order, so the totals agree to the bit
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -43,7 +44,7 @@ class TermStep:
     first: np.ndarray | None = None
 
 
-class RewardTerm:
+class RewardTerm(ABC):
     """One weighted term of the reward; see the module docstring. Subclasses set :attr:`name`
     and :meth:`__call__`; stateful ones also :meth:`initial` and :meth:`keep`."""
 
@@ -54,10 +55,10 @@ class RewardTerm:
     def __init__(self, weight: float):
         self.weight = float(weight)
 
+    @abstractmethod
     def __call__(self, step: TermStep, memory: np.ndarray | None) -> np.ndarray:
         """The weighted term ``(worlds, agents)``; ``memory`` is what :meth:`keep` returned at
         the previous step (or :meth:`initial` at the episode's start), None if stateless."""
-        raise NotImplementedError
 
     def initial(self, snapshot) -> np.ndarray | None:
         """A stateful term's memory at an episode's start, from the reset state."""
